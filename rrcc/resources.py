@@ -1,0 +1,38 @@
+"""Where the bundled models and task files are, installed or in a checkout."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+
+
+def bundled_dir(kind: str) -> Path:
+    """The folder of bundled ``models`` or ``tasks``.
+
+    A wheel carries them inside the package (``rrcc/_bundled``); a source
+    checkout or an editable install has them beside the package.
+    """
+    for candidate in (_HERE / "_bundled" / kind, _HERE.parent / kind):
+        if candidate.is_dir():
+            return candidate
+    raise FileNotFoundError(f"rrcc: the bundled {kind!r} folder is missing from this installation")
+
+
+def bundled_tasks() -> list[str]:
+    """Names of the bundled task files (``arm8``, ``rod_maze``, ...), sorted."""
+    return sorted(p.stem for p in bundled_dir("tasks").glob("*.toml"))
+
+
+def task_path(name_or_path: str | Path) -> Path:
+    """Resolve a bundled task name or a path to a task file."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise FileNotFoundError(f"task file {str(path)!r} does not exist")
+        return path.resolve()
+    bundled = bundled_dir("tasks") / f"{name_or_path}.toml"
+    if bundled.is_file():
+        return bundled
+    raise FileNotFoundError(f"unknown task {str(name_or_path)!r}: not a file, and not one of the "
+                            f"bundled tasks {', '.join(bundled_tasks())}")

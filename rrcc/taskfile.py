@@ -1,0 +1,418 @@
+"""Task files: one short TOML file per experiment, checked against its model.
+
+A task names a model, the joints that form the state and the action (with
+their grids), the point that must reach the goal box, the initial state, the
+obstacles, the motion settings and the agent's settings. ``load`` reads one,
+compiles its model (adding a position servo to every action joint that has
+none) and resolves every name to an index, so that nothing later has to look a
+name up. Every error names the file, the key and the value at fault.
+The README documents the format field by field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fnmatch
+import math
+import tomllib
+import warnings
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from rrcc import config as config_lib
+from rrcc import resources
+from rrcc.spaces import GridBox
+
+MOTION_MODES = ("kinematic", "dynamic")
+COLLISION_RULES = ("backoff", "stop")
+POINT_KINDS = ("site", "body", "geom")
+_SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
+
+class TaskFileError(ValueError):
+    """A task file that cannot be used; the message names file, key and value."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Motion:
+    """How one decision's macro-motion is simulated (README: ``[motion]``)."""
+
+    mode: str
+    step: np.ndarray  # largest displacement per physics step, per action joint (rad or m)
+    tolerance: float
+    settle_velocity: float
+    max_steps: int
+    collision: str
+    backoff: float
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TaskSpec:
+    """A loaded task: its compiled model and every name resolved to an index."""
+
+    name: str
+    path: Path
+    model_path: Path
+    model: mujoco.MjModel
+    state: GridBox
+    action: GridBox
+    state_qpos: np.ndarray  # qpos addresses of the state joints
+    state_dof: np.ndarray  # dof addresses of the state joints
+    action_qpos: np.ndarray
+    action_dof: np.ndarray
+    servos: np.ndarray  # actuator id driving each action joint
+    point_kind: str
+    point_name: str
+    point_id: int
+    goal_low: np.ndarray
+    goal_high: np.ndarray
+    initial_qpos: np.ndarray
+    jitter: float
+    robot_geoms: np.ndarray
+    obstacle_geoms: np.ndarray
+    collision_pairs: np.ndarray  # ngeom x ngeom bool: contacts that end a motion
+    motion: Motion
+    max_decisions: int
+    agent: config_lib.AgentConfig
+    added_servos: tuple[str, ...]
+    settings: dict  # the task file as read, for the record of a run
+
+
+class _Table:
+    """One TOML table whose keys are taken one by one; leftovers are errors."""
+
+    def __init__(self, path: Path, name: str, data: Any, *, required: bool = True):
+        if data is None and not required:
+            data = {}
+        if not isinstance(data, dict):
+            raise TaskFileError(f"{path}: [{name}]: expected a table, found {data!r}"
+                                if data is not None else f"{path}: missing table [{name}]")
+        self.path, self.name, self.data = path, name, dict(data)
+
+    def error(self, key: str, expected: str, found: Any) -> TaskFileError:
+        return TaskFileError(f"{self.path}: [{self.name}] {key}: expected {expected}, found {found!r}")
+
+    def take(self, key: str, kind: type | tuple[type, ...], default: Any = ..., *, expected: str = "") -> Any:
+        if key not in self.data:
+            if default is ...:
+                raise TaskFileError(f"{self.path}: [{self.name}] is missing the key {key!r}")
+            return default
+        value = self.data.pop(key)
+        if isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
+            raise self.error(key, expected or _kind_name(kind), value)
+        if not isinstance(value, kind):
+            raise self.error(key, expected or _kind_name(kind), value)
+        return value
+
+    def numbers(self, key: str, n: int | None, default: Any = ...) -> np.ndarray | None:
+        value = self.take(key, (int, float, list), default, expected="a number or a list of numbers")
+        if value is None:
+            return None
+        values = value if isinstance(value, list) else [value] * (n or 1)
+        if (any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values)
+                or (n is not None and len(values) != n) or not all(math.isfinite(v) for v in values)):
+            what = f"{n} finite numbers" if n is not None else "finite numbers"
+            raise self.error(key, what, value)
+        return np.asarray(values, dtype=np.float64)
+
+    def finish(self) -> None:
+        if self.data:
+            key = next(iter(self.data))
+            raise TaskFileError(f"{self.path}: [{self.name}]: unknown key {key!r} (value {self.data[key]!r})")
+
+
+def _kind_name(kind: type | tuple[type, ...]) -> str:
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    names = {int: "an integer", float: "a number", str: "a string", list: "a list", dict: "a table", bool: "true or false"}
+    return " or ".join(names.get(k, k.__name__) for k in kinds)
+
+
+def load(name_or_path: str | Path) -> TaskSpec:
+    """Read, check and resolve a task file (a bundled task name or a path)."""
+    path = resources.task_path(name_or_path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as err:
+        raise TaskFileError(f"{path}: not valid TOML: {err}") from None
+    known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
+    for key in data:
+        if key not in known:
+            raise TaskFileError(f"{path}: unknown table or key {key!r}; expected tables {sorted(known)}")
+
+    task = _Table(path, "task", data.get("task"))
+    model_name = task.take("model", str)
+    description = task.take("description", str, "")
+    max_decisions = task.take("max_decisions", int, 0)
+    if max_decisions < 0:
+        raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
+    servo_kp = task.take("servo_kp", (int, float), 10.0)
+    servo_kv = task.take("servo_kv", (int, float), 1.0)
+    task.finish()
+    del description
+
+    model_path = _model_path(path, model_name, task)
+    mj_spec = _read_model(model_path, path)
+    spec_joints = [j.name for j in mj_spec.joints]
+
+    state_t = _Table(path, "state", data.get("state"))
+    action_t = _Table(path, "action", data.get("action"))
+    state_names = _joint_names(state_t, "joints", spec_joints)
+    action_names = _joint_names(action_t, "joints", spec_joints)
+
+    added = _add_servos(mj_spec, action_names, servo_kp, servo_kv)
+    model = _compile(mj_spec, model_path, path)
+    state = _grid_box(state_t, state_names, model, "grid")
+    action = _grid_box(action_t, action_names, model, "cells")
+    state_t.finish()
+    action_t.finish()
+
+    point_kind, point_name, point_id, goal_low, goal_high = _goal(_Table(path, "goal", data.get("goal")), model)
+    initial_qpos, jitter = _initial(_Table(path, "initial", data.get("initial"), required=False), model, state)
+    robot, obstacles, pairs = _collisions(_Table(path, "obstacles", data.get("obstacles")), model, action_names)
+    motion = _motion(_Table(path, "motion", data.get("motion")), model, len(action_names))
+    agent_table = data.get("agent", {})
+    if not isinstance(agent_table, dict):
+        raise TaskFileError(f"{path}: [agent]: expected a table, found {agent_table!r}")
+    agent = config_lib.from_mapping(agent_table, source=f"{path}: [agent]")
+
+    jid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec_joints}
+    servos = np.array([_servo_of(model, jid[n]) for n in action_names], dtype=np.int64)
+    if added:
+        warnings.warn(f"{path}: added position servos for {', '.join(action_names[i] for i in added)} "
+                      f"(kp={servo_kp}, kv={servo_kv}): the model had no position actuator on them", stacklevel=2)
+    return TaskSpec(
+        name=path.stem, path=path, model_path=model_path, model=model, state=state, action=action,
+        state_qpos=np.array([model.jnt_qposadr[jid[n]] for n in state_names]),
+        state_dof=np.array([model.jnt_dofadr[jid[n]] for n in state_names]),
+        action_qpos=np.array([model.jnt_qposadr[jid[n]] for n in action_names]),
+        action_dof=np.array([model.jnt_dofadr[jid[n]] for n in action_names]),
+        servos=servos, point_kind=point_kind, point_name=point_name, point_id=point_id,
+        goal_low=goal_low, goal_high=goal_high, initial_qpos=initial_qpos, jitter=jitter,
+        robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
+        max_decisions=max_decisions, agent=agent,
+        added_servos=tuple(action_names[i] for i in added), settings=data)
+
+
+def _model_path(path: Path, model_name: str, table: _Table) -> Path:
+    for candidate in (path.parent / model_name, resources.bundled_dir("models") / model_name):
+        if candidate.is_file():
+            return candidate.resolve()
+    raise table.error("model", "an MJCF file, relative to the task file or one of the bundled models",
+                      model_name)
+
+
+def _read_model(model_path: Path, path: Path) -> mujoco.MjSpec:
+    try:
+        return mujoco.MjSpec.from_file(str(model_path))
+    except Exception as err:  # MuJoCo raises a bare ValueError with its parser's message
+        raise TaskFileError(f"{path}: [task] model {str(model_path)!r} does not load: {err}") from None
+
+
+def _compile(mj_spec: mujoco.MjSpec, model_path: Path, path: Path) -> mujoco.MjModel:
+    try:
+        return mj_spec.compile()
+    except Exception as err:
+        raise TaskFileError(f"{path}: [task] model {str(model_path)!r} does not compile: {err}") from None
+
+
+def _joint_names(table: _Table, key: str, known: list[str]) -> list[str]:
+    """Joint names from names or fnmatch patterns, each pattern in model order."""
+    raw = table.take(key, (str, list))
+    patterns = [raw] if isinstance(raw, str) else raw
+    names: list[str] = []
+    for pattern in patterns:
+        if not isinstance(pattern, str):
+            raise table.error(key, "joint names or name patterns (strings)", raw)
+        matched = [n for n in known if fnmatch.fnmatchcase(n, pattern)]
+        if not matched:
+            raise table.error(key, f"joints of the model (it has {', '.join(known) or 'none'})", pattern)
+        names.extend(n for n in matched if n not in names)
+    return names
+
+
+def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key: str) -> GridBox:
+    """The box of the named joints (default: their limits) and its grid, checked against the limits."""
+    n = len(names)
+    low = table.numbers("low", n, None)
+    high = table.numbers("high", n, None)
+    cells = table.numbers(cells_key, n)
+    if np.any(cells < 1) or np.any(cells != np.round(cells)):
+        raise table.error(cells_key, "positive integers (cells per dimension)", cells.tolist())
+    lo_out, hi_out = np.empty(n), np.empty(n)
+    for i, name in enumerate(names):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if int(model.jnt_type[jid]) not in _SCALAR_JOINTS:
+            raise table.error("joints", "hinge or slide joints (one number each)", name)
+        limited = bool(model.jnt_limited[jid])
+        jlo, jhi = model.jnt_range[jid] if limited else (-np.inf, np.inf)
+        lo_out[i] = low[i] if low is not None else jlo
+        hi_out[i] = high[i] if high is not None else jhi
+        if not (np.isfinite(lo_out[i]) and np.isfinite(hi_out[i])):
+            raise table.error("low/high", f"finite bounds for the unlimited joint {name!r}", None)
+        slack = 1e-9 * max(1.0, abs(jlo) if limited else 1.0, abs(jhi) if limited else 1.0)
+        if lo_out[i] < jlo - slack or hi_out[i] > jhi + slack:
+            raise table.error("low/high", f"a range inside {name!r}'s limits [{jlo:.6g}, {jhi:.6g}]",
+                              [float(lo_out[i]), float(hi_out[i])])
+        if lo_out[i] >= hi_out[i]:
+            raise table.error("low/high", f"low < high for {name!r}", [float(lo_out[i]), float(hi_out[i])])
+    return GridBox(tuple(names), lo_out, hi_out, cells.astype(np.int64))
+
+
+def _goal(table: _Table, model: mujoco.MjModel) -> tuple[str, str, int, np.ndarray, np.ndarray]:
+    given = [k for k in POINT_KINDS if k in table.data]
+    if len(given) != 1:
+        raise TaskFileError(f"{table.path}: [goal] needs exactly one of {', '.join(POINT_KINDS)} "
+                            f"(the point that must reach the goal), found {given or 'none'}")
+    kind = given[0]
+    name = table.take(kind, str)
+    obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}[kind]
+    pid = mujoco.mj_name2id(model, obj, name)
+    if pid < 0:
+        raise table.error(kind, f"the name of a {kind} of the model", name)
+    low = table.numbers("low", None)
+    high = table.numbers("high", None)
+    if low.size not in (2, 3) or high.size != low.size or np.any(low >= high):
+        raise table.error("low/high", "two corners of a 2-D (x, y) or 3-D (x, y, z) box, low < high",
+                          [low.tolist(), high.tolist()])
+    table.finish()
+    return kind, name, pid, low, high
+
+
+def _initial(table: _Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.ndarray, float]:
+    qpos = model.qpos0.copy()
+    keyframe = table.take("keyframe", str, None)
+    if keyframe is not None:
+        kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+        if kid < 0:
+            raise table.error("keyframe", "the name of a keyframe of the model", keyframe)
+        qpos = model.key_qpos[kid].copy()
+    values = table.take("qpos", dict, {})
+    for name, value in values.items():
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise table.error(f"qpos.{name}", "the name of a joint of the model", name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise table.error(f"qpos.{name}", "a finite number", value)
+        if int(model.jnt_type[jid]) not in _SCALAR_JOINTS:
+            raise table.error(f"qpos.{name}", "a hinge or slide joint", name)
+        qpos[model.jnt_qposadr[jid]] = value
+    for i, name in enumerate(state.names):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        q = qpos[model.jnt_qposadr[jid]]
+        if not state.low[i] - 1e-9 <= q <= state.high[i] + 1e-9:
+            raise table.error(f"qpos.{name}", f"a value inside the state range [{state.low[i]:.6g}, "
+                              f"{state.high[i]:.6g}]", float(q))
+    jitter = float(table.take("jitter", (int, float), 0.0))
+    if jitter < 0:
+        raise table.error("jitter", "a number >= 0", jitter)
+    table.finish()
+    return qpos, jitter
+
+
+def _collisions(table: _Table, model: mujoco.MjModel, action_names: list[str]):
+    """Robot geoms, obstacle geoms and the pairs whose contact ends a motion."""
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
+    patterns = table.take("geoms", (str, list), [])
+    patterns = [patterns] if isinstance(patterns, str) else patterns
+    groups = table.take("groups", list, [])
+    self_collision = table.take("self_collision", bool, True)
+    table.finish()
+    obstacle = np.zeros(model.ngeom, dtype=bool)
+    for pattern in patterns:
+        if not isinstance(pattern, str):
+            raise table.error("geoms", "geom names or name patterns (strings)", pattern)
+        hits = [g for g, n in enumerate(names) if n and fnmatch.fnmatchcase(n, pattern)]
+        if not hits:
+            raise table.error("geoms", "names or patterns matching geoms of the model", pattern)
+        obstacle[hits] = True
+    for group in groups:
+        if isinstance(group, bool) or not isinstance(group, int) or not 0 <= group <= 5:
+            raise table.error("groups", "geom groups, integers 0 to 5", group)
+        obstacle |= model.geom_group == group
+    moving = _moving_bodies(model, action_names)
+    robot = moving[model.geom_bodyid]
+    obstacle &= ~robot
+    if not obstacle.any() and not self_collision:
+        raise TaskFileError(f"{table.path}: [obstacles] names no obstacle geom and turns self_collision off: "
+                            "nothing could ever collide")
+    pairs = np.zeros((model.ngeom, model.ngeom), dtype=bool)
+    pairs[np.ix_(robot, obstacle)] = True
+    if self_collision:
+        body = model.geom_bodyid
+        parent = model.body_parentid
+        for a in np.flatnonzero(robot):
+            for b in np.flatnonzero(robot):
+                ba, bb = body[a], body[b]
+                if ba != bb and parent[ba] != bb and parent[bb] != ba:
+                    pairs[a, b] = True
+    pairs |= pairs.T
+    return np.flatnonzero(robot), np.flatnonzero(obstacle), pairs
+
+
+def _moving_bodies(model: mujoco.MjModel, joint_names: list[str]) -> np.ndarray:
+    """Bodies moved by the named joints: their bodies and everything below them."""
+    moving = np.zeros(model.nbody, dtype=bool)
+    for name in joint_names:
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        moving[model.jnt_bodyid[jid]] = True
+    for b in range(1, model.nbody):  # parents precede children in MuJoCo's body order
+        moving[b] |= moving[model.body_parentid[b]]
+    return moving
+
+
+def _motion(table: _Table, model: mujoco.MjModel, n: int) -> Motion:
+    mode = table.take("mode", str, "dynamic")
+    if mode not in MOTION_MODES:
+        raise table.error("mode", f"one of {list(MOTION_MODES)}", mode)
+    speed = table.numbers("speed", n)
+    if np.any(speed <= 0):
+        raise table.error("speed", "positive speeds (rad/s or m/s)", speed.tolist())
+    tolerance = float(table.take("tolerance", (int, float), 0.01))
+    settle = float(table.take("settle_velocity", (int, float), 0.05))
+    max_steps = table.take("max_steps", int, 2000)
+    collision = table.take("collision", str, "backoff")
+    backoff = float(table.take("backoff", (int, float), 0.1))
+    table.finish()
+    if tolerance <= 0:
+        raise table.error("tolerance", "a positive number", tolerance)
+    if settle <= 0:
+        raise table.error("settle_velocity", "a positive number", settle)
+    if max_steps < 1:
+        raise table.error("max_steps", "a positive integer", max_steps)
+    if collision not in COLLISION_RULES:
+        raise table.error("collision", f"one of {list(COLLISION_RULES)}", collision)
+    if backoff < 0:
+        raise table.error("backoff", "a number >= 0", backoff)
+    return Motion(mode=mode, step=speed * model.opt.timestep, tolerance=tolerance, settle_velocity=settle,
+                  max_steps=max_steps, collision=collision, backoff=backoff)
+
+
+def _add_servos(mj_spec: mujoco.MjSpec, joints: list[str], kp: float, kv: float) -> list[int]:
+    """Add a position servo to each joint that has none; the indices of those joints."""
+    servo_of = {}
+    for act in mj_spec.actuators:
+        if (act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.biastype == mujoco.mjtBias.mjBIAS_AFFINE
+                and act.biasprm[1] < 0 and act.target):
+            servo_of[act.target] = act.name
+    added = []
+    for i, joint in enumerate(joints):
+        if joint not in servo_of:
+            servo = mj_spec.add_actuator(name=f"rrcc_servo_{joint}", target=joint,
+                                         trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            servo.set_to_position(kp=kp, kv=kv)
+            added.append(i)
+    return added
+
+
+def _servo_of(model: mujoco.MjModel, jid: int) -> int:
+    """The position actuator driving joint ``jid`` (one exists after ``_add_servos``)."""
+    for a in range(model.nu):
+        if (int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT) and model.actuator_trnid[a, 0] == jid
+                and int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_AFFINE)
+                and model.actuator_biasprm[a, 1] < 0):
+            return a
+    raise AssertionError(f"no position servo on joint {jid}")
