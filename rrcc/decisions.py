@@ -37,6 +37,7 @@ from rrcc.taskfile import TaskSpec
 
 Outcome = Literal["goal", "collision", "arrived", "timeout"]
 OUTCOMES: tuple[Outcome, ...] = ("goal", "collision", "arrived", "timeout")
+_STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,6 +133,30 @@ class DecisionEnvironment(dm_env.Environment):
     def decisions(self) -> int:
         """Decisions taken in the current episode."""
         return self._decisions
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue this environment exactly: the physics state,
+        the decision count of the episode and the task's random state (for checkpoints)."""
+        data = self._data
+        state = {name: getattr(data, name).copy() for name in _STATE_FIELDS}
+        state["decisions"] = np.array([self._decisions, int(self._reset_next)], dtype=np.int64)
+        kind, keys, pos, has_gauss, cached = self._task.random.get_state()
+        state["task_random"] = keys
+        state["task_random_meta"] = np.array([pos, has_gauss], dtype=np.int64)
+        state["task_random_gauss"] = np.array([cached], dtype=np.float64)
+        return state
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from a ``snapshot``."""
+        data = self._data
+        for name in _STATE_FIELDS:
+            getattr(data, name)[...] = state[name]
+        self._decisions, reset_next = (int(v) for v in state["decisions"])
+        self._reset_next = bool(reset_next)
+        pos, has_gauss = (int(v) for v in state["task_random_meta"])
+        self._task.random.set_state(("MT19937", state["task_random"], pos, has_gauss,
+                                     float(state["task_random_gauss"][0])))
+        mujoco.mj_forward(self._model, data)
 
     # --- the macro-motion ------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
