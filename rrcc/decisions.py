@@ -37,7 +37,7 @@ from rrcc.taskfile import TaskSpec
 
 Outcome = Literal["goal", "collision", "arrived", "timeout"]
 OUTCOMES: tuple[Outcome, ...] = ("goal", "collision", "arrived", "timeout")
-_STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")
+_STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,7 +138,7 @@ class DecisionEnvironment(dm_env.Environment):
         """Everything needed to continue this environment exactly: the physics state,
         the decision count of the episode and the task's random state (for checkpoints)."""
         data = self._data
-        state = {name: getattr(data, name).copy() for name in _STATE_FIELDS}
+        state = {name: np.array(getattr(data, name), dtype=np.float64) for name in _STATE_FIELDS}
         state["decisions"] = np.array([self._decisions, int(self._reset_next)], dtype=np.int64)
         kind, keys, pos, has_gauss, cached = self._task.random.get_state()
         state["task_random"] = keys
@@ -149,8 +149,9 @@ class DecisionEnvironment(dm_env.Environment):
     def restore(self, state: dict[str, np.ndarray]) -> None:
         """Continue from a ``snapshot``."""
         data = self._data
-        for name in _STATE_FIELDS:
+        for name in _STATE_FIELDS[:-1]:
             getattr(data, name)[...] = state[name]
+        data.time = float(state["time"])
         self._decisions, reset_next = (int(v) for v in state["decisions"])
         self._reset_next = bool(reset_next)
         pos, has_gauss = (int(v) for v in state["task_random_meta"])
