@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections import Counter
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -44,7 +45,286 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0)
     demo.set_defaults(run=_demo)
 
+    _add_train(commands)
+    _add_eval(commands)
+
+    compare = commands.add_parser("compare", help="overlay the learning curves of several runs")
+    compare.add_argument("runs", nargs="+", help="run folders (each with a summary.json)")
+    compare.add_argument("--out", default="compare.png", help="the PNG to write")
+    compare.add_argument("--labels", nargs="*", help="one label per run (default: task and coding)")
+    compare.set_defaults(run=_compare)
+
+    plot_q = commands.add_parser("plot-q", help="draw the learned Q over two action components (Fig. 12)")
+    plot_q.add_argument("checkpoint", help="a run folder, a seed folder or a checkpoint.npz")
+    plot_q.add_argument("--dims", type=int, nargs=2, default=(1, 5), metavar=("I", "J"),
+                        help="the two action components, counted from 1 (default: 1 5)")
+    plot_q.add_argument("--out", default="q.png")
+    plot_q.set_defaults(run=_plot_q)
+
+    plot_path = commands.add_parser("plot-path", help="draw a greedy path in the paper's style")
+    plot_path.add_argument("source", help="a recording (.rrd) or a run folder / seed folder / checkpoint")
+    plot_path.add_argument("--out", default="path.png")
+    plot_path.add_argument("--cap", type=int, default=50)
+    plot_path.set_defaults(run=_plot_path)
+
+    review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
+    review.add_argument("paths", nargs="+", help="run folders or .rrd files")
+    review.set_defaults(run=_review)
     return parser
+
+
+def _add_agent_options(parser: argparse.ArgumentParser) -> None:
+    from rrcc import config
+
+    group = parser.add_argument_group("agent settings (override the task file's [agent] table)")
+    docs = config.field_docs()
+    for name in config.FIELD_NAMES:
+        group.add_argument(f"--{name.replace('_', '-')}", dest=f"agent_{name}", default=None,
+                           metavar="V", help=docs.get(name, "").replace("%", "%%") or None)
+
+
+def _agent_overrides(args: argparse.Namespace) -> dict:
+    from rrcc import config
+
+    given = {name: getattr(args, f"agent_{name}") for name in config.FIELD_NAMES
+             if getattr(args, f"agent_{name}", None) is not None}
+    return {name: config.coerce(name, value, source=f"option --{name.replace('_', '-')}")
+            for name, value in given.items()}
+
+
+def _add_train(commands) -> None:
+    train = commands.add_parser("train", help="train on a task over several seeds, headless")
+    train.add_argument("task", help="a bundled task name (see `rrcc tasks`) or a task file path")
+    train.add_argument("--seeds", default="1", help="a count N (seeds 0..N-1) or a list like 0,3,7 (default 1)")
+    train.add_argument("--decisions", type=int, default=20_000, help="decisions per seed (default 20000)")
+    train.add_argument("--out", help="output folder (default runs/TASK-CODING)")
+    train.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores)")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoints")
+    train.add_argument("--checkpoint-every", type=int, default=5_000)
+    train.add_argument("--motion", choices=["kinematic", "dynamic"], help="override the task's motion mode")
+    train.add_argument("--window", type=int, default=100, help="decisions per learning-curve point")
+    train.add_argument("--eval-cap", type=int, default=50, help="decisions before an evaluation gives up")
+    train.add_argument("--eval-episodes", type=int, default=20)
+    train.add_argument("--eval-temperature", type=float, default=0.1)
+    train.add_argument("--rerun", metavar="FILE.rrd", help="record episodes to rerun (one file per seed)")
+    train.add_argument("--rerun-every", type=int, default=50, help="log every n-th episode (default 50)")
+    train.add_argument("--rerun-spawn", action="store_true", help="also open the rerun viewer")
+    _add_agent_options(train)
+    train.set_defaults(run=_train)
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    try:
+        parts = [int(p) for p in text.replace(" ", "").split(",") if p]
+    except ValueError:
+        raise ValueError(f"option --seeds: expected a count or a comma-separated list of integers, "
+                         f"found {text!r}") from None
+    if len(parts) == 1 and "," not in text:
+        if parts[0] < 1:
+            raise ValueError(f"option --seeds: expected a count >= 1, found {text!r}")
+        return tuple(range(parts[0]))
+    return tuple(parts)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from rrcc import train
+
+    overrides = _agent_overrides(args)
+    coding = overrides.get("coding", "")
+    out = args.out or f"runs/{Path(args.task).stem}{'-' + coding if coding else ''}"
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"option --workers: expected an integer >= 1, found {args.workers}")
+    options = train.RunOptions(
+        task=args.task, out=out, decisions=args.decisions, seeds=_seeds(args.seeds), agent=overrides,
+        motion=args.motion, window=args.window, checkpoint_every=args.checkpoint_every,
+        eval_cap=args.eval_cap, eval_episodes=args.eval_episodes, eval_temperature=args.eval_temperature,
+        rerun=args.rerun, rerun_every=args.rerun_every)
+    summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress(options))
+    if "interrupted" in summary:
+        print(f"interrupted; checkpoints are in {out}. Continue with: rrcc train {args.task} --out {out} --resume",
+              file=sys.stderr)
+        return 130
+    _print_summary(summary, out)
+    return 0
+
+
+class _Progress:
+    """Progress of the seeds: a live line on a terminal, a few lines per seed otherwise."""
+
+    def __init__(self, options):
+        self._tty = sys.stderr.isatty()
+        self._latest: dict[int, dict] = {}
+        self._quarters: dict[int, int] = {}
+
+    def __call__(self, report: dict) -> None:
+        seed = report["seed"]
+        self._latest[seed] = report
+        if self._tty:
+            line = "  ".join(f"s{r['seed']} {100 * r['done'] // r['total']:3d}% goals {r['goals']} "
+                             f"r100 {r['reward_100']:.0f} {r['decisions_per_second']:.0f}/s"
+                             for r in sorted(self._latest.values(), key=lambda r: r["seed"]))
+            print("\r" + line[:200].ljust(120), end="", file=sys.stderr, flush=True)
+            if all(r["done"] == r["total"] for r in self._latest.values()):
+                print(file=sys.stderr)
+            return
+        quarter = 4 * report["done"] // report["total"]
+        if quarter > self._quarters.get(seed, 0):
+            self._quarters[seed] = quarter
+            print(f"seed {seed}: {report['done']}/{report['total']} decisions, {report['goals']} goals, "
+                  f"reward/100 {report['reward_100']:.1f}, {report['decisions_per_second']:.0f} decisions/s",
+                  file=sys.stderr, flush=True)
+
+
+def _print_summary(summary: dict, out: str) -> None:
+    print(f"{summary['task']} ({summary['coding']} coding), {summary['decisions']} decisions per seed:")
+    for r in summary["seeds"]:
+        length = r["greedy_path_length"]
+        print(f"  seed {r['seed']}: first goal at {r['first_goal']}, {r['goals']} goals, "
+              f"final reward/100 {r['curve'][-1] if r['curve'] else 0:.0f}, greedy path "
+              f"{length if length is not None else 'not reached'}, low-T reach rate "
+              f"{r['sample_reach_rate']}, {r['decisions_per_second']:.0f} decisions/s")
+    print(f"greedy reached the goal in {summary['greedy_reached']}/{len(summary['seeds'])} seeds"
+          + (f", median path {summary['greedy_median_length']:g}" if summary["greedy_median_length"] else ""))
+    print(f"written to {out}/ (summary.json, curve.png, seed_*/)")
+
+
+def _add_eval(commands) -> None:
+    ev = commands.add_parser("eval", help="run the greedy policy of a checkpoint and print its path")
+    ev.add_argument("checkpoint", help="a run folder, a seed folder or a checkpoint.npz")
+    ev.add_argument("--temperature", type=float, default=0.0, help="0 = greedy (default)")
+    ev.add_argument("--cap", type=int, default=50, help="decisions before giving up (default 50)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--rerun", metavar="FILE.rrd", help="record the evaluation episode to rerun")
+    ev.set_defaults(run=_eval)
+
+
+def _checkpoint(source: str):
+    """The task spec and agent of a checkpoint given as run folder, seed folder or file."""
+    import json
+
+    from rrcc import train
+    from rrcc.agent import Agent
+
+    path = Path(source)
+    if path.is_dir() and (path / train.SETTINGS).exists():
+        seeds = sorted(path.glob("seed_*/checkpoint.npz"))
+        if not seeds:
+            raise FileNotFoundError(f"{path}: no seed_*/checkpoint.npz in this run folder")
+        path = seeds[0]
+    elif path.is_dir():
+        path = path / "checkpoint.npz"
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    settings_path = path.parent.parent / train.SETTINGS
+    if not settings_path.exists():
+        raise FileNotFoundError(f"{path}: expected the run's {train.SETTINGS} at {settings_path}")
+    settings = json.loads(settings_path.read_text())
+    options = train.RunOptions(**{**settings["options"], "seeds": tuple(settings["options"]["seeds"])})
+    spec = train.load_spec(options)
+    agent = Agent.load(path, rrcc_env(spec))
+    return spec, agent, options
+
+
+def rrcc_env(spec):
+    from rrcc.decisions import DecisionEnvironment
+
+    return DecisionEnvironment(spec)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from rrcc import train
+
+    spec, agent, _ = _checkpoint(args.checkpoint)
+    recorder = None
+    if args.rerun:
+        from rrcc.recording import Recorder
+
+        recorder = Recorder(spec, args.rerun, recording_name=f"{spec.name} evaluation")
+    result = train.evaluate(agent, spec, temperature=args.temperature, cap=args.cap, seed=args.seed,
+                            recorder=recorder)
+    if recorder is not None:
+        recorder.close()
+    names = spec.action.names
+    for i, step in enumerate(result["path"], start=1):
+        targets = ", ".join(f"{n}={v:+.3f}" for n, v in zip(names, step["targets"]))
+        print(f"{i:3d}  {step['outcome']:9s} tip {_xy(np.array(step['tip']))}  Q {step['q']:.3f}  {targets}")
+    if result["reached"]:
+        print(f"path length: {result['length']} decisions")
+    else:
+        print(f"path length: not reached after {len(result['path'])} decisions")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> None:
+    import json
+
+    from rrcc import plots
+
+    runs = []
+    for i, folder in enumerate(args.runs):
+        path = Path(folder) / "summary.json"
+        if not path.exists():
+            raise FileNotFoundError(f"{folder}: no summary.json (has the run finished?)")
+        summary = json.loads(path.read_text())
+        label = args.labels[i] if args.labels and i < len(args.labels) else \
+            f"{summary['task']} {summary['coding']} coding"
+        runs.append((label, summary))
+    plots.learning_curves(runs, args.out)
+    print(f"wrote {args.out}")
+
+
+def q_grid(agent, spec, state: np.ndarray, dims: tuple[int, int]):
+    """Q over action components ``dims`` (0-based) on the action grid in ``state``, the other
+    components at the greedy action: (values, centres of each component)."""
+    greedy = agent.act(state, temperature=0.0).action
+    i, j = dims
+    ci = spec.action.centre_of(np.zeros(spec.action.ndim, int) + np.arange(spec.action.cells[i])[:, None])[:, i]
+    cj = spec.action.centre_of(np.zeros(spec.action.ndim, int) + np.arange(spec.action.cells[j])[:, None])[:, j]
+    values = np.empty((ci.size, cj.size))
+    for a, x in enumerate(ci):
+        for b, y in enumerate(cj):
+            action = greedy.copy()
+            action[i], action[j] = x, y
+            values[a, b] = agent.q_value(state, action)
+    return values, (ci, cj)
+
+
+def _plot_q(args: argparse.Namespace) -> None:
+    from rrcc import plots
+
+    spec, agent, _ = _checkpoint(args.checkpoint)
+    i, j = (d - 1 for d in args.dims)
+    for d in (i, j):
+        if not 0 <= d < spec.action.ndim:
+            raise ValueError(f"option --dims: expected components 1..{spec.action.ndim}, found {d + 1}")
+    state = spec.initial_qpos[spec.state_qpos]
+    values, centres = q_grid(agent, spec, state, (i, j))
+    plots.q_landscape(values, centres, (spec.action.names[i], spec.action.names[j]), args.out,
+                      title=f"{spec.name}: Q in the initial state ({agent.config.coding} coding)")
+    print(f"wrote {args.out}")
+
+
+def _plot_path(args: argparse.Namespace) -> None:
+    from rrcc import pathplot
+
+    source = Path(args.source)
+    if source.suffix == ".rrd":
+        pathplot.plot_recording(source, args.out)
+    else:
+        pathplot.plot_greedy(*_checkpoint(args.source)[:2], args.out, cap=args.cap)
+    print(f"wrote {args.out}")
+
+
+def _review(args: argparse.Namespace) -> None:
+    from rrcc import recording
+
+    files = []
+    for p in map(Path, args.paths):
+        found = sorted(p.rglob("*.rrd")) if p.is_dir() else [p]
+        if not found or not all(f.is_file() for f in found):
+            raise FileNotFoundError(f"{p}: no rerun recording (.rrd) there")
+        files.extend(found)
+    recording.review(files)
 
 
 def _mjcf():

@@ -110,6 +110,20 @@ _TUPLE_FIELDS = {"grid_state_cells", "grid_action_cells"}
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(AgentConfig))
 
 
+def field_docs() -> dict[str, str]:
+    """Each setting's docstring (the string under its field above), for ``--help``."""
+    import ast
+    import inspect
+
+    body = ast.parse(inspect.getsource(AgentConfig)).body[0].body
+    docs = {}
+    for node, after in zip(body, body[1:]):
+        if (isinstance(node, ast.AnnAssign) and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str)):
+            docs[node.target.id] = " ".join(after.value.value.split())
+    return docs
+
+
 def _check(ok: bool, name: str, expected: str, found: Any) -> None:
     if not ok:
         raise ValueError(f"agent setting {name!r}: expected {expected}, found {found!r}")

@@ -1,0 +1,63 @@
+"""Plots of runs in the paper's form (matplotlib, no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def learning_curves(runs: list[tuple[str, dict]], out: str | Path, *, title: str = "") -> Path:
+    """Mean reward per window of decisions against decisions, standard-deviation error
+    bars, one line per run (as Kimura's Figs. 5 and 9-11); the PNG's path."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
+    for label, summary in runs:
+        mean = np.asarray(summary["mean_curve"])
+        std = np.asarray(summary["std_curve"])
+        window = summary["window"]
+        x = (np.arange(mean.size) + 1) * window
+        every = max(1, mean.size // 25)  # error bars at ~25 points keep the plot readable
+        line, = ax.plot(x, mean, label=f"{label} ({len(summary['seeds'])} seeds)")
+        ax.errorbar(x[every - 1::every], mean[every - 1::every], yerr=std[every - 1::every],
+                    fmt="none", ecolor=line.get_color(), alpha=0.6, capsize=2)
+    ax.set_xlabel("decisions")
+    ax.set_ylabel(f"reward per {runs[0][1]['window']} decisions" if runs else "reward")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left")
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return Path(out)
+
+
+def q_landscape(values: np.ndarray, centres: tuple[np.ndarray, np.ndarray], names: tuple[str, str],
+                out: str | Path, *, title: str = "") -> Path:
+    """Q over two action components (``values[i, j]`` at ``centres[0][i], centres[1][j]``)
+    as a surface, as the paper's Fig. 12; the PNG's path."""
+    plt = _pyplot()
+    fig = plt.figure(figsize=(6.5, 5), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    x, y = np.meshgrid(centres[0], centres[1], indexing="ij")
+    ax.plot_surface(x, y, values, cmap="viridis", edgecolor="k", linewidth=0.2)
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
+    ax.set_zlabel("Q")
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return Path(out)
