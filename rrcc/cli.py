@@ -273,10 +273,10 @@ def _compare(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}")
 
 
-def q_grid(agent, spec, state: np.ndarray, dims: tuple[int, int]):
+def q_grid(agent, spec, state: np.ndarray, dims: tuple[int, int], base: np.ndarray | None = None):
     """Q over action components ``dims`` (0-based) on the action grid in ``state``, the other
-    components at the greedy action: (values, centres of each component)."""
-    greedy = agent.act(state, temperature=0.0).action
+    components at ``base`` (default: the greedy action): (values, centres of each component)."""
+    greedy = agent.act(state, temperature=0.0).action if base is None else np.asarray(base, float)
     i, j = dims
     ci = spec.action.centre_of(np.zeros(spec.action.ndim, int) + np.arange(spec.action.cells[i])[:, None])[:, i]
     cj = spec.action.centre_of(np.zeros(spec.action.ndim, int) + np.arange(spec.action.cells[j])[:, None])[:, j]

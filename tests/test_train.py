@@ -1,0 +1,184 @@
+"""Headless training through the CLI, in-process: outputs, determinism, resume, errors."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rrcc import cli, train
+
+TINY = ["--decisions", "300", "--window", "50", "--eval-episodes", "2", "--eval-cap", "10",
+        "--checkpoint-every", "100", "--workers", "1", "--sweeps", "5", "--width-samples", "20"]
+
+
+def _train(tmp_path: Path, name: str, *extra: str) -> Path:
+    out = tmp_path / name
+    assert cli.main(["train", "arm3", "--out", str(out), *TINY, *extra]) == 0
+    return out
+
+
+def _csv(path: Path) -> list[list[str]]:
+    with open(path) as fh:
+        return list(csv.reader(fh))
+
+
+def test_tiny_run_writes_consistent_outputs(tmp_path, capsys):
+    out = _train(tmp_path, "run", "--seeds", "2")
+    summary = json.loads((out / "summary.json").read_text())
+    settings = json.loads((out / "settings.json").read_text())
+    assert settings["options"]["seeds"] == [0, 1]
+    assert settings["agent"]["sweeps"] == 5  # the override, resolved over the task file's 15
+    assert (out / "task.toml").read_bytes() == Path(settings["task_path"]).read_bytes()
+    assert (out / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [s["seed"] for s in summary["seeds"]] == [0, 1]
+    curves = []
+    for record in summary["seeds"]:
+        seed_dir = out / f"seed_{record['seed']}"
+        rows = _csv(seed_dir / "curve.csv")
+        assert rows[0] == ["decisions", "reward"]
+        assert [int(r[0]) for r in rows[1:]] == [50, 100, 150, 200, 250, 300]
+        curve = [float(r[1]) for r in rows[1:]]
+        assert curve == record["curve"]
+        assert sum(curve) == record["goals"]
+        episodes = _csv(seed_dir / "episodes.csv")[1:]
+        assert sum(1 for e in episodes if e[2] == "goal") == record["goals"]
+        assert all(int(e[1]) >= 1 for e in episodes)
+        assert (seed_dir / "checkpoint.npz").is_file() and (seed_dir / "loop.npz").is_file()
+        assert record["decisions_per_second"] > 0 and 0 < record["agent_share"] < 1
+        curves.append(curve)
+    assert np.allclose(summary["mean_curve"], np.mean(curves, axis=0))
+    assert np.allclose(summary["std_curve"], np.std(curves, axis=0))
+    printed = capsys.readouterr().out
+    assert "seed 0:" in printed and "seed 1:" in printed
+
+
+def test_same_seed_same_result(tmp_path):
+    a = json.loads((_train(tmp_path, "a") / "seed_0" / "result.json").read_text())
+    b = json.loads((_train(tmp_path, "b") / "seed_0" / "result.json").read_text())
+    for key in ("curve", "first_goal", "goals", "episodes", "greedy_path_length", "greedy_path"):
+        assert a[key] == b[key]
+    with np.load(tmp_path / "a" / "seed_0" / "checkpoint.npz") as wa, \
+            np.load(tmp_path / "b" / "seed_0" / "checkpoint.npz") as wb:
+        assert wa.files == wb.files
+        for name in wa.files:
+            assert np.array_equal(wa[name], wb[name]), name
+
+
+def test_resume_equals_uninterrupted(tmp_path):
+    whole = json.loads((_train(tmp_path, "whole") / "seed_0" / "result.json").read_text())
+    part = tmp_path / "part"
+    args = ["train", "arm3", "--out", str(part), *TINY]
+    args[args.index("--decisions") + 1] = "150"
+    assert cli.main(args) == 0
+    assert cli.main(["train", "arm3", "--out", str(part), *TINY, "--resume"]) == 0
+    resumed = json.loads((part / "seed_0" / "result.json").read_text())
+    assert resumed["decisions"] == 300
+    for key in ("curve", "first_goal", "goals", "episodes", "greedy_path"):
+        assert resumed[key] == whole[key], key
+
+
+@pytest.mark.slow
+def test_ctrl_c_checkpoints_and_resume_matches(tmp_path):
+    """A real SIGINT to a real `rrcc train` process, then --resume."""
+    common = ["--decisions", "6000", "--window", "100", "--eval-episodes", "1", "--workers", "1",
+              "--checkpoint-every", "1000000"]
+    whole = tmp_path / "whole"
+    assert cli.main(["train", "arm3", "--out", str(whole), *common]) == 0
+    part = tmp_path / "part"
+    env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parents[1])}
+    proc = subprocess.Popen([sys.executable, "-m", "rrcc.cli", "train", "arm3", "--out", str(part), *common],
+                            stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 120
+    while not (part / "settings.json").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "--resume" in err
+    with np.load(part / "seed_0" / "loop.npz") as data:
+        done = json.loads(str(data["loop"]))["done"]
+    assert 0 < done < 6000
+    assert cli.main(["train", "arm3", "--out", str(part), *common, "--resume"]) == 0
+    a = json.loads((whole / "seed_0" / "result.json").read_text())
+    b = json.loads((part / "seed_0" / "result.json").read_text())
+    for key in ("curve", "goals", "episodes", "greedy_path"):
+        assert a[key] == b[key], key
+
+
+def test_parallel_workers_match_serial(tmp_path):
+    serial = _train(tmp_path, "serial", "--seeds", "0,1")
+    args = ["train", "arm3", "--out", str(tmp_path / "parallel"), *TINY, "--seeds", "0,1"]
+    args[args.index("--workers") + 1] = "2"
+    assert cli.main(args) == 0
+    a = json.loads((serial / "summary.json").read_text())
+    b = json.loads((tmp_path / "parallel" / "summary.json").read_text())
+    assert [s["curve"] for s in a["seeds"]] == [s["curve"] for s in b["seeds"]]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--seeds", "abc"], "--seeds"),
+    (["--seeds", "0"], "--seeds"),
+    (["--alpha", "-1"], "alpha"),
+    (["--coding", "hexagons"], "hexagons"),
+    (["--sweeps", "2.5"], "sweeps"),
+    (["--decisions", "0"], "--decisions"),
+    (["--workers", "0"], "--workers"),
+])
+def test_bad_option_values_are_named(tmp_path, capsys, args, message):
+    assert cli.main(["train", "arm3", "--out", str(tmp_path / "x"), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "error" in err
+    assert not (tmp_path / "x" / "summary.json").exists()
+
+
+def test_unknown_task_and_occupied_folder(tmp_path, capsys):
+    assert cli.main(["train", "no_such_task", "--out", str(tmp_path / "y")]) == 2
+    assert "no_such_task" in capsys.readouterr().err
+    out = _train(tmp_path, "done")
+    before = (out / "summary.json").read_bytes()
+    assert cli.main(["train", "arm3", "--out", str(out), *TINY]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "summary.json").read_bytes() == before  # nothing already written is lost
+    assert cli.main(["train", "arm3", "--out", str(out), *TINY, "--resume", "--alpha", "0.5"]) == 2
+    assert "--agent" in capsys.readouterr().err
+
+
+def test_eval_plot_q_and_compare(tmp_path, capsys):
+    out = _train(tmp_path, "run")
+    assert cli.main(["eval", str(out), "--cap", "5"]) == 0
+    printed = capsys.readouterr().out
+    assert "path length:" in printed and "joint_1=" in printed
+    assert cli.main(["plot-q", str(out), "--dims", "1", "3", "--out", str(tmp_path / "q.png")]) == 0
+    assert (tmp_path / "q.png").read_bytes()[:4] == b"\x89PNG"
+    assert cli.main(["plot-q", str(out), "--dims", "1", "9"]) == 2
+    assert cli.main(["compare", str(out), str(out), "--out", str(tmp_path / "c.png")]) == 0
+    assert (tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_q_grid_matches_q_value(tmp_path):
+    """plot-q's grid is Q itself, component by component (checked pointwise)."""
+    out = _train(tmp_path, "run")
+    spec, agent, _ = cli._checkpoint(str(out))
+    state = spec.initial_qpos[spec.state_qpos]
+    greedy = agent.act(state, temperature=0.0).action
+    values, (ci, cj) = cli.q_grid(agent, spec, state, (0, 2), base=greedy)
+    assert values.shape == (spec.action.cells[0], spec.action.cells[2])
+    for a, b in ((0, 0), (3, 7), (9, 1)):
+        action = greedy.copy()
+        action[0], action[2] = ci[a], cj[b]
+        assert values[a, b] == agent.q_value(state, action)
+
+
+def test_run_options_validate():
+    with pytest.raises(ValueError, match="--window"):
+        train.RunOptions(task="arm3", out="x", window=0)
+    with pytest.raises(ValueError, match="--motion"):
+        train.RunOptions(task="arm3", out="x", motion="teleport")
