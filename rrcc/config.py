@@ -43,7 +43,7 @@ class AgentConfig:
     temperature_end: float | None = None
     """If set, T is annealed linearly to this value over ``anneal_decisions``."""
     anneal_decisions: int = 0
-    """Number of decisions over which T goes from ``temperature`` to ``temperature_end``."""
+    """Decisions over which T goes linearly from ``temperature`` to ``temperature_end``; 0 means over the whole training run (``rrcc train`` fills in its ``--decisions``)."""
     selection: Selection = "gibbs"
     """Gibbs sampling (eq. 8) or flat enumeration of all D^N action cells (eq. 7)."""
     sweeps: int = 40

@@ -95,10 +95,14 @@ def load_spec(options: RunOptions) -> taskfile.TaskSpec:
     return spec
 
 
-def make_agent(spec: taskfile.TaskSpec, options: RunOptions, seed: int):
-    from rrcc.agent import Agent
-
-    return Agent(DecisionEnvironment(spec), seed=seed, **options.agent)
+def agent_overrides(spec: taskfile.TaskSpec, options: RunOptions) -> dict[str, Any]:
+    """The run's agent overrides, with an annealing schedule of ``anneal_decisions = 0``
+    stretched over the whole run."""
+    overrides = dict(options.agent)
+    config = spec.agent.replace(**overrides)
+    if config.temperature_end is not None and config.anneal_decisions == 0:
+        overrides["anneal_decisions"] = options.decisions
+    return overrides
 
 
 # --- one seed ---------------------------------------------------------------
@@ -210,7 +214,7 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False,
     else:
         from rrcc.agent import Agent
 
-        agent = Agent(env, seed=seed, **options.agent)
+        agent = Agent(env, seed=seed, **agent_overrides(spec, options))
         loop = _Loop()
         timestep = env.reset()
         agent.observe_first(timestep)
@@ -390,7 +394,7 @@ def _prepare(out: Path, options: RunOptions, resume: bool) -> None:
                          "or choose another --out")
     out.mkdir(parents=True, exist_ok=True)
     spec = load_spec(options)
-    agent_config = spec.agent.replace(**options.agent)
+    agent_config = spec.agent.replace(**agent_overrides(spec, options))
     settings = {"options": options.to_dict(), "task": spec.name, "task_path": str(spec.path),
                 "motion": spec.motion.mode, "agent": agent_config.to_dict()}
     _write_json(settings_path, settings)
@@ -402,7 +406,7 @@ def summarise(options: RunOptions, results: list[dict]) -> dict:
     curves = np.array([r["curve"] for r in results], dtype=np.float64)
     lengths = [r["greedy_path_length"] for r in results if r["greedy_path_length"] is not None]
     spec = load_spec(options)
-    agent_config = spec.agent.replace(**options.agent)
+    agent_config = spec.agent.replace(**agent_overrides(spec, options))
     return {
         "task": spec.name,
         "coding": agent_config.coding,
