@@ -51,10 +51,12 @@ class Coding:
     hi_by_dim: np.ndarray = dataclasses.field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        cells = np.ascontiguousarray(self.cells, dtype=np.int64)
-        lo = np.ascontiguousarray(self.lo, dtype=np.int64)
-        hi = np.ascontiguousarray(self.hi, dtype=np.int64)
-        sensitive = np.ascontiguousarray(self.sensitive, dtype=bool)
+        # Own copies, left writeable: numba's dispatch of read-only arrays (a
+        # GridBox's) costs ~1.5 µs each and compiles a second signature.
+        cells = np.array(self.cells, dtype=np.int64)
+        lo = np.array(self.lo, dtype=np.int64)
+        hi = np.array(self.hi, dtype=np.int64)
+        sensitive = np.array(self.sensitive, dtype=bool)
         if self.kind not in ("random", "grid"):
             raise ValueError(f"Coding: expected kind 'random' or 'grid', found {self.kind!r}")
         if lo.ndim != 2 or lo.shape != hi.shape or lo.shape != sensitive.shape or lo.shape[1] != cells.size:
@@ -65,7 +67,6 @@ class Coding:
                    "sensitive_masks": _pack_bits(sensitive.T),
                    "lo_by_dim": np.ascontiguousarray(lo.T), "hi_by_dim": np.ascontiguousarray(hi.T)}
         for name, value in derived.items():
-            value.setflags(write=False)
             object.__setattr__(self, name, value)
 
     @property
@@ -205,7 +206,7 @@ def gather_bits(words: np.ndarray, out: np.ndarray) -> int:
     for w in range(words.size):
         word = words[w]
         while word:
-            out[count] = 64 * w + trailing_zeros(word)
+            out[count] = 64 * w + np.int64(trailing_zeros(word))
             count += 1
             word &= word - np.uint64(1)
     return count

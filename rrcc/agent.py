@@ -1,0 +1,247 @@
+"""The coarse-coding Q agent of Kimura 2007 behind acme's actor interface.
+
+One decision: code the state (rrcc.coding), sum the active weight rows into the
+action weights v (rrcc.qfunction), select by Gibbs sampling or flat enumeration
+(rrcc.selection), and after the outcome update Q(s, a) with the TD error
+(rrcc.td). For Q-learning the max over a' in s' is the best Q met while
+selecting in s', so ``observe`` selects in s' at once and keeps that choice for
+the ``select_action`` that follows on the same observation.
+
+Randomness: one seed, split by ``SeedSequence(seed).spawn(2)`` into the stream
+that draws the features and the stream that selects actions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+
+from rrcc import coding, qfunction, selection
+from rrcc.config import AgentConfig, from_mapping
+from rrcc.selection import Selection
+from rrcc.spaces import GridBox
+from rrcc.td import q_learning_td, sarsa_td
+
+FORMAT = "rrcc-agent-1"
+
+
+class Agent:
+    """Q(s, a) on random rectangular (or grid) features of the state and action grids."""
+
+    def __init__(self, env, seed: int = 0, **overrides) -> None:
+        """An agent for ``env`` (its ``task_spec`` gives the spaces and the task
+        file's agent settings), with settings changed by ``overrides``."""
+        spec = env.task_spec
+        other = Agent.from_spaces(spec.state, spec.action, spec.agent.replace(**overrides), seed)
+        self.__dict__.update(other.__dict__)
+
+    @classmethod
+    def from_spaces(cls, state: GridBox, action: GridBox, config: AgentConfig,
+                    seed: int = 0) -> "Agent":
+        """An agent for the given state and action grids, its features drawn from ``seed``."""
+        feature_seed, action_seed = np.random.SeedSequence(seed).spawn(2)
+        qfunction.check_size(coding.feature_count(state, config, "state"),
+                             coding.feature_count(action, config, "action"))
+        if config.selection == "flat":
+            selection.check_flat(action, config.flat_limit)
+        draw = np.random.default_rng(feature_seed)
+        state_coding = coding.from_config(state, config, "state", draw)
+        action_coding = coding.from_config(action, config, "action", draw)
+        weights = qfunction.zeros(state_coding.n_features, action_coding.n_features)
+        return cls._assemble(state, action, config, state_coding, action_coding, weights,
+                             np.random.default_rng(action_seed))
+
+    @classmethod
+    def _assemble(cls, state, action, config, state_coding, action_coding, weights, rng,
+                  decisions: int = 0) -> "Agent":
+        agent = cls.__new__(cls)
+        agent.config = config
+        agent.state_space, agent.action_space = state, action
+        agent.state_coding, agent.action_coding = state_coding, action_coding
+        agent.weights = weights  # (T_s + 1) x (T_a + 1), the compact form of rrcc.qfunction
+        agent.rng = rng
+        agent.decisions = decisions
+        agent.last_td = math.nan
+        agent.last_q = math.nan
+        agent._norm = float(state_coding.norm * action_coding.norm)
+        # Writeable copies of the box bounds: numba dispatches read-only arrays slowly.
+        agent._low, agent._high = state.low.copy(), state.high.copy()
+        agent._pending = None   # (state features, Selection) awaiting its outcome
+        agent._next = None      # (observation, state features, Selection) chosen in s'
+        agent._previous = None  # cell of the last decision, for chain_start "previous"
+        return agent
+
+    # -- values and selection, no learning ------------------------------------------
+
+    def features(self, state: np.ndarray) -> np.ndarray:
+        """Indices (int64) of the state's active base features."""
+        x = np.ascontiguousarray(state, dtype=np.float64)
+        if x.shape != self._low.shape:
+            box = self.state_space
+            raise ValueError(f"agent state: expected shape ({box.ndim},) for {list(box.names)}, "
+                             f"found {x.shape}")
+        sc = self.state_coding
+        return coding.active_at_point(sc.masks, x, self._low, self._high, sc.cells)
+
+    def q_value(self, state: np.ndarray, action: np.ndarray) -> float:
+        """Q(s, a) of eq. 6; ``action`` is joint targets, read as the cell holding them."""
+        g = self.action_coding.active(self.action_space.cell_of(action))
+        return qfunction.value(self.weights, self.features(state), g, self._norm)
+
+    def act(self, state: np.ndarray, *, temperature: float | None = None) -> Selection:
+        """Select an action in ``state`` without learning (consumes the action stream).
+        ``temperature`` defaults to the schedule's; 0 gives the greedy sweeps."""
+        return self._select(self.features(state), temperature)
+
+    def _select(self, f: np.ndarray, temperature: float | None) -> Selection:
+        cfg = self.config
+        if temperature is None:
+            temperature = cfg.temperature_at(self.decisions)
+        v = qfunction.action_weights(self.weights, f)
+        u = self.rng.random(selection.draws(cfg.selection, cfg.width_samples, cfg.sweeps,
+                                            self.action_space.ndim))
+        return selection.select(self.action_coding, self.action_space, v, self._norm, u,
+                                method=cfg.selection, n_random=cfg.width_samples,
+                                sweeps=cfg.sweeps, temperature=temperature,
+                                start=cfg.chain_start, previous=self._previous)
+
+    # -- acme actor interface ------------------------------------------------------
+
+    def observe_first(self, timestep) -> None:
+        """Start an episode: forget any choice made for the previous one."""
+        self._pending = self._next = None
+
+    def select_action(self, timestep) -> np.ndarray:
+        """Joint targets (cell centres, float64, shape (N_action,)) for the timestep's
+        state: the choice ``observe`` already made there, else a fresh selection."""
+        obs = _position(timestep)
+        if self._next is not None and _same(self._next[0], obs):
+            _, f, chosen = self._next
+        else:
+            f = self.features(obs)
+            chosen = self._select(f, None)
+        self._next = None
+        self._pending = (f, chosen)
+        self._previous = chosen.cell
+        return chosen.action
+
+    def observe(self, action: np.ndarray, next_timestep) -> None:
+        """Learn from one transition (eqs. 9-11): the action returned by the last
+        ``select_action``, its reward and next state. Selects in s' unless the step
+        is LAST with discount 0 (nothing to bootstrap)."""
+        if self._pending is None:
+            raise RuntimeError("Agent.observe: no action awaits an outcome; call select_action first")
+        cfg = self.config
+        f, chosen = self._pending
+        action = np.asarray(action, dtype=np.float64)
+        cell = chosen.cell if _same(action, chosen.action) else self.action_space.cell_of(action)
+        g = coding.active_at_cell(self.action_coding.masks, cell)
+        q_tm1 = qfunction.value(self.weights, f, g, self._norm)
+        discount_t = cfg.gamma * float(next_timestep.discount)
+        q_t = 0.0
+        self._next = None
+        if not next_timestep.last() or discount_t != 0.0:
+            obs = _position(next_timestep)
+            f_t = self.features(obs)
+            chosen_t = self._select(f_t, cfg.temperature_at(self.decisions + 1))
+            q_t = chosen_t.best_q if cfg.rule == "q" else chosen_t.q
+            if not next_timestep.last():
+                self._next = (obs.copy(), f_t, chosen_t)
+        rule = q_learning_td if cfg.rule == "q" else sarsa_td
+        error = rule(q_tm1, float(next_timestep.reward), discount_t, q_t)
+        eta = qfunction.step_size(cfg.alpha, error, self._norm, cfg.update)
+        qfunction.update(self.weights, f, g, eta, self.state_coding.complement)
+        self.decisions += 1
+        self.last_td, self.last_q = error, q_tm1
+        self._pending = None
+
+    # -- persistence -------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the agent to one .npz file at ``path`` (no pickle): settings, spaces,
+        features, weights, RNG state, decision count and any pending choice."""
+        arrays = {"format": np.array(FORMAT),
+                  "config": np.array(json.dumps(self.config.to_dict())),
+                  "state_space": np.array(json.dumps(self.state_space.to_dict())),
+                  "action_space": np.array(json.dumps(self.action_space.to_dict())),
+                  "weights": self.weights,
+                  "rng": np.array(json.dumps(self.rng.bit_generator.state)),
+                  "decisions": np.array(self.decisions, dtype=np.int64),
+                  **self.state_coding.to_arrays("state_"),
+                  **self.action_coding.to_arrays("action_")}
+        if self._previous is not None:
+            arrays["previous_cell"] = self._previous
+        if self._pending is not None:
+            arrays.update(_choice_arrays("pending_", *self._pending))
+        if self._next is not None:
+            arrays["next_observation"] = self._next[0]
+            arrays.update(_choice_arrays("next_", *self._next[1:]))
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, env=None) -> "Agent":
+        """The agent saved at ``path``, bit for bit. With ``env``, its state and action
+        spaces must match the saved ones (ValueError naming the fields otherwise);
+        the saved settings are used, not the env's task defaults."""
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+        if str(arrays.get("format", "")) != FORMAT:
+            raise ValueError(f"{path}: expected an rrcc agent file ({FORMAT}), "
+                             f"found format {str(arrays.get('format', 'none'))!r}")
+        spaces = {side: _box(json.loads(str(arrays[f"{side}_space"]))) for side in ("state", "action")}
+        if env is not None:
+            _check_spaces(path, spaces["state"], env.task_spec.state, "state")
+            _check_spaces(path, spaces["action"], env.task_spec.action, "action")
+        config = from_mapping(json.loads(str(arrays["config"])), source=f"{path}: config")
+        state = json.loads(str(arrays["rng"]))
+        bit_generator = getattr(np.random, state["bit_generator"])()
+        bit_generator.state = state
+        agent = cls._assemble(spaces["state"], spaces["action"], config,
+                              coding.Coding.from_arrays(arrays, "state_"),
+                              coding.Coding.from_arrays(arrays, "action_"),
+                              np.array(arrays["weights"]), np.random.Generator(bit_generator),
+                              int(arrays["decisions"]))
+        agent._previous = arrays.get("previous_cell")
+        if "pending_cell" in arrays:
+            agent._pending = _choice_from(arrays, "pending_", agent.action_space)
+        if "next_cell" in arrays:
+            agent._next = (arrays["next_observation"], *_choice_from(arrays, "next_", agent.action_space))
+        return agent
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two float64 arrays hold the same numbers (bytes: quicker than array_equal)."""
+    return a is b or (a.shape == b.shape and a.tobytes() == b.tobytes())
+
+
+def _position(timestep) -> np.ndarray:
+    return np.asarray(timestep.observation["position"], dtype=np.float64)
+
+
+def _choice_arrays(prefix: str, f: np.ndarray, chosen: Selection) -> dict[str, np.ndarray]:
+    return {prefix + "features": f, prefix + "cell": chosen.cell,
+            prefix + "q": np.array([chosen.q, chosen.best_q])}
+
+
+def _choice_from(arrays, prefix: str, box: GridBox) -> tuple[np.ndarray, Selection]:
+    cell = arrays[prefix + "cell"]
+    q, best_q = arrays[prefix + "q"].tolist()
+    return arrays[prefix + "features"], Selection(box.centre_of(cell), cell, q, best_q)
+
+
+def _box(d: dict) -> GridBox:
+    return GridBox(names=tuple(d["names"]), low=np.array(d["low"]), high=np.array(d["high"]),
+                   cells=np.array(d["cells"]))
+
+
+def _check_spaces(path, saved: GridBox, env_box: GridBox, side: str) -> None:
+    """Raise ValueError naming every field where the env's ``side`` space differs."""
+    found, expected = saved.to_dict(), env_box.to_dict()
+    wrong = [f"{side}.{name}: expected {expected[name]} (environment), found {found[name]} (file)"
+             for name in ("names", "low", "high", "cells") if found[name] != expected[name]]
+    if wrong:
+        raise ValueError(f"{path}: agent does not fit the environment's {side} space: " + "; ".join(wrong))

@@ -1,0 +1,320 @@
+"""Boltzmann action selection over the D^N action cells (Kimura 2007, eqs. 7-8).
+
+P(a) ∝ exp((Q(s, a) - offset(s)) / (T · width(s))), offset and width the mean and
+standard deviation of Q over M uniformly random actions (eq. 7). The offset
+cancels in every normalised distribution, so only the width is used. When the
+width is 0 (all M sampled Q equal, e.g. before any reward) Q is taken to be flat
+and the distribution uniform, the T·width → ∞ limit that is exact for a flat Q;
+T = 0 means greedy: argmax instead of sampling.
+
+Flat selection enumerates every cell (the baseline). Gibbs selection (eq. 8)
+resamples one dimension at a time from its conditional over that dimension's D
+cells, the others fixed, in a fixed order, K sweeps. It works on
+v = Σ_j F_j(s) w_j· (rrcc.qfunction.action_weights), fixed for the decision:
+norm·Q(a) = v[T_a] + Σ_{k ∈ g(a)} v[k]. Along dimension n, only the action
+features sensitive to n and active on every other dimension change with the
+cell; their v[k] go into a difference array over the D cells, so a conditional
+costs O(#features sensitive to n + D), not O(T_a · D).
+
+Kernels take pre-drawn uniforms in [0, 1) (numpy's Generator), so the same
+draws give the same actions bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
+
+from rrcc.coding import Coding
+from rrcc.spaces import GridBox
+
+START_CODES = {"best_random": 0, "previous": 1, "random": 2}
+_FLAT_WIDTH = 1e-12
+"""A width at or below this fraction of |offset| is float noise on a flat Q."""
+
+
+class Selection(NamedTuple):
+    """One selected action."""
+
+    action: np.ndarray
+    """Joint targets, the centre of the chosen cell (float64, shape (N,))."""
+    cell: np.ndarray
+    """Chosen cell index per action dimension (int64)."""
+    q: float
+    """Q(s, a) of the chosen action."""
+    best_q: float
+    """The largest Q met while selecting (all cells for flat; random actions and
+    every conditional's D cells for Gibbs): the max of Q-learning's target."""
+
+
+def draws(method: str, n_random: int, sweeps: int, ndim: int) -> int:
+    """Number of uniforms one selection consumes: M·N for the random actions, then
+    K·N for the Gibbs conditionals or 1 for the flat draw."""
+    return n_random * ndim + (sweeps * ndim if method == "gibbs" else 1)
+
+
+def check_flat(box: GridBox, flat_limit: int) -> None:
+    """Raise ValueError if flat selection would enumerate more than ``flat_limit`` cells."""
+    if box.size > flat_limit:
+        shape = "x".join(str(c) for c in box.cells.tolist())
+        raise ValueError(f"flat selection: D^N = {shape} = {box.size:,} action cells exceeds "
+                         f"agent setting 'flat_limit' = {flat_limit:,}; use selection = 'gibbs'")
+
+
+def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: np.ndarray, *,
+           method: str, n_random: int, sweeps: int, temperature: float,
+           start: str = "best_random", previous: np.ndarray | None = None) -> Selection:
+    """Select an action for the action weights ``v`` of one state (eqs. 7-8).
+
+    ``uniforms`` holds ``draws(method, n_random, sweeps, N)`` numbers in [0, 1).
+    ``start`` is where the Gibbs chain starts; "previous" starts at ``previous``
+    (the random start when it is None). Flat selection allocates D^N values:
+    check ``check_flat`` first.
+    """
+    cell = np.zeros(box.ndim, dtype=np.int64)
+    best_cell = np.zeros(box.ndim, dtype=np.int64)
+    if method == "flat":
+        q, best_q = select_flat(v, float(norm), coding.masks, coding.cells, uniforms, n_random,
+                                float(temperature), cell, best_cell)
+    else:
+        code = START_CODES[start]
+        if code == 1 and previous is None:
+            code = START_CODES["random"]
+        elif code == 1:
+            cell[:] = previous
+        q, best_q = select_gibbs(v, float(norm), coding.masks, coding.sensitive_masks,
+                                 coding.lo_by_dim, coding.hi_by_dim, coding.cells, uniforms,
+                                 n_random, sweeps, float(temperature), code, cell, best_cell)
+    return Selection(box.centre_of(cell), cell, q, best_q)
+
+
+@numba.njit(cache=True)
+def raw_value(v: np.ndarray, masks: np.ndarray, cell: np.ndarray) -> float:
+    """norm·Q(s, a) at the action ``cell``: v[T_a] plus v over the active features."""
+    # Two accumulators halve the chain of dependent float additions.
+    even, odd = v[v.size - 1], 0.0
+    for w in range(masks.shape[2]):
+        word = masks[0, cell[0], w]
+        for n in range(1, cell.size):
+            word &= masks[n, cell[n], w]
+        while word:
+            even += v[64 * w + np.int64(trailing_zeros(word))]
+            word &= word - np.uint64(1)
+            if not word:
+                break
+            odd += v[64 * w + np.int64(trailing_zeros(word))]
+            word &= word - np.uint64(1)
+    return even + odd
+
+
+@numba.njit(cache=True)
+def varying_part(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, n: int, size: int,
+                 others: np.ndarray, out: np.ndarray, diff: np.ndarray) -> int:
+    """The part of norm·Q(a) that changes with a[n]: out[d] (d < size) = Σ v[k] over the
+    features k in ``others`` (sensitive to n, active on every other dimension)
+    whose interval on n holds d. Returns the first argmax d."""
+    diff[: size + 1] = 0.0
+    for w in range(others.size):
+        word = others[w]
+        while word:
+            k = 64 * w + np.int64(trailing_zeros(word))
+            word &= word - np.uint64(1)
+            diff[lo[n, k]] += v[k]
+            diff[hi[n, k] + 1] -= v[k]
+    acc, top = 0.0, 0
+    for d in range(size):
+        acc += diff[d]
+        out[d] = acc
+        if acc > out[top]:
+            top = d
+    return top
+
+
+@numba.njit(cache=True)
+def conditional(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
+                hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, n: int) -> np.ndarray:
+    """norm·Q at ``cell`` with cell[n] set to each d < cells[n], by the Gibbs
+    kernel's route (``lo``, ``hi`` are (N, T_a)). For tests and inspection."""
+    others = sensitive[n].copy()
+    for m in range(cell.size):
+        if m != n:
+            others &= masks[m, cell[m]]
+    out = np.empty(cells[n])
+    varying_part(v, lo, hi, n, cells[n], others, out, np.empty(cells[n] + 1))
+    # Features not sensitive to n add the same to every cell: recover them from
+    # the value at cell itself instead of visiting them.
+    return out + (raw_value(v, masks, cell) - out[cell[n]])
+
+
+@numba.njit(cache=True)
+def draw(out: np.ndarray, size: int, scale: float, u: float, top: float,
+         scratch: np.ndarray) -> int:
+    """Index d < size drawn with P(d) ∝ exp(scale·out[d]) by inverting the CDF at
+    ``u``; ``top`` is max(out[:size]), subtracted to keep exp in range."""
+    acc = 0.0
+    for d in range(size):
+        acc += math.exp(scale * (out[d] - top))
+        scratch[d] = acc
+    target = u * acc
+    for d in range(size):
+        if scratch[d] > target:
+            return d
+    return size - 1
+
+
+@numba.njit(cache=True)
+def gibbs(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
+          hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, uniforms: np.ndarray,
+          sweeps: int, scale: float, greedy: bool, best_cell: np.ndarray) -> tuple[float, float]:
+    """K Gibbs sweeps from ``cell``, which ends as the sample; ``best_cell`` ends as
+    the best cell met. Greedy takes each conditional's argmax (keeping the current
+    cell on ties). Returns (norm·Q of the sample, norm·Q of the best met)."""
+    ndim, n_words = cells.size, masks.shape[2]
+    size = cells.max() + 1
+    out, diff, scratch = np.empty(size), np.empty(size), np.empty(size)
+    # others = AND of the masks of the dimensions before n (already resampled this
+    # sweep, kept in `before`) and after n (`after`, from the previous sweep).
+    after = np.empty((ndim + 1, n_words), dtype=np.uint64)
+    before, others = np.empty(n_words, dtype=np.uint64), np.empty(n_words, dtype=np.uint64)
+    total = raw_value(v, masks, cell)
+    best = total
+    best_cell[:] = cell
+    for sweep in range(sweeps):
+        after[ndim] = ~np.uint64(0)
+        for n in range(ndim - 1, 0, -1):
+            for w in range(n_words):
+                after[n, w] = after[n + 1, w] & masks[n, cell[n], w]
+        before[:] = ~np.uint64(0)
+        for n in range(ndim):
+            for w in range(n_words):
+                others[w] = before[w] & after[n + 1, w] & sensitive[n, w]
+            top = varying_part(v, lo, hi, n, cells[n], others, out, diff)
+            base = total - out[cell[n]]
+            if out[top] + base > best:
+                best = out[top] + base
+                best_cell[:] = cell
+                best_cell[n] = top
+            if greedy:
+                new = cell[n] if out[cell[n]] >= out[top] else top
+            else:
+                new = draw(out, cells[n], scale, uniforms[sweep * ndim + n], out[top], scratch)
+            total = out[new] + base
+            cell[n] = new
+            for w in range(n_words):
+                before[w] &= masks[n, new, w]
+    return total, best
+
+
+@numba.njit(cache=True)
+def uniform_cell(u: float, cells: int) -> int:
+    """The cell floor(u · cells) of a uniform u in [0, 1), uniform over the cells."""
+    return min(np.int64(u * cells), cells - 1)
+
+
+@numba.njit(cache=True)
+def random_stage(v: np.ndarray, masks: np.ndarray, cells: np.ndarray, uniforms: np.ndarray,
+                 n_random: int, best_cell: np.ndarray) -> tuple[float, float, float]:
+    """Q over M uniformly random cells (from uniforms[:M·N]): returns norm·Q of the
+    best, and the mean and standard deviation (ddof 0) of norm·Q; ``best_cell``
+    ends as the best."""
+    ndim = cells.size
+    values = np.empty(n_random)
+    cell = np.empty(ndim, dtype=np.int64)
+    best = -np.inf
+    for m in range(n_random):
+        for n in range(ndim):
+            cell[n] = uniform_cell(uniforms[m * ndim + n], cells[n])
+        values[m] = raw_value(v, masks, cell)
+        if values[m] > best:
+            best = values[m]
+            best_cell[:] = cell
+    mean = values.mean()
+    return best, mean, np.sqrt(((values - mean) ** 2).mean())
+
+
+@numba.njit(cache=True)
+def inverse_width(mean: float, std: float, temperature: float) -> float:
+    """1 / (T · width) in norm·Q units, 0 (uniform) when the width is float noise."""
+    if temperature == 0.0 or std <= _FLAT_WIDTH * abs(mean):
+        return 0.0
+    return 1.0 / (temperature * std)
+
+
+@numba.njit(cache=True)
+def select_gibbs(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray, cells: np.ndarray, uniforms: np.ndarray,
+                 n_random: int, sweeps: int, temperature: float, start: int,
+                 cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
+    """Random stage, then K Gibbs sweeps from ``start`` (START_CODES; 1 uses ``cell``
+    as given). ``cell`` ends as the chosen cell, ``best_cell`` as the best met.
+    Returns (Q of the chosen cell, Q of the best met)."""
+    ndim = cells.size
+    best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell)
+    if start == 0:
+        cell[:] = best_cell
+    elif start == 2:
+        for n in range(ndim):
+            cell[n] = uniform_cell(uniforms[n], cells[n])
+    chain_best = best_cell.copy()
+    scale = inverse_width(mean, std, temperature)
+    _, met = gibbs(v, masks, sensitive, lo, hi, cells, cell, uniforms[n_random * ndim:],
+                   sweeps, scale, temperature == 0.0, chain_best)
+    if met > best:
+        best_cell[:] = chain_best
+    # Exact sums for the two reported values (the chain's totals are running sums).
+    return raw_value(v, masks, cell) / norm, raw_value(v, masks, best_cell) / norm
+
+
+@numba.njit(cache=True)
+def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """norm·Q of every cell, C order (last dimension fastest)."""
+    ndim, n_words = cells.size, masks.shape[2]
+    size = 1
+    for c in cells:
+        size *= c
+    out = np.empty(size)
+    cell = np.zeros(ndim, dtype=np.int64)
+    prefix = np.empty((ndim, n_words), dtype=np.uint64)
+    changed = 0
+    for i in range(size):
+        for n in range(changed, ndim):
+            for w in range(n_words):
+                word = masks[n, cell[n], w]
+                prefix[n, w] = word & prefix[n - 1, w] if n > 0 else word
+        total = v[v.size - 1]
+        for w in range(n_words):
+            word = prefix[ndim - 1, w]
+            while word:
+                total += v[64 * w + np.int64(trailing_zeros(word))]
+                word &= word - np.uint64(1)
+        out[i] = total
+        changed = ndim - 1
+        while changed > 0 and cell[changed] == cells[changed] - 1:
+            cell[changed] = 0
+            changed -= 1
+        cell[changed] += 1
+    return out
+
+
+@numba.njit(cache=True)
+def select_flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray,
+                uniforms: np.ndarray, n_random: int, temperature: float,
+                cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
+    """Eq. 7 over all cells, width from the M random actions, drawn with
+    uniforms[M·N]. ``cell`` ends as the chosen, ``best_cell`` as the argmax.
+    Returns (Q of the chosen cell, the max of Q)."""
+    _, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell)
+    values = all_values(v, masks, cells)
+    top = values.argmax()
+    chosen = top
+    if temperature != 0.0:
+        chosen = draw(values, values.size, inverse_width(mean, std, temperature),
+                      uniforms[n_random * cells.size], values[top], np.empty(values.size))
+    for n in range(cells.size - 1, -1, -1):
+        cell[n], chosen = chosen % cells[n], chosen // cells[n]
+        best_cell[n], top = top % cells[n], top // cells[n]
+    return raw_value(v, masks, cell) / norm, raw_value(v, masks, best_cell) / norm

@@ -1,0 +1,36 @@
+"""Fixtures for the agent tests: small grids, and feature vectors computed by
+brute force from a coding's definition (not through its masks)."""
+
+import numpy as np
+import pytest
+
+from rrcc.spaces import GridBox
+
+
+def _box(cells, low=-1.0, high=1.0) -> GridBox:
+    cells = np.asarray(cells)
+    n = cells.size
+    return GridBox(names=tuple(f"q{i}" for i in range(n)), low=np.full(n, low),
+                   high=np.full(n, high), cells=cells)
+
+
+def _dense(coding, cell) -> np.ndarray:
+    """F at ``cell``: f_j = 1 iff the cell is inside feature j's interval on every
+    component j is sensitive to; [f, 1 - f] for the random coding."""
+    f = np.zeros(coding.n_features)
+    for j in range(coding.n_features):
+        f[j] = all(coding.lo[j, n] <= cell[n] <= coding.hi[j, n]
+                   for n in range(len(cell)) if coding.sensitive[j, n])
+    return np.concatenate([f, 1.0 - f]) if coding.kind == "random" else f
+
+
+@pytest.fixture
+def make_box():
+    """GridBox with ``cells`` per dimension over [low, high]."""
+    return _box
+
+
+@pytest.fixture
+def dense_features():
+    """Brute-force feature vector F(cell) of a coding."""
+    return _dense

@@ -1,0 +1,148 @@
+"""Selection against brute force over small action grids: every Gibbs
+conditional, the flat values, the sampled distribution, greedy and flat Q."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from rrcc import coding, qfunction, selection
+
+
+def problem(make_box, dense_features, cells, t_a=40, seed=0, scale=1.0):
+    """Action coding, action weights v of one state, norm, and Q of every cell by eq. 6."""
+    rng = np.random.default_rng(seed)
+    state, action = make_box([5, 5]), make_box(cells)
+    sc, ac = coding.random_coding(state, 10, 0.5, rng), coding.random_coding(action, t_a, 0.5, rng)
+    w = scale * rng.normal(size=(20, 2 * t_a))
+    s = np.array([2, 3])
+    v = qfunction.action_weights(qfunction.from_dense(w, True), sc.active(s))
+    norm = float(sc.norm * ac.norm)
+    big_f = dense_features(sc, s)
+    grid = list(itertools.product(*map(range, cells)))
+    q = np.array([big_f @ w @ dense_features(ac, np.array(a)) / norm for a in grid]).reshape(cells)
+    return ac, action, v, norm, q
+
+
+def gibbs_args(ac):
+    return ac.masks, ac.sensitive_masks, ac.lo_by_dim, ac.hi_by_dim, ac.cells
+
+
+def test_each_conditional_equals_brute_force(make_box, dense_features):
+    cells = (5, 4, 6)
+    ac, _, v, norm, q = problem(make_box, dense_features, cells)
+    for cell in np.random.default_rng(1).integers(0, cells, size=(20, 3)):
+        for n in range(3):
+            got = selection.conditional(v, *gibbs_args(ac), cell, n) / norm
+            index = tuple(slice(None) if m == n else cell[m] for m in range(3))
+            np.testing.assert_allclose(got, q[index], rtol=0, atol=1e-12)
+
+
+def test_values_of_all_cells_equal_brute_force(make_box, dense_features):
+    ac, _, v, norm, q = problem(make_box, dense_features, (3, 5, 4))
+    np.testing.assert_allclose(selection.all_values(v, ac.masks, ac.cells) / norm, q.ravel(), atol=1e-12)
+    for cell in itertools.product(range(3), range(5), range(4)):
+        assert selection.raw_value(v, ac.masks, np.array(cell)) / norm == pytest.approx(q[cell], abs=1e-12)
+
+
+def test_draw_inverts_the_boltzmann_cdf():
+    out = np.array([0.3, -1.0, 2.0, 2.0, 0.0])
+    scale, n = 0.7, 20000
+    p = np.exp(scale * out) / np.exp(scale * out).sum()
+    picks = [selection.draw(out, 5, scale, (i + 0.5) / n, out.max(), np.empty(5)) for i in range(n)]
+    np.testing.assert_allclose(np.bincount(picks, minlength=5) / n, p, atol=2 / n)
+
+
+def total_variation(samples, p):
+    return 0.5 * np.abs(np.bincount(samples, minlength=p.size) / len(samples) - p).sum()
+
+
+@pytest.mark.parametrize("cells", [(4, 4), (3, 3, 3)])
+def test_gibbs_samples_follow_the_flat_distribution(make_box, dense_features, cells):
+    ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=2)
+    flat = q.ravel() * norm
+    scale = 1.0 / (0.5 * flat.std())                     # T = 0.5, width = std of Q
+    p = np.exp(scale * (flat - flat.max()))
+    p /= p.sum()
+    rng, chains, bound = np.random.default_rng(3), 20000, 0.04
+    start = np.unravel_index(flat.argmin(), cells)       # far from the mode
+    tv = {}
+    for sweeps in (0, 4):
+        samples = []
+        for _ in range(chains):
+            cell = np.array(start, dtype=np.int64)
+            selection.gibbs(v, *gibbs_args(ac), cell, rng.random(sweeps * len(cells)), sweeps, scale,
+                            False, np.empty_like(cell))
+            samples.append(np.ravel_multi_index(tuple(cell), cells))
+        tv[sweeps] = total_variation(np.array(samples), p)
+    assert p.max() < 0.5, "the test distribution should not be nearly a point mass"
+    assert tv[4] < bound < tv[0], tv
+
+
+def test_greedy_gibbs_ends_at_a_coordinatewise_maximum(make_box, dense_features):
+    cells = (6, 5, 4)
+    ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=4)
+    u = np.random.default_rng(5).random(selection.draws("gibbs", 30, 10, 3))
+    cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
+    chosen, best_q = selection.select_gibbs(v, norm, *gibbs_args(ac), u, 30, 10, 0.0, 0, cell, best)
+    for n in range(3):
+        line = q[tuple(slice(None) if m == n else cell[m] for m in range(3))]
+        assert line.max() == pytest.approx(q[tuple(cell)], abs=1e-12)
+    assert chosen == pytest.approx(q[tuple(cell)], abs=1e-12)
+    assert best_q == pytest.approx(q[tuple(best)], abs=1e-12) and best_q >= chosen - 1e-12
+
+
+def test_flat_selection_greedy_is_the_argmax(make_box, dense_features):
+    cells = (4, 3, 5)
+    ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=6)
+    u = np.random.default_rng(7).random(selection.draws("flat", 20, 0, 3))
+    cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
+    chosen, best_q = selection.select_flat(v, norm, ac.masks, ac.cells, u, 20, 0.0, cell, best)
+    assert tuple(cell) == np.unravel_index(q.argmax(), cells) == tuple(best)
+    assert chosen == pytest.approx(q.max(), abs=1e-12) and best_q == pytest.approx(q.max(), abs=1e-12)
+
+
+def test_select_reports_centres_and_values(make_box, dense_features):
+    cells = (5, 5)
+    ac, box, v, norm, q = problem(make_box, dense_features, cells, seed=8)
+    rng = np.random.default_rng(9)
+    for method in ("gibbs", "flat"):
+        for _ in range(20):
+            u = rng.random(selection.draws(method, 10, 3, 2))
+            got = selection.select(ac, box, v, norm, u, method=method, n_random=10, sweeps=3, temperature=0.4)
+            np.testing.assert_array_equal(got.action, box.centre_of(got.cell))
+            assert got.q == pytest.approx(q[tuple(got.cell)], abs=1e-12)
+            assert q[tuple(got.cell)] - 1e-12 <= got.best_q <= q.max() + 1e-12
+            if method == "flat":
+                assert got.best_q == pytest.approx(q.max(), abs=1e-12)
+
+
+def test_chain_starts(make_box, dense_features):
+    ac, box, v, norm, _ = problem(make_box, dense_features, (6, 6), seed=10)
+    u = np.random.default_rng(11).random(selection.draws("gibbs", 8, 0, 2))
+    common = dict(method="gibbs", n_random=8, sweeps=0, temperature=0.4)
+    assert selection.select(ac, box, v, norm, u, start="previous", previous=np.array([4, 1]),
+                            **common).cell.tolist() == [4, 1]
+    first = [selection.uniform_cell(u[0], 6), selection.uniform_cell(u[1], 6)]
+    assert selection.select(ac, box, v, norm, u, start="random", **common).cell.tolist() == first
+    assert selection.select(ac, box, v, norm, u, start="previous", **common).cell.tolist() == first
+    randoms = [np.array([selection.uniform_cell(x, 6) for x in pair]) for pair in u[:16].reshape(8, 2)]
+    best = max(randoms, key=lambda c: selection.raw_value(v, ac.masks, c))
+    assert selection.select(ac, box, v, norm, u, start="best_random", **common).cell.tolist() == best.tolist()
+
+
+def test_zero_width_selects_uniformly(make_box):
+    box = make_box([4, 4])
+    ac = coding.random_coding(box, 20, 0.5, np.random.default_rng(12))
+    v, rng = np.zeros(21), np.random.default_rng(13)
+    assert selection.inverse_width(0.0, 0.0, 0.4) == 0.0
+    picks = [np.ravel_multi_index(tuple(selection.select(
+        ac, box, v, 400.0, rng.random(selection.draws("gibbs", 5, 2, 2)),
+        method="gibbs", n_random=5, sweeps=2, temperature=0.4).cell), (4, 4)) for _ in range(8000)]
+    assert total_variation(np.array(picks), np.full(16, 1 / 16)) < 0.04
+
+
+def test_flat_refuses_too_many_cells(make_box):
+    selection.check_flat(make_box([10] * 6), 2_000_000)
+    with pytest.raises(ValueError, match=r"D\^N = 10x10x10x10x10x10x10 = 10,000,000 .*'flat_limit' = 2,000,000"):
+        selection.check_flat(make_box([10] * 7), 2_000_000)
