@@ -15,9 +15,10 @@ motion modes:
   the same steps, with ``mj_kinematics`` + ``mj_collision`` at each.
 
 After a collision the robot is put back at the last contact-free state on
-its path and, by default, backed off ``backoff`` further along the path
-(measured on the joint that moved most), at rest: stopping right at the contact
-pins an 8-link arm against whatever it touched.
+its path and, by default, backed off ``backoff`` further along the motion's
+line (measured on the joint that moved most; past the motion's start when the
+motion was shorter; not if that state is in contact), at rest: stopping right
+at the contact pins an 8-link arm against whatever it touched.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ from rrcc.taskfile import TaskSpec
 
 Outcome = Literal["goal", "collision", "arrived", "timeout"]
 OUTCOMES: tuple[Outcome, ...] = ("goal", "collision", "arrived", "timeout")
+_NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
+_NO_CONTACTS.setflags(write=False)
 _STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
 
 
@@ -68,13 +71,17 @@ class DecisionEnvironment(dm_env.Environment):
         self._task = Reach(spec, random=seed)
         self._model = self._physics.model.ptr
         self._data = self._physics.data.ptr
-        adr = spec.action_qpos
-        contiguous = adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size))
-        self._adr = slice(int(adr[0]), int(adr[0]) + adr.size) if contiguous else adr
-        self._dof = spec.action_dof
-        self._point = {"site": lambda d: d.site_xpos, "geom": lambda d: d.geom_xpos,
-                       "body": lambda d: d.xpos}[spec.point_kind]
-        self._goal_box = list(zip(spec.goal_low.tolist(), spec.goal_high.tolist()))
+        self._adr = _as_slice(spec.action_qpos)
+        self._dof = _as_slice(spec.action_dof)
+        self._servos = _as_slice(spec.servos)
+        # Views into MjData, which MuJoCo never reallocates: the hot loops index nothing by name.
+        self._qpos = self._data.qpos
+        self._point_xpos = {"site": self._data.site_xpos, "geom": self._data.geom_xpos,
+                            "body": self._data.xpos}[spec.point_kind][spec.point_id]
+        # A 2-D goal box leaves z free.
+        low = [*spec.goal_low.tolist(), -math.inf][:3]
+        high = [*spec.goal_high.tolist(), math.inf][:3]
+        self._goal_bounds = (low[0], high[0], low[1], high[1], low[2], high[2])
         self._decisions = 0
         self._reset_next = True
         self.last_decision: Decision | None = None
@@ -181,11 +188,9 @@ class DecisionEnvironment(dm_env.Environment):
         return int(math.ceil(float(np.max(np.abs(delta) / self._spec.motion.step)) - 1e-9))
 
     def _in_goal(self) -> bool:
-        p = self._point(self._data)[self._spec.point_id]
-        for (lo, hi), x in zip(self._goal_box, p):
-            if not lo <= x <= hi:
-                return False
-        return True
+        x, y, z = self._point_xpos.tolist()
+        x0, x1, y0, y1, z0, z1 = self._goal_bounds
+        return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
 
     def _collision_pairs(self) -> np.ndarray | None:
         ncon = self._data.ncon
@@ -196,81 +201,109 @@ class DecisionEnvironment(dm_env.Environment):
         return hits if len(hits) else None
 
     def _contact_free(self, qpos: np.ndarray) -> bool:
-        self._data.qpos[:] = qpos
+        self._qpos[:] = qpos
         mujoco.mj_kinematics(self._model, self._data)
         mujoco.mj_collision(self._model, self._data)
         return self._collision_pairs() is None
 
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
-        model, data, adr, motion = self._model, self._data, self._adr, self._spec.motion
-        start = data.qpos.copy()
+        model, data, qpos, adr, motion = self._model, self._data, self._qpos, self._adr, self._spec.motion
+        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
+        start = qpos.copy()
         delta = targets - start[adr]
         n = self._steps_for(delta)
         steps = min(n, motion.max_steps)
         traj = np.repeat(start[None], steps + 1, axis=0)
         traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
         outcome: Outcome = "arrived" if steps == n else "timeout"
+        # The hot loop: whole rows of qpos, and contacts looked at only when there are any.
         for k in range(1, steps + 1):
-            data.qpos[adr] = traj[k, adr]
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_collision(model, data)
-            hits = self._collision_pairs()
-            if hits is not None:
-                return self._collided(traj[:k + 1], k, delta, targets, hits)
+            qpos[:] = traj[k]
+            kinematics(model, data)
+            collision(model, data)
+            if data.ncon:
+                hits = self._collision_pairs()
+                if hits is not None:
+                    return self._collided(traj[:k + 1], k, delta, targets, hits)
             if self._in_goal():
                 outcome, traj = "goal", traj[:k + 1]
                 break
         data.qvel[:] = 0.0
-        data.ctrl[self._spec.servos] = data.qpos[adr]
-        return Decision(outcome, len(traj) - 1, traj, targets, np.zeros((0, 2), np.int64))
+        data.ctrl[self._servos] = qpos[adr]
+        return Decision(outcome, len(traj) - 1, traj, targets, _NO_CONTACTS)
 
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
-        model, data, adr, motion = self._model, self._data, self._adr, self._spec.motion
-        servos = self._spec.servos
-        start = data.qpos[adr].copy()
+        model, data, qpos, adr, motion = self._model, self._data, self._qpos, self._adr, self._spec.motion
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        ctrl, servos, qvel, dof = data.ctrl, self._servos, data.qvel, self._dof
+        start = qpos[adr].copy()
         delta = targets - start
         n = max(self._steps_for(delta), 1)
-        traj = [data.qpos.copy()]
+        # The servo reference at each physics step: the straight line, then the targets.
+        reference = start + delta * (np.arange(1, n + 1)[:, None] / n)
+        traj = np.empty((motion.max_steps + 1, qpos.size))
+        traj[0] = qpos
+        outcome: Outcome = "timeout"
         for k in range(motion.max_steps + 1):
-            mujoco.mj_step1(model, data)  # kinematics and contacts of the state reached by step k
+            step1(model, data)  # kinematics and contacts of the state reached by step k
             if k > 0:
-                hits = self._collision_pairs()
-                if hits is not None:
-                    return self._collided(np.array(traj), k, delta, targets, hits)
+                if data.ncon:
+                    hits = self._collision_pairs()
+                    if hits is not None:
+                        return self._collided(traj[:k + 1].copy(), k, delta, targets, hits)
                 if self._in_goal():
-                    return Decision("goal", k, np.array(traj), targets, np.zeros((0, 2), np.int64))
-                if (k >= n and np.max(np.abs(data.qpos[adr] - targets)) <= motion.tolerance
-                        and np.max(np.abs(data.qvel[self._dof])) <= motion.settle_velocity):
-                    return Decision("arrived", k, np.array(traj), targets, np.zeros((0, 2), np.int64))
+                    outcome = "goal"
+                    break
+                if (k >= n and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
+                        and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance):
+                    outcome = "arrived"
+                    break
             if k == motion.max_steps:
                 break
-            data.ctrl[servos] = start + delta * min((k + 1) / n, 1.0)
-            mujoco.mj_step2(model, data)
-            traj.append(data.qpos.copy())
-        return Decision("timeout", motion.max_steps, np.array(traj), targets, np.zeros((0, 2), np.int64))
+            ctrl[servos] = reference[k] if k < n else targets
+            step2(model, data)
+            traj[k + 1] = qpos
+        return Decision(outcome, k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
 
     def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray,
                   hits: np.ndarray) -> Decision:
         """Put the robot back after the collision found at step k; the Decision that says so."""
-        adr, motion = self._adr, self._spec.motion
         free = traj[k - 1].copy()
-        rest = free
-        if motion.collision == "backoff" and motion.backoff > 0:
-            unit = delta / np.max(np.abs(delta))  # 1 on the joint that moves most
-            travelled = float(np.max(np.abs(free[adr] - traj[0][adr])))
-            rest = free.copy()
-            rest[adr] = free[adr] - min(motion.backoff, travelled) * unit
-        for candidate in (rest, free, traj[0]):
-            if self._contact_free(candidate):
-                rest = candidate
-                break
+        rest = self._backed_off(free, delta)
+        if rest is not free and not self._contact_free(rest):
+            rest = free  # contact-free: the step before the contact, or the start
         data = self._data
         data.qpos[:] = rest
         data.qvel[:] = 0.0
         data.act[:] = 0.0
-        data.ctrl[self._spec.servos] = rest[adr]
+        data.ctrl[self._servos] = rest[self._adr]
         mujoco.mj_forward(self._model, data)
         return Decision("collision", k, np.vstack([traj, rest[None]]), targets, hits.copy())
+
+    def _backed_off(self, free: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """``free`` moved ``backoff`` back along the motion's line, measured on the joint
+        that moves most, and on past the motion's start when the motion was shorter
+        (a motion that collides on its first step would otherwise not move at all and
+        leave the robot pinned); less where the action box ends first."""
+        motion, adr, box = self._spec.motion, self._adr, self._spec.action
+        largest = float(np.max(np.abs(delta)))
+        if motion.collision != "backoff" or motion.backoff == 0.0 or largest == 0.0:
+            return free
+        back = -delta / largest  # -1 on the joint that moves most
+        q = free[adr]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(back > 0, (box.high - q) / back, np.where(back < 0, (box.low - q) / back, np.inf))
+        distance = max(0.0, min(motion.backoff, float(np.min(room))))
+        rest = free.copy()
+        rest[adr] = q + distance * back
+        return rest
+
+
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (cheaper to index with), else the indices."""
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
 
 
 def load(name_or_path, *, seed=None) -> DecisionEnvironment:
