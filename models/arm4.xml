@@ -14,10 +14,10 @@
       <geom rgba="0.45 0.45 0.5 1"/>
     </default>
     <default class="arm_joint">
-      <joint type="hinge" axis="0 0 1" range="-135 135" damping="0.02" armature="0.002"/>
+      <joint type="hinge" axis="0 0 1" range="-135 135" damping="0.02" armature="0.05"/>
     </default>
     <default class="arm_servo">
-      <position kp="2" kv="0.2" inheritrange="1"/>
+      <position kp="150" kv="6" inheritrange="1"/>
     </default>
   </default>
   <asset>

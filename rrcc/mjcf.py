@@ -65,12 +65,17 @@ def make_arm(links: int) -> str:
     bodies.append(f'{tip_pad}<site name="tip" class="point" pos="{_f(length)} 0 0"/>\n')
     servos = "".join(f'    <position name="servo_{i}" class="arm_servo" joint="joint_{i}"/>\n'
                      for i in range(1, links + 1))
+    # The armature (rotor inertia) outweighs the links' own inertia (at most ~0.03 about
+    # joint 1) and every servo has the same kv/kp (a 0.04 s lag behind a ramp), so the
+    # joints lag alike and a dynamic motion stays close to the straight line of the
+    # kinematic one: with kp=2, kv=0.2 and armature 0.002 the two modes agreed on the
+    # outcome of only 61% of random arm8 decisions, now on 99%.
     defaults = (
         f'    <default class="arm_joint">\n'
-        f'      <joint type="hinge" axis="0 0 1" range="-{lim} {lim}" damping="0.02" armature="0.002"/>\n'
+        f'      <joint type="hinge" axis="0 0 1" range="-{lim} {lim}" damping="0.02" armature="0.05"/>\n'
         f'    </default>\n'
         f'    <default class="arm_servo">\n'
-        f'      <position kp="2" kv="0.2" inheritrange="1"/>\n'
+        f'      <position kp="150" kv="6" inheritrange="1"/>\n'
         f'    </default>\n')
     robot = (f'    <body name="base" pos="{_f(ARM_ROOT[0])} {_f(ARM_ROOT[1])} 0">\n'
              f'      <geom name="base" type="cylinder" size="0.02 0.01" contype="0" conaffinity="0" '
