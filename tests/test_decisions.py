@@ -1,0 +1,294 @@
+"""Decisions (macro-motions) on the arm, checked against closed-form geometry."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import pytest
+
+import planar
+from rrcc import DecisionEnvironment, taskfile
+
+MODES = ["kinematic", "dynamic"]
+DEG = np.pi / 180
+INITIAL8 = np.array([-135, 0, 0, 0, 0, 0, 0, 0]) * DEG
+
+
+@functools.cache
+def _spec(name: str) -> taskfile.TaskSpec:
+    return taskfile.load(name)
+
+
+def make_env(name: str = "arm8", mode: str = "kinematic", **motion) -> DecisionEnvironment:
+    """The bundled task with its motion settings changed."""
+    spec = _spec(name)
+    motion = dataclasses.replace(spec.motion, mode=mode, **motion)
+    return DecisionEnvironment(dataclasses.replace(spec, motion=motion), seed=0)
+
+
+def place(env: DecisionEnvironment, q) -> None:
+    """Start a new episode and put the arm at rest at relative angles q, servos holding it."""
+    env.reset()
+    physics, spec = env.physics, env.task_spec
+    with physics.reset_context():
+        for i, angle in enumerate(q, start=1):
+            physics.named.data.qpos[f"joint_{i}"] = angle
+        physics.data.ctrl[spec.servos] = physics.data.qpos[spec.action_qpos]
+
+
+def state(env: DecisionEnvironment) -> np.ndarray:
+    return env.physics.data.qpos[env.task_spec.action_qpos].copy()
+
+
+def contact_names(env: DecisionEnvironment) -> set[tuple[str, str]]:
+    model = env.physics.model
+    return {tuple(sorted((model.id2name(a, "geom"), model.id2name(b, "geom"))))
+            for a, b in env.last_decision.contacts}
+
+
+def first_contact_fraction(start, end, clearance, resolution=1500) -> float:
+    """The fraction of the straight joint-space line start-end at which the closed-form
+    clearance first goes negative."""
+    for t in np.linspace(0.0, 1.0, resolution + 1):
+        if clearance(planar.arm_points(start + t * (end - start))) < 0:
+            return float(t)
+    return np.inf
+
+
+def obstacle_2_clearance(points) -> float:
+    return planar.chain_clearance(points, {"obstacle_2": planar.ARM_OBSTACLES["obstacle_2"]})
+
+
+def free(q) -> bool:
+    points = planar.arm_points(q)
+    return planar.chain_clearance(points, planar.ARM_OBSTACLES) > 0 and planar.self_clearance(points) > 0
+
+
+# Link 2 onwards swings clockwise from pointing down-left to up-left, through obstacle 2
+# (which it first touches near -181 deg) to a free pose beyond it.
+ACROSS_START = INITIAL8
+ACROSS_END = INITIAL8 + np.array([0, -90, 0, 0, 0, 0, 0, 0]) * DEG
+
+
+def test_the_motion_across_obstacle_2_is_known_to_cross_it():
+    assert free(ACROSS_START) and free(ACROSS_END)
+    t = first_contact_fraction(ACROSS_START, ACROSS_END, obstacle_2_clearance)
+    assert 0.3 < t < 0.7
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_motion_across_obstacle_2_ends_in_collision_before_it(mode):
+    env = make_env(mode=mode)
+    place(env, ACROSS_START)
+    timestep = env.step(ACROSS_END)
+    decision = env.last_decision
+    assert decision.outcome == "collision"
+    assert timestep.reward == 0.0 and timestep.discount == 1.0 and timestep.mid()
+    assert {b for _, b in contact_names(env)} == {"obstacle_2"}
+    assert env.physics.data.ncon == 0  # where it rests is contact-free (MuJoCo) ...
+    rest = state(env)
+    assert free(rest)  # ... and by closed-form geometry
+    t_contact = first_contact_fraction(ACROSS_START, ACROSS_END, obstacle_2_clearance)
+    t_rest = (rest[1] - ACROSS_START[1]) / (ACROSS_END[1] - ACROSS_START[1])
+    assert 0.0 < t_rest < t_contact  # on the near side: it never went through
+    if mode == "kinematic":  # the contact was found at the first step past the crossing
+        steps = decision.steps
+        n = int(np.ceil(90 * DEG / env.task_spec.motion.step[1]))
+        assert (steps - 1) / n < t_contact <= steps / n + 1e-3
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_folding_the_arm_onto_itself_is_a_self_collision(mode):
+    env = make_env(mode=mode)
+    start = np.array([100.6, 0, 0, 0, 100, 0, 0, 0]) * DEG  # up, then bent left: clear of all
+    folded = np.array([100.6, 0, 0, 0, 100, 135, 135, 135]) * DEG
+    assert free(start) and planar.self_clearance(planar.arm_points(folded)) < 0
+    place(env, start)
+    env.step(folded)
+    assert env.last_decision.outcome == "collision"
+    spec, model = env.task_spec, env.physics.model
+    for a, b in env.last_decision.contacts:
+        assert a in spec.robot_geoms and b in spec.robot_geoms
+        i, j = sorted(int(model.id2name(g, "geom").split("_")[1]) for g in (a, b))
+        assert j - i >= 2  # links that are not neighbours
+    rest = state(env)
+    assert env.physics.data.ncon == 0 and planar.self_clearance(planar.arm_points(rest)) > 0
+
+
+# The tip rises through the goal's lower edge: the second half of the arm turns from
+# 200.6 deg (tip below the goal) towards 169.4 deg (tip at the goal's centre).
+BELOW_GOAL = np.array([100.6, 0, 0, 0, 100, 0, 0, 0]) * DEG
+AT_GOAL = planar.goal_configuration(8)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_reaching_the_goal_gives_reward_one_then_resets(mode):
+    env = make_env(mode=mode)
+    assert not planar.in_box(planar.arm_points(BELOW_GOAL)[-1], planar.ARM_GOAL)
+    assert planar.in_box(planar.arm_points(AT_GOAL)[-1], planar.ARM_GOAL)
+    place(env, BELOW_GOAL)
+    timestep = env.step(AT_GOAL)
+    decision = env.last_decision
+    assert decision.outcome == "goal"
+    assert timestep.last() and timestep.reward == 1.0 and timestep.discount == 0.0
+    q = decision.final_qpos[env.task_spec.action_qpos]
+    tip = planar.arm_points(q)[-1]
+    assert planar.in_box(tip, planar.ARM_GOAL)
+    np.testing.assert_allclose(timestep.observation["tip"][:2], tip, atol=1e-9)
+    before = decision.qpos[-2][env.task_spec.action_qpos]  # the motion stops on entering
+    assert not planar.in_box(planar.arm_points(before)[-1], planar.ARM_GOAL)
+    after = env.step(BELOW_GOAL)
+    assert after.first() and env.last_decision is None and env.decisions == 0
+    np.testing.assert_array_equal(after.observation["position"], INITIAL8)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_free_motion_arrives_at_the_targets(mode):
+    env = make_env(mode=mode)
+    targets = np.array([-120, -60, 10, 20, -30, 0, 40, 30]) * DEG
+    line = [INITIAL8 + t * (targets - INITIAL8) for t in np.linspace(0, 1, 200)]
+    assert all(free(q) for q in line)
+    place(env, INITIAL8)
+    timestep = env.step(targets)
+    decision = env.last_decision
+    assert decision.outcome == "arrived"
+    motion = env.task_spec.motion
+    if mode == "kinematic":
+        np.testing.assert_allclose(state(env), targets, atol=1e-12)
+        assert decision.steps == int(np.ceil(np.max(np.abs(targets - INITIAL8)) / motion.step[0]))
+        # every row is on the straight line, no joint moving more than one step's worth
+        path = decision.qpos[:, env.task_spec.action_qpos]
+        assert np.max(np.abs(np.diff(path, axis=0))) <= motion.step[0] + 1e-12
+    else:
+        assert np.max(np.abs(state(env) - targets)) <= motion.tolerance
+        assert np.max(np.abs(timestep.observation["velocity"])) <= motion.settle_velocity
+    assert timestep.mid() and timestep.reward == 0.0
+
+
+# (start, targets, expected outcome, what the motion touches): none marginal.
+FIXED_MOTIONS = [
+    (INITIAL8, np.array([-120, -60, 10, 20, -30, 0, 40, 30]) * DEG, "arrived", set()),
+    (INITIAL8, INITIAL8 + np.array([0, -30, 0, 0, 0, 0, 0, 0]) * DEG, "arrived", set()),
+    (ACROSS_START, ACROSS_END, "collision", {"obstacle_2"}),
+    (INITIAL8, INITIAL8 + np.array([60, 0, 0, 0, 0, 0, 0, 0]) * DEG, "collision", {"wall_bottom"}),
+    (np.array([40, 0, 0, 0, 100, 0, 0, 0]) * DEG, np.array([40, 0, 0, 0, 40, 0, 0, 0]) * DEG,
+     "collision", {"wall_top"}),
+    (BELOW_GOAL, np.array([130, 0, 0, 0, 100, 0, 0, 0]) * DEG, "collision", {"obstacle_2"}),
+    (BELOW_GOAL, np.array([40, 0, 0, 0, 100, 0, 0, 0]) * DEG, "arrived", set()),
+    (BELOW_GOAL, AT_GOAL, "goal", set()),
+    (BELOW_GOAL, np.array([100.6, 0, 0, 0, 100, 135, 135, 135]) * DEG, "collision", {"self"}),
+]
+
+
+def test_both_motion_modes_agree_on_fixed_motions():
+    for start, targets, outcome, touched in FIXED_MOTIONS:  # by closed-form geometry
+        line = [start + t * (targets - start) for t in np.linspace(0, 1, 120)]
+        assert free(start) and all(free(q) for q in line[:-1]) == (outcome != "collision")
+    envs = {mode: make_env(mode=mode) for mode in MODES}
+    for start, targets, outcome, touched in FIXED_MOTIONS:
+        for mode, env in envs.items():
+            place(env, start)
+            env.step(targets)
+            assert env.last_decision.outcome == outcome, (mode, start, targets)
+            names = {b if not b.startswith("link_") else "self" for _, b in contact_names(env)}
+            assert names == touched, (mode, start, targets)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_same_seed_gives_bit_identical_trajectories(mode, tmp_path):
+    task = tmp_path / "jittered.toml"
+    text = (taskfile.resources.bundled_dir("tasks") / "arm4.toml").read_text()
+    task.write_text(text.replace("[initial]\n", "[initial]\njitter = 0.2\n")
+                    .replace('mode = "kinematic"', f'mode = "{mode}"'))
+
+    def rollout(seed: int) -> list[np.ndarray]:
+        env = DecisionEnvironment(taskfile.load(task), seed=seed)
+        rng = np.random.default_rng(0)
+        box = env.task_spec.action
+        out = [env.reset().observation["position"]]
+        for _ in range(12):
+            timestep = env.step(rng.uniform(box.low, box.high))
+            out.append(env.last_decision.qpos if env.last_decision else timestep.observation["position"])
+        return out
+
+    first, again, other = rollout(7), rollout(7), rollout(8)
+    assert all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(first, again, strict=True))
+    assert not np.array_equal(first[0], other[0])  # the seed draws the jittered start
+
+
+def test_backoff_is_the_margin_back_along_the_path():
+    env = make_env(collision="backoff", backoff=0.1)
+    place(env, ACROSS_START)
+    env.step(ACROSS_END)
+    decision = env.last_decision
+    k = decision.steps
+    n = 50  # 90 deg in steps of pi/100
+    last_free = ACROSS_START[1] + (k - 1) / n * (ACROSS_END[1] - ACROSS_START[1])
+    expected = ACROSS_START.copy()
+    expected[1] = last_free + 0.1  # joint 2 moved down: back off is up
+    np.testing.assert_allclose(state(env), expected, atol=1e-12)
+    assert decision.qpos.shape[0] == k + 2  # start, k steps, and where it was put
+    np.testing.assert_allclose(decision.qpos[k - 1][env.task_spec.action_qpos][1], last_free, atol=1e-12)
+    assert obstacle_2_clearance(planar.arm_points(decision.qpos[k][env.task_spec.action_qpos])) < 0
+
+
+def test_backoff_is_measured_on_the_joint_that_moved_most():
+    env = make_env(collision="backoff", backoff=0.1)
+    end = ACROSS_START + np.array([0, -90, -45, 0, 0, 0, 0, 0]) * DEG
+    place(env, ACROSS_START)
+    env.step(end)
+    decision = env.last_decision
+    assert decision.outcome == "collision"
+    last_free = decision.qpos[decision.steps - 1][env.task_spec.action_qpos]
+    np.testing.assert_allclose(state(env) - last_free, [0, 0.1, 0.05, 0, 0, 0, 0, 0], atol=1e-12)
+
+
+def test_stop_leaves_the_arm_at_the_last_contact_free_step():
+    env = make_env(collision="stop")
+    place(env, ACROSS_START)
+    env.step(ACROSS_END)
+    decision = env.last_decision
+    k = decision.steps
+    np.testing.assert_array_equal(decision.final_qpos, decision.qpos[k - 1])
+    np.testing.assert_array_equal(env.physics.data.qpos, decision.qpos[k - 1])
+    assert obstacle_2_clearance(planar.arm_points(state(env))) > 0
+    # one more step along the same line touches the obstacle again, at once
+    env.step(ACROSS_END)
+    assert env.last_decision.outcome == "collision" and env.last_decision.steps == 1
+    np.testing.assert_array_equal(env.physics.data.qpos, decision.qpos[k - 1])
+
+
+def test_backoff_after_a_first_step_collision_goes_back_past_the_start():
+    stop, backoff = make_env(collision="stop"), make_env(collision="backoff", backoff=0.1)
+    place(stop, ACROSS_START)
+    stop.step(ACROSS_END)
+    pinned = state(stop)  # one small step from obstacle 2
+    place(backoff, pinned)
+    backoff.step(ACROSS_END)
+    assert backoff.last_decision.outcome == "collision" and backoff.last_decision.steps == 1
+    expected = pinned + np.array([0, 0.1, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(state(backoff), expected, atol=1e-12)
+    assert backoff.physics.data.ncon == 0 and free(state(backoff))
+
+
+def test_backoff_stops_at_the_joint_limits():
+    # Joint 1 sits 0.03 rad inside its lower limit, joint 2 bent until the arm is one
+    # step from the bottom wall; then joint 1 swings the arm down into the wall, and
+    # backing off the full 0.1 rad would leave the action box.
+    low = _spec("arm8").action.low[0]
+    stop, backoff = make_env(collision="stop"), make_env(collision="backoff", backoff=0.1)
+    start = INITIAL8 + np.array([0.03, 0, 0, 0, 0, 0, 0, 0])
+    place(stop, start)
+    stop.step(start + np.array([0, 30, 0, 0, 0, 0, 0, 0]) * DEG)
+    assert contact_names(stop) == {("link_8", "wall_bottom")}
+    pinned = state(stop)
+    place(backoff, pinned)
+    backoff.step(pinned + np.array([60, 0, 0, 0, 0, 0, 0, 0]) * DEG)
+    decision = backoff.last_decision
+    assert decision.outcome == "collision" and decision.steps <= 2
+    expected = pinned.copy()
+    expected[0] = low
+    np.testing.assert_allclose(state(backoff), expected, atol=1e-12)
+    assert backoff.physics.data.ncon == 0
