@@ -180,8 +180,8 @@ class DecisionEnvironment(dm_env.Environment):
         outside = (targets < action_box.low - slack) | (targets > action_box.high + slack)
         if outside.any():
             i = int(np.flatnonzero(outside)[0])
-            raise ValueError(f"{self._spec.name}: joint target {targets[i]!r} for {action_box.names[i]!r} is "
-                             f"outside its range [{action_box.low[i]!r}, {action_box.high[i]!r}]")
+            raise ValueError(f"{self._spec.name}: joint target {float(targets[i])!r} for {action_box.names[i]!r} "
+                             f"is outside its range [{float(action_box.low[i])!r}, {float(action_box.high[i])!r}]")
         return np.clip(targets, action_box.low, action_box.high)
 
     def _steps_for(self, delta: np.ndarray) -> int:

@@ -107,7 +107,10 @@ class _Table:
             raise self.error(key, expected or _kind_name(kind), value)
         return value
 
-    def numbers(self, key: str, n: int | None, default: Any = ...) -> np.ndarray | None:
+    def numbers(self, key: str, n: int | None, default: Any = ..., *, check=None,
+                expected: str = "") -> np.ndarray | None:
+        """A number (for every dimension) or a list of ``n`` numbers; ``check`` (on the
+        array) says which values are allowed, ``expected`` what it allows."""
         value = self.take(key, (int, float, list), default, expected="a number or a list of numbers")
         if value is None:
             return None
@@ -115,8 +118,18 @@ class _Table:
         if (any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values)
                 or (n is not None and len(values) != n) or not all(math.isfinite(v) for v in values)):
             what = f"{n} finite numbers" if n is not None else "finite numbers"
-            raise self.error(key, what, value)
-        return np.asarray(values, dtype=np.float64)
+            raise self.error(key, f"a number or a list of {what}", value)
+        array = np.asarray(values, dtype=np.float64)
+        if check is not None and not np.all(check(array)):
+            raise self.error(key, expected, value)
+        return array
+
+    def number(self, key: str, default: Any = ..., *, check=None, expected: str = "a number") -> float:
+        """One finite number (an integer is one too); ``check`` says which are allowed."""
+        value = self.take(key, (int, float), default, expected=expected)
+        if not math.isfinite(value) or (check is not None and not check(value)):
+            raise self.error(key, expected, value)
+        return float(value)
 
     def finish(self) -> None:
         if self.data:
@@ -126,6 +139,8 @@ class _Table:
 
 def _kind_name(kind: type | tuple[type, ...]) -> str:
     kinds = kind if isinstance(kind, tuple) else (kind,)
+    if set(kinds) == {int, float}:
+        return "a number"
     names = {int: "an integer", float: "a number", str: "a string", list: "a list", dict: "a table", bool: "true or false"}
     return " or ".join(names.get(k, k.__name__) for k in kinds)
 
@@ -141,7 +156,8 @@ def load(name_or_path: str | Path) -> TaskSpec:
     known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
     for key in data:
         if key not in known:
-            raise TaskFileError(f"{path}: unknown table or key {key!r}; expected tables {sorted(known)}")
+            raise TaskFileError(f"{path}: unknown table or key {key!r} (value {data[key]!r}); "
+                                f"expected the tables {', '.join(sorted(known))}")
 
     task = _Table(path, "task", data.get("task"))
     model_name = task.take("model", str)
@@ -149,14 +165,14 @@ def load(name_or_path: str | Path) -> TaskSpec:
     max_decisions = task.take("max_decisions", int, 0)
     if max_decisions < 0:
         raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
-    servo_kp = task.take("servo_kp", (int, float), 10.0)
-    servo_kv = task.take("servo_kv", (int, float), 1.0)
+    servo_kp = task.number("servo_kp", 10.0, check=lambda v: v > 0, expected="a positive number")
+    servo_kv = task.number("servo_kv", 1.0, check=lambda v: v >= 0, expected="a number >= 0")
     task.finish()
     del description
 
     model_path = _model_path(path, model_name, task)
     mj_spec = _read_model(model_path, path)
-    spec_joints = [j.name for j in mj_spec.joints]
+    spec_joints = [j.name for j in mj_spec.joints if j.name]  # an unnamed joint cannot be named
 
     state_t = _Table(path, "state", data.get("state"))
     action_t = _Table(path, "action", data.get("action"))
@@ -174,10 +190,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     initial_qpos, jitter = _initial(_Table(path, "initial", data.get("initial"), required=False), model, state)
     robot, obstacles, pairs = _collisions(_Table(path, "obstacles", data.get("obstacles")), model, action_names)
     motion = _motion(_Table(path, "motion", data.get("motion")), model, len(action_names))
-    agent_table = data.get("agent", {})
-    if not isinstance(agent_table, dict):
-        raise TaskFileError(f"{path}: [agent]: expected a table, found {agent_table!r}")
-    agent = config_lib.from_mapping(agent_table, source=f"{path}: [agent]")
+    agent = _agent(_Table(path, "agent", data.get("agent"), required=False))
 
     jid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec_joints}
     servos = np.array([_servo_of(model, jid[n]) for n in action_names], dtype=np.int64)
@@ -195,6 +208,17 @@ def load(name_or_path: str | Path) -> TaskSpec:
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
         added_servos=tuple(action_names[i] for i in added), settings=data)
+
+
+def _agent(table: _Table) -> config_lib.AgentConfig:
+    for key, value in table.data.items():
+        if key not in config_lib.FIELD_NAMES:
+            raise TaskFileError(f"{table.path}: [agent]: unknown key {key!r} (value {value!r}); the agent's "
+                                f"settings are {', '.join(config_lib.FIELD_NAMES)}")
+    try:
+        return config_lib.from_mapping(table.data, source=f"{table.path}: [agent]")
+    except ValueError as err:  # it names the file, the key and the value already
+        raise TaskFileError(str(err)) from None
 
 
 def _model_path(path: Path, model_name: str, table: _Table) -> Path:
@@ -239,9 +263,8 @@ def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key:
     n = len(names)
     low = table.numbers("low", n, None)
     high = table.numbers("high", n, None)
-    cells = table.numbers(cells_key, n)
-    if np.any(cells < 1) or np.any(cells != np.round(cells)):
-        raise table.error(cells_key, "positive integers (cells per dimension)", cells.tolist())
+    cells = table.numbers(cells_key, n, check=lambda c: (c >= 1) & (c == np.round(c)),
+                          expected="positive integers (cells per dimension)")
     lo_out, hi_out = np.empty(n), np.empty(n)
     for i, name in enumerate(names):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
@@ -251,12 +274,14 @@ def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key:
         jlo, jhi = model.jnt_range[jid] if limited else (-np.inf, np.inf)
         lo_out[i] = low[i] if low is not None else jlo
         hi_out[i] = high[i] if high is not None else jhi
-        if not (np.isfinite(lo_out[i]) and np.isfinite(hi_out[i])):
-            raise table.error("low/high", f"finite bounds for the unlimited joint {name!r}", None)
+        for key, value in (("low", lo_out[i]), ("high", hi_out[i])):
+            if not np.isfinite(value):
+                raise table.error(key, f"a finite bound for {name!r}, a joint without limits", None)
         slack = 1e-9 * max(1.0, abs(jlo) if limited else 1.0, abs(jhi) if limited else 1.0)
-        if lo_out[i] < jlo - slack or hi_out[i] > jhi + slack:
-            raise table.error("low/high", f"a range inside {name!r}'s limits [{jlo:.6g}, {jhi:.6g}]",
-                              [float(lo_out[i]), float(hi_out[i])])
+        if lo_out[i] < jlo - slack:
+            raise table.error("low", f"a bound inside {name!r}'s limits [{jlo:.6g}, {jhi:.6g}]", float(lo_out[i]))
+        if hi_out[i] > jhi + slack:
+            raise table.error("high", f"a bound inside {name!r}'s limits [{jlo:.6g}, {jhi:.6g}]", float(hi_out[i]))
         if lo_out[i] >= hi_out[i]:
             raise table.error("low/high", f"low < high for {name!r}", [float(lo_out[i]), float(hi_out[i])])
     return GridBox(tuple(names), lo_out, hi_out, cells.astype(np.int64))
@@ -306,9 +331,7 @@ def _initial(table: _Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.n
         if not state.low[i] - 1e-9 <= q <= state.high[i] + 1e-9:
             raise table.error(f"qpos.{name}", f"a value inside the state range [{state.low[i]:.6g}, "
                               f"{state.high[i]:.6g}]", float(q))
-    jitter = float(table.take("jitter", (int, float), 0.0))
-    if jitter < 0:
-        raise table.error("jitter", "a number >= 0", jitter)
+    jitter = table.number("jitter", 0.0, check=lambda v: v >= 0, expected="a number >= 0 (rad or m)")
     table.finish()
     return qpos, jitter
 
@@ -318,7 +341,8 @@ def _collisions(table: _Table, model: mujoco.MjModel, action_names: list[str]):
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
     patterns = table.take("geoms", (str, list), [])
     patterns = [patterns] if isinstance(patterns, str) else patterns
-    groups = table.take("groups", list, [])
+    groups = table.take("groups", (int, list), [], expected="a geom group or a list of them")
+    groups = [groups] if isinstance(groups, int) else groups
     self_collision = table.take("self_collision", bool, True)
     table.finish()
     obstacle = np.zeros(model.ngeom, dtype=bool)
@@ -368,25 +392,18 @@ def _motion(table: _Table, model: mujoco.MjModel, n: int) -> Motion:
     mode = table.take("mode", str, "dynamic")
     if mode not in MOTION_MODES:
         raise table.error("mode", f"one of {list(MOTION_MODES)}", mode)
-    speed = table.numbers("speed", n)
-    if np.any(speed <= 0):
-        raise table.error("speed", "positive speeds (rad/s or m/s)", speed.tolist())
-    tolerance = float(table.take("tolerance", (int, float), 0.01))
-    settle = float(table.take("settle_velocity", (int, float), 0.05))
+    speed = table.numbers("speed", n, check=lambda v: v > 0, expected="positive speeds (rad/s or m/s)")
+    positive = {"check": lambda v: v > 0, "expected": "a positive number"}
+    tolerance = table.number("tolerance", 0.01, **positive)
+    settle = table.number("settle_velocity", 0.05, **positive)
     max_steps = table.take("max_steps", int, 2000)
     collision = table.take("collision", str, "backoff")
-    backoff = float(table.take("backoff", (int, float), 0.1))
+    backoff = table.number("backoff", 0.1, check=lambda v: v >= 0, expected="a number >= 0 (rad or m)")
     table.finish()
-    if tolerance <= 0:
-        raise table.error("tolerance", "a positive number", tolerance)
-    if settle <= 0:
-        raise table.error("settle_velocity", "a positive number", settle)
     if max_steps < 1:
         raise table.error("max_steps", "a positive integer", max_steps)
     if collision not in COLLISION_RULES:
         raise table.error("collision", f"one of {list(COLLISION_RULES)}", collision)
-    if backoff < 0:
-        raise table.error("backoff", "a number >= 0", backoff)
     return Motion(mode=mode, step=speed * model.opt.timestep, tolerance=tolerance, settle_velocity=settle,
                   max_steps=max_steps, collision=collision, backoff=backoff)
 

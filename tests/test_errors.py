@@ -1,0 +1,143 @@
+"""Bad task files and bad actions: each error names the file, the key and the value."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+import rrcc
+from rrcc import TaskFileError, resources, taskfile
+
+BASE = (resources.bundled_dir("tasks") / "arm3.toml").read_text()
+
+# (case, text replaced in arm3.toml, its replacement, the key named, the value named)
+BAD_TASKS = [
+    ("unknown key", "[motion]\n", "[motion]\nspeedy = 3\n", "[motion]: unknown key 'speedy'", "3"),
+    ("unknown table", "[agent]\n", "[extras]\nx = 1\n\n[agent]\n", "'extras'", "{'x': 1}"),
+    ("unknown agent key", "[agent]\n", "[agent]\nfoo = 7\n", "[agent]: unknown key 'foo'", "7"),
+    ("missing model", 'model = "arm3.xml"\n', "", "[task] is missing the key 'model'", None),
+    ("missing goal corner", "low = [0.3, 0.8]\n", "", "[goal] is missing the key 'low'", None),
+    ("missing reaching point", 'site = "tip"\n', "", "[goal] needs exactly one of site, body, geom", None),
+    ("missing table", "[goal]\nsite = \"tip\"\nlow = [0.3, 0.8]\nhigh = [0.5, 0.9]\n", "",
+     "missing table [goal]", None),
+    ("unknown joint", 'joints = "joint_*"             # theta_1', 'joints = ["joint_1", "elbow"] #',
+     "[state] joints", "'elbow'"),
+    ("unknown site", 'site = "tip"', 'site = "finger"', "[goal] site", "'finger'"),
+    ("unknown body", 'site = "tip"', 'body = "hand"', "[goal] body", "'hand'"),
+    ("unknown geom", 'geoms = ["wall_*", "obstacle_*"]', 'geoms = ["wall_*", "pillar_*"]',
+     "[obstacles] geoms", "'pillar_*'"),
+    ("unknown keyframe", "[initial]\n", '[initial]\nkeyframe = "home"\n', "[initial] keyframe", "'home'"),
+    ("unknown initial joint", "qpos = { joint_1 = -2.356194490192345 }", "qpos = { shoulder = 1.0 }",
+     "[initial] qpos.shoulder", "'shoulder'"),
+    ("state above the joint limit", "grid = 10 ", "high = 3.0\ngrid = 10 ", "[state] high", "3.0"),
+    ("action below the joint limit", "cells = 10 ", "low = [-3.5, 0, 0]\ncells = 10 ", "[action] low", "-3.5"),
+    ("empty range", "grid = 10 ", "low = 1.0\nhigh = 0.5\ngrid = 10 ", "[state] low/high", "[1.0, 0.5]"),
+    ("initial state outside the range", "qpos = { joint_1 = -2.356194490192345 }", "qpos = { joint_1 = 3.0 }",
+     "[initial] qpos.joint_1", "3.0"),
+    ("grid not a number", "grid = 10 ", 'grid = "ten" ', "[state] grid", "'ten'"),
+    ("no cells", "cells = 10 ", "cells = 0 ", "[action] cells", "0"),
+    ("fractional cells", "cells = 10 ", "cells = 2.5 ", "[action] cells", "2.5"),
+    ("cells of the wrong length", "cells = 10 ", "cells = [10, 10] ", "[action] cells", "[10, 10]"),
+    ("fractional decisions", "max_decisions = 500", "max_decisions = 1.5", "[task] max_decisions", "1.5"),
+    ("flag not a boolean", "self_collision = true", 'self_collision = "yes"', "[obstacles] self_collision",
+     "'yes'"),
+    ("speed a boolean", "speed = 15.707963267948966", "speed = true", "[motion] speed", "True"),
+    ("speed not positive", "speed = 15.707963267948966", "speed = [1, 0, 2]", "[motion] speed", "[1, 0, 2]"),
+    ("tolerance not a number", "tolerance = 0.01 ", 'tolerance = "small" ', "[motion] tolerance", "'small'"),
+    ("servo gain negative", "max_decisions = 500", "max_decisions = 500\nservo_kp = -5", "[task] servo_kp",
+     "-5"),
+    ("bad motion mode", 'mode = "kinematic"', 'mode = "fast"', "[motion] mode", "'fast'"),
+    ("bad collision rule", 'collision = "backoff"', 'collision = "bounce"', "[motion] collision", "'bounce'"),
+    ("no steps", "max_steps = 2000", "max_steps = 0", "[motion] max_steps", "0"),
+    ("negative backoff", "backoff = 0.1", "backoff = -1", "[motion] backoff", "-1"),
+    ("infinite jitter", "[initial]\n", "[initial]\njitter = inf\n", "[initial] jitter", "inf"),
+    ("bad geom group", 'geoms = ["wall_*", "obstacle_*"]', 'geoms = ["wall_*"]\ngroups = [9]',
+     "[obstacles] groups", "9"),
+    ("goal box of four numbers", "low = [0.3, 0.8]", "low = [0.3, 0.8, 0, 1]", "[goal] low/high",
+     "[[0.3, 0.8, 0.0, 1.0], [0.5, 0.9]]"),
+    ("bad agent value", "alpha = 0.2", 'alpha = "big"', "[agent]: agent setting 'alpha'", "'big'"),
+    ("model file missing", 'model = "arm3.xml"', 'model = "nothing.xml"', "[task] model", "'nothing.xml'"),
+]
+
+
+@pytest.mark.parametrize("case, old, new, key, value", BAD_TASKS, ids=[c[0] for c in BAD_TASKS])
+def test_bad_task_file_is_rejected_naming_file_key_and_value(tmp_path, case, old, new, key, value):
+    assert BASE.count(old) >= 1
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE.replace(old, new, 1))
+    with pytest.raises(TaskFileError) as err:
+        taskfile.load(path)
+    message = str(err.value)
+    assert message.startswith(f"{path}: ")
+    assert key in message
+    if value is not None:
+        assert re.search(rf"found {re.escape(value)}|\(value {re.escape(value)}\)", message), message
+
+
+def test_base_task_file_loads(tmp_path):
+    path = tmp_path / "good.toml"
+    path.write_text(BASE)
+    assert taskfile.load(path).action.names == ("joint_1", "joint_2", "joint_3")
+
+
+def test_a_table_that_is_a_value_is_rejected(tmp_path):
+    path = tmp_path / "bad.toml"
+    without = re.sub(r"\[initial\]\nqpos = .*\n", "", BASE)
+    assert "[initial]" not in without
+    path.write_text(without.replace("[task]\n", "initial = 3\n\n[task]\n"))
+    with pytest.raises(TaskFileError, match=re.escape(f"{path}: [initial]: expected a table, found 3")):
+        taskfile.load(path)
+
+
+def test_bad_toml_names_the_file_and_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE.replace("[agent]\n", "[agent\n"))
+    with pytest.raises(TaskFileError, match=re.escape(f"{path}: not valid TOML") + ".*line 39"):
+        taskfile.load(path)
+
+
+def test_model_that_is_not_mjcf_is_rejected(tmp_path):
+    (tmp_path / "broken.xml").write_text("<mujoco><worldbody><body name='x'></mujoco>")
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE.replace('model = "arm3.xml"', 'model = "broken.xml"'))
+    with pytest.raises(TaskFileError, match=re.escape(f"{path}: [task] model") + ".*broken.xml.*does not load"):
+        taskfile.load(path)
+
+
+def test_missing_task_file_is_named():
+    with pytest.raises(FileNotFoundError, match="no_such_task"):
+        taskfile.load("no_such_task")
+    with pytest.raises(FileNotFoundError, match=re.escape("'missing.toml' does not exist")):
+        taskfile.load("missing.toml")
+
+
+@pytest.fixture(scope="module")
+def arm3():
+    env = rrcc.load("arm3", seed=0)
+    env.reset()
+    return env
+
+
+@pytest.mark.parametrize("action, expected", [
+    (np.zeros(2), r"expected joint targets of shape \(3,\) for joint_1, joint_2, joint_3, found shape \(2,\)"),
+    (np.zeros((1, 3)), r"expected joint targets of shape \(3,\) .* found shape \(1, 3\)"),
+    (0.0, r"expected joint targets of shape \(3,\) .* found shape \(\)"),
+    ([0.0, np.nan, 0.0], r"joint target for 'joint_2' is not finite: \[0.0, nan, 0.0\]"),
+    ([0.0, 0.0, -np.inf], r"joint target for 'joint_3' is not finite"),
+    ([3.0, 0.0, 0.0], r"joint target 3.0 for 'joint_1' is outside its range \[-2.356194490192345, "
+                      r"2.356194490192345\]"),
+    ([0.0, -2.4, 0.0], r"joint target -2.4 for 'joint_2' is outside its range"),
+])
+def test_bad_action_is_rejected(arm3, action, expected):
+    before = arm3.physics.data.qpos.copy()
+    with pytest.raises(ValueError, match=expected):
+        arm3.step(action)
+    np.testing.assert_array_equal(arm3.physics.data.qpos, before)  # nothing moved
+
+
+def test_action_at_the_joint_limit_is_accepted(arm3):
+    limit = 0.75 * np.pi
+    arm3.step([-limit, 0.0, limit])
+    assert arm3.last_decision is not None
