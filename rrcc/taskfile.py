@@ -416,13 +416,24 @@ def _add_servos(mj_spec: mujoco.MjSpec, joints: list[str], kp: float, kv: float)
                 and act.biasprm[1] < 0 and act.target):
             servo_of[act.target] = act.name
     added = []
+    pristine = mujoco.MjSpec().add_actuator()
     for i, joint in enumerate(joints):
         if joint not in servo_of:
             servo = mj_spec.add_actuator(name=f"rrcc_servo_{joint}", target=joint,
                                          trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            # A new actuator takes the model's actuator defaults, which are meant for its
+            # own motors (a ctrlrange of -1..1 would cap every target at 1 rad).
+            for field in _SERVO_FIELDS:
+                if hasattr(pristine, field):
+                    setattr(servo, field, getattr(pristine, field))
             servo.set_to_position(kp=kp, kv=kv)
             added.append(i)
     return added
+
+
+_SERVO_FIELDS = ("gear", "ctrllimited", "ctrlrange", "forcelimited", "forcerange", "actlimited", "actrange",
+                 "dyntype", "dynprm", "gaintype", "gainprm", "biastype", "biasprm", "actearly", "actdim",
+                 "armature", "damping", "delay", "lengthrange", "inheritrange")
 
 
 def _servo_of(model: mujoco.MjModel, jid: int) -> int:
