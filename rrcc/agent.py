@@ -61,7 +61,7 @@ class Agent:
         agent.config = config
         agent.state_space, agent.action_space = state, action
         agent.state_coding, agent.action_coding = state_coding, action_coding
-        agent.weights = weights  # (T_s + 1) x (T_a + 1), the compact form of rrcc.qfunction
+        agent.weights = weights  # (T_s + 2) x (T_a + 2), the compact form of rrcc.qfunction
         agent.rng = rng
         agent.decisions = decisions
         agent.last_td = math.nan
@@ -94,13 +94,15 @@ class Agent:
     def act(self, state: np.ndarray, *, temperature: float | None = None) -> Selection:
         """Select an action in ``state`` without learning (consumes the action stream).
         ``temperature`` defaults to the schedule's; 0 gives the greedy sweeps."""
-        return self._select(self.features(state), temperature)
+        return self.select(self.features(state), temperature=temperature)
 
-    def _select(self, f: np.ndarray, temperature: float | None) -> Selection:
+    def select(self, features: np.ndarray, *, temperature: float | None = None) -> Selection:
+        """Select an action for a state given by its active ``features`` (``act`` without
+        the coding of the state)."""
         cfg = self.config
         if temperature is None:
             temperature = cfg.temperature_at(self.decisions)
-        v = qfunction.action_weights(self.weights, f)
+        v = qfunction.action_weights(self.weights, features)
         u = self.rng.random(selection.draws(cfg.selection, cfg.width_samples, cfg.sweeps,
                                             self.action_space.ndim))
         return selection.select(self.action_coding, self.action_space, v, self._norm, u,
@@ -122,7 +124,7 @@ class Agent:
             _, f, chosen = self._next
         else:
             f = self.features(obs)
-            chosen = self._select(f, None)
+            chosen = self.select(f)
         self._next = None
         self._pending = (f, chosen)
         self._previous = chosen.cell
@@ -138,25 +140,34 @@ class Agent:
         f, chosen = self._pending
         action = np.asarray(action, dtype=np.float64)
         cell = chosen.cell if _same(action, chosen.action) else self.action_space.cell_of(action)
-        g = coding.active_at_cell(self.action_coding.masks, cell)
-        q_tm1 = qfunction.value(self.weights, f, g, self._norm)
         discount_t = cfg.gamma * float(next_timestep.discount)
         q_t = 0.0
         self._next = None
         if not next_timestep.last() or discount_t != 0.0:
             obs = _position(next_timestep)
             f_t = self.features(obs)
-            chosen_t = self._select(f_t, cfg.temperature_at(self.decisions + 1))
+            chosen_t = self.select(f_t, temperature=cfg.temperature_at(self.decisions + 1))
             q_t = chosen_t.best_q if cfg.rule == "q" else chosen_t.q
             if not next_timestep.last():
                 self._next = (obs.copy(), f_t, chosen_t)
+        self.learn(f, cell, float(next_timestep.reward), discount_t, q_t)
+        self._pending = None
+
+    def learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float,
+              q_t: float) -> float:
+        """One TD update of Q(s, a) (eqs. 9-11) for the active state ``features`` and
+        the action ``cell``; ``q_t`` is the max (Q-learning) or the chosen Q (SARSA)
+        in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
+        cfg = self.config
+        g = coding.active_at_cell(self.action_coding.masks, cell)
+        q_tm1 = qfunction.value(self.weights, features, g, self._norm)
         rule = q_learning_td if cfg.rule == "q" else sarsa_td
-        error = rule(q_tm1, float(next_timestep.reward), discount_t, q_t)
+        error = rule(q_tm1, r_t, discount_t, q_t)
         eta = qfunction.step_size(cfg.alpha, error, self._norm, cfg.update)
-        qfunction.update(self.weights, f, g, eta, self.state_coding.complement)
+        qfunction.update(self.weights, features, g, eta, self.state_coding.complement)
         self.decisions += 1
         self.last_td, self.last_q = error, q_tm1
-        self._pending = None
+        return error
 
     # -- persistence -------------------------------------------------------------
 
@@ -200,9 +211,12 @@ class Agent:
         state = json.loads(str(arrays["rng"]))
         bit_generator = getattr(np.random, state["bit_generator"])()
         bit_generator.state = state
-        agent = cls._assemble(spaces["state"], spaces["action"], config,
-                              coding.Coding.from_arrays(arrays, "state_"),
-                              coding.Coding.from_arrays(arrays, "action_"),
+        codings = [coding.Coding.from_arrays(arrays, side) for side in ("state_", "action_")]
+        shape = tuple(c.n_features + 2 for c in codings)
+        if arrays["weights"].shape != shape:
+            raise ValueError(f"{path}: weights: expected shape {shape} for the saved features, "
+                             f"found {arrays['weights'].shape}")
+        agent = cls._assemble(spaces["state"], spaces["action"], config, *codings,
                               np.array(arrays["weights"]), np.random.Generator(bit_generator),
                               int(arrays["decisions"]))
         agent._previous = arrays.get("previous_cell")

@@ -213,11 +213,21 @@ def gather_bits(words: np.ndarray, out: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
+def active_words(masks: np.ndarray, cell: np.ndarray, words: np.ndarray) -> None:
+    """Set ``words`` to the bit set of the features whose rectangle holds ``cell``
+    (the AND over dimensions n of masks[n, cell[n]])."""
+    words[:] = masks[0, cell[0]]
+    for n in range(1, cell.size):
+        row = masks[n, cell[n]]
+        for w in range(words.size):
+            words[w] &= row[w]
+
+
+@numba.njit(cache=True)
 def active_at_cell(masks: np.ndarray, cell: np.ndarray) -> np.ndarray:
     """Indices (int64, ascending) of the features whose rectangle holds ``cell``."""
-    words = masks[0, cell[0]].copy()
-    for n in range(1, cell.size):
-        words &= masks[n, cell[n]]
+    words = np.empty(masks.shape[2], dtype=np.uint64)
+    active_words(masks, cell, words)
     out = np.empty(64 * words.size, dtype=np.int64)
     return out[: gather_bits(words, out)]
 

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from rrcc.coding import Coding
+from rrcc.coding import Coding, active_words
 from rrcc.spaces import GridBox
 
 START_CODES = {"best_random": 0, "previous": 1, "random": 2}
@@ -93,14 +93,12 @@ def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: n
 
 
 @numba.njit(cache=True)
-def raw_value(v: np.ndarray, masks: np.ndarray, cell: np.ndarray) -> float:
-    """norm·Q(s, a) at the action ``cell``: v[T_a] plus v over the active features."""
+def bit_sum(v: np.ndarray, words: np.ndarray) -> float:
+    """Σ v[k] over the set bits k of ``words``."""
     # Two accumulators halve the chain of dependent float additions.
-    even, odd = v[v.size - 1], 0.0
-    for w in range(masks.shape[2]):
-        word = masks[0, cell[0], w]
-        for n in range(1, cell.size):
-            word &= masks[n, cell[n], w]
+    even, odd = 0.0, 0.0
+    for w in range(words.size):
+        word = words[w]
         while word:
             even += v[64 * w + np.int64(trailing_zeros(word))]
             word &= word - np.uint64(1)
@@ -109,6 +107,14 @@ def raw_value(v: np.ndarray, masks: np.ndarray, cell: np.ndarray) -> float:
             odd += v[64 * w + np.int64(trailing_zeros(word))]
             word &= word - np.uint64(1)
     return even + odd
+
+
+@numba.njit(cache=True)
+def raw_value(v: np.ndarray, masks: np.ndarray, cell: np.ndarray) -> float:
+    """norm·Q(s, a) at the action ``cell``: v[T_a] plus v over the active features."""
+    words = np.empty(masks.shape[2], dtype=np.uint64)
+    active_words(masks, cell, words)
+    return v[v.size - 1] + bit_sum(v, words)
 
 
 @numba.njit(cache=True)
@@ -125,12 +131,13 @@ def varying_part(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, n: int, size: in
             word &= word - np.uint64(1)
             diff[lo[n, k]] += v[k]
             diff[hi[n, k] + 1] -= v[k]
-    acc, top = 0.0, 0
+    acc, top, top_value = 0.0, 0, -np.inf
     for d in range(size):
         acc += diff[d]
         out[d] = acc
-        if acc > out[top]:
-            top = d
+        better = acc > top_value   # selects, not branches: the argmax is unpredictable
+        top = d if better else top
+        top_value = acc if better else top_value
     return top
 
 
@@ -159,11 +166,13 @@ def draw(out: np.ndarray, size: int, scale: float, u: float, top: float,
     for d in range(size):
         acc += math.exp(scale * (out[d] - top))
         scratch[d] = acc
+    # Count the CDF entries at or below the target rather than searching: a loop
+    # without a data-dependent exit avoids a mispredicted branch per draw.
     target = u * acc
+    count = 0
     for d in range(size):
-        if scratch[d] > target:
-            return d
-    return size - 1
+        count += scratch[d] <= target
+    return min(count, size - 1)
 
 
 @numba.njit(cache=True)
@@ -224,11 +233,15 @@ def random_stage(v: np.ndarray, masks: np.ndarray, cells: np.ndarray, uniforms: 
     ndim = cells.size
     values = np.empty(n_random)
     cell = np.empty(ndim, dtype=np.int64)
+    words = np.empty(masks.shape[2], dtype=np.uint64)
     best = -np.inf
     for m in range(n_random):
         for n in range(ndim):
             cell[n] = uniform_cell(uniforms[m * ndim + n], cells[n])
-        values[m] = raw_value(v, masks, cell)
+        # All words first, then the sums: the bit loops' mispredicted exits do
+        # not hold up the next word's masks.
+        active_words(masks, cell, words)
+        values[m] = v[v.size - 1] + bit_sum(v, words)
         if values[m] > best:
             best = values[m]
             best_cell[:] = cell
@@ -285,13 +298,7 @@ def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarra
             for w in range(n_words):
                 word = masks[n, cell[n], w]
                 prefix[n, w] = word & prefix[n - 1, w] if n > 0 else word
-        total = v[v.size - 1]
-        for w in range(n_words):
-            word = prefix[ndim - 1, w]
-            while word:
-                total += v[64 * w + np.int64(trailing_zeros(word))]
-                word &= word - np.uint64(1)
-        out[i] = total
+        out[i] = v[v.size - 1] + bit_sum(v, prefix[ndim - 1])
         changed = ndim - 1
         while changed > 0 and cell[changed] == cells[changed] - 1:
             cell[changed] = 0

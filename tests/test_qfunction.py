@@ -1,6 +1,8 @@
 """The compact Q against eq. 6 computed densely, the update against eq. 11, and
 the TD rules."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -35,21 +37,26 @@ def test_q_and_updates_equal_dense_eq6_and_eq11(make_box, dense_features, kind):
     rows, cols = (2 * sc.n_features, 2 * ac.n_features) if complement else (sc.n_features, ac.n_features)
     w = np.random.default_rng(1).normal(size=(rows, cols))
     m = qfunction.from_dense(w, complement)
-    checks = pairs(state, action, 40, seed=2)
+
+    def assert_same_q(cells):
+        for s, a in cells:
+            expected = dense_q(w, dense_features(sc, s), dense_features(ac, a), norm)
+            assert qfunction.value(m, sc.active(s), ac.active(a), norm) == pytest.approx(expected, abs=1e-12)
+
+    every = list(itertools.product(itertools.product(*map(range, state.cells)),
+                                   itertools.product(*map(range, action.cells))))
+    assert_same_q(every)
     for step, (s, a) in enumerate(pairs(state, action, 25, seed=3)):
-        big_f, big_g = dense_features(sc, s), dense_features(ac, a)
         eta = 0.3 * np.sin(step + 1.0)
-        w += eta * np.outer(big_f, big_g)                                  # eq. 11, dense
-        qfunction.update(m, sc.active(s), ac.active(a), eta, complement)   # compact
-        for s2, a2 in checks:
-            expected = dense_q(w, dense_features(sc, s2), dense_features(ac, a2), norm)
-            assert qfunction.value(m, sc.active(s2), ac.active(a2), norm) == pytest.approx(expected, abs=1e-12)
-    np.testing.assert_allclose(m, qfunction.from_dense(w, complement), atol=1e-12)
+        w += eta * np.outer(dense_features(sc, s), dense_features(ac, a))   # eq. 11, dense
+        qfunction.update(m, sc.active(s), ac.active(a), eta, complement)      # compact
+        assert_same_q(pairs(state, action, 40, seed=step))
+    assert_same_q(every)
 
 
 def test_action_weights_sum_to_q(make_box):
     sc, ac, state, action = small_codings(make_box, "random")
-    m = np.random.default_rng(4).normal(size=(sc.n_features + 1, ac.n_features + 1))
+    m = np.random.default_rng(4).normal(size=(sc.n_features + 2, ac.n_features + 2))
     for s, a in pairs(state, action, 30, seed=5):
         v = qfunction.action_weights(m, sc.active(s))
         norm = float(sc.norm * ac.norm)

@@ -28,14 +28,26 @@ def gibbs_args(ac):
     return ac.masks, ac.sensitive_masks, ac.lo_by_dim, ac.hi_by_dim, ac.cells
 
 
+def axis_line(q, cell, n):
+    """Q along dimension n through ``cell``, the other components fixed."""
+    return q[tuple(slice(None) if m == n else c for m, c in enumerate(cell))]
+
+
 def test_each_conditional_equals_brute_force(make_box, dense_features):
     cells = (5, 4, 6)
     ac, _, v, norm, q = problem(make_box, dense_features, cells)
+    temperature, width, grid = 0.4, q.std(), 4000
     for cell in np.random.default_rng(1).integers(0, cells, size=(20, 3)):
         for n in range(3):
-            got = selection.conditional(v, *gibbs_args(ac), cell, n) / norm
-            index = tuple(slice(None) if m == n else cell[m] for m in range(3))
-            np.testing.assert_allclose(got, q[index], rtol=0, atol=1e-12)
+            raw = selection.conditional(v, *gibbs_args(ac), cell, n)
+            line = axis_line(q, cell, n)
+            np.testing.assert_allclose(raw / norm, line, rtol=0, atol=1e-12)
+            # Eq. 8 by brute force, against the kernel's draw over a grid of uniforms.
+            p = np.exp((line - q.mean()) / (temperature * width))
+            scale = 1.0 / (temperature * width * norm)
+            picks = [selection.draw(raw, cells[n], scale, (i + 0.5) / grid, raw.max(), np.empty(6))
+                     for i in range(grid)]
+            np.testing.assert_allclose(np.bincount(picks, minlength=cells[n]) / grid, p / p.sum(), atol=2 / grid)
 
 
 def test_values_of_all_cells_equal_brute_force(make_box, dense_features):
@@ -86,8 +98,7 @@ def test_greedy_gibbs_ends_at_a_coordinatewise_maximum(make_box, dense_features)
     cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
     chosen, best_q = selection.select_gibbs(v, norm, *gibbs_args(ac), u, 30, 10, 0.0, 0, cell, best)
     for n in range(3):
-        line = q[tuple(slice(None) if m == n else cell[m] for m in range(3))]
-        assert line.max() == pytest.approx(q[tuple(cell)], abs=1e-12)
+        assert axis_line(q, cell, n).max() == pytest.approx(q[tuple(cell)], abs=1e-12)
     assert chosen == pytest.approx(q[tuple(cell)], abs=1e-12)
     assert best_q == pytest.approx(q[tuple(best)], abs=1e-12) and best_q >= chosen - 1e-12
 
