@@ -72,6 +72,11 @@ class DecisionEnvironment(dm_env.Environment):
         self._model = self._physics.model.ptr
         self._data = self._physics.data.ptr
         self._adr = _as_slice(spec.action_qpos)
+        # The action box and the joints' step as Python floats: per-element loops over a
+        # handful of joints are cheaper than numpy calls on them.
+        self._low, self._high = spec.action.low.tolist(), spec.action.high.tolist()
+        self._slack = (1e-9 * (spec.action.high - spec.action.low)).tolist()
+        self._step = spec.motion.step.tolist()
         self._dof = _as_slice(spec.action_dof)
         self._servos = _as_slice(spec.servos)
         # Views into MjData, which MuJoCo never reallocates: the hot loops index nothing by name.
@@ -168,24 +173,34 @@ class DecisionEnvironment(dm_env.Environment):
 
     # --- the macro-motion ------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
-        action_box = self._spec.action
-        targets = np.asarray(action, dtype=np.float64)
-        if targets.shape != (action_box.ndim,):
-            raise ValueError(f"{self._spec.name}: expected joint targets of shape ({action_box.ndim},) for "
-                             f"{', '.join(action_box.names)}, found shape {targets.shape}")
+        """The targets as a new float array, clipped into the action box; an error for
+        any target outside it (beyond a rounding slack) or not finite."""
+        targets = np.array(action, dtype=np.float64)
+        if targets.shape != (len(self._low),):
+            box = self._spec.action
+            raise ValueError(f"{self._spec.name}: expected joint targets of shape ({box.ndim},) for "
+                             f"{', '.join(box.names)}, found shape {targets.shape}")
+        clip = False
+        for x, lo, hi, slack in zip(targets.tolist(), self._low, self._high, self._slack):
+            if not lo <= x <= hi:  # also catches nan
+                if not lo - slack <= x <= hi + slack:
+                    raise self._action_error(targets)
+                clip = True
+        return np.clip(targets, self._spec.action.low, self._spec.action.high) if clip else targets
+
+    def _action_error(self, targets: np.ndarray) -> ValueError:
+        box, name = self._spec.action, self._spec.name
         if not np.all(np.isfinite(targets)):
-            bad = action_box.names[int(np.flatnonzero(~np.isfinite(targets))[0])]
-            raise ValueError(f"{self._spec.name}: joint target for {bad!r} is not finite: {targets.tolist()}")
-        slack = 1e-9 * (action_box.high - action_box.low)
-        outside = (targets < action_box.low - slack) | (targets > action_box.high + slack)
-        if outside.any():
-            i = int(np.flatnonzero(outside)[0])
-            raise ValueError(f"{self._spec.name}: joint target {float(targets[i])!r} for {action_box.names[i]!r} "
-                             f"is outside its range [{float(action_box.low[i])!r}, {float(action_box.high[i])!r}]")
-        return np.clip(targets, action_box.low, action_box.high)
+            bad = box.names[int(np.flatnonzero(~np.isfinite(targets))[0])]
+            return ValueError(f"{name}: joint target for {bad!r} is not finite: {targets.tolist()}")
+        i = int(np.flatnonzero((targets < box.low) | (targets > box.high))[0])
+        return ValueError(f"{name}: joint target {float(targets[i])!r} for {box.names[i]!r} is outside its "
+                          f"range [{float(box.low[i])!r}, {float(box.high[i])!r}]")
 
     def _steps_for(self, delta: np.ndarray) -> int:
-        return int(math.ceil(float(np.max(np.abs(delta) / self._spec.motion.step)) - 1e-9))
+        """Physics steps that the motion by ``delta`` takes at the joints' speeds."""
+        steps = max(abs(d) / s for d, s in zip(delta.tolist(), self._step))
+        return int(math.ceil(steps - 1e-9))
 
     def _in_goal(self) -> bool:
         x, y, z = self._point_xpos.tolist()
@@ -216,16 +231,19 @@ class DecisionEnvironment(dm_env.Environment):
         traj = np.repeat(start[None], steps + 1, axis=0)
         traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
         outcome: Outcome = "arrived" if steps == n else "timeout"
-        # The hot loop: whole rows of qpos, and contacts looked at only when there are any.
-        for k in range(1, steps + 1):
-            qpos[:] = traj[k]
+        # The hot loop: whole rows of qpos, contacts looked at only when there are any,
+        # the goal test inlined (this loop costs about as much as MuJoCo's calls in it).
+        point, (x0, x1, y0, y1, z0, z1) = self._point_xpos, self._goal_bounds
+        for k, row in enumerate(traj[1:], start=1):
+            qpos[:] = row
             kinematics(model, data)
             collision(model, data)
             if data.ncon:
                 hits = self._collision_pairs()
                 if hits is not None:
                     return self._collided(traj[:k + 1], k, delta, targets, hits)
-            if self._in_goal():
+            x, y, z = point.tolist()
+            if x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1:
                 outcome, traj = "goal", traj[:k + 1]
                 break
         data.qvel[:] = 0.0
@@ -285,17 +303,17 @@ class DecisionEnvironment(dm_env.Environment):
         that moves most, and on past the motion's start when the motion was shorter
         (a motion that collides on its first step would otherwise not move at all and
         leave the robot pinned); less where the action box ends first."""
-        motion, adr, box = self._spec.motion, self._adr, self._spec.action
-        largest = float(np.max(np.abs(delta)))
+        motion, adr = self._spec.motion, self._adr
+        moves = delta.tolist()
+        largest = max(map(abs, moves))
         if motion.collision != "backoff" or motion.backoff == 0.0 or largest == 0.0:
             return free
-        back = -delta / largest  # -1 on the joint that moves most
-        q = free[adr]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.where(back > 0, (box.high - q) / back, np.where(back < 0, (box.low - q) / back, np.inf))
-        distance = max(0.0, min(motion.backoff, float(np.min(room))))
+        distance = motion.backoff  # on the joint that moves most; the others in proportion
+        for q, d, lo, hi in zip(free[adr].tolist(), moves, self._low, self._high):
+            if d != 0.0:
+                distance = min(distance, (q - lo if d > 0 else hi - q) * largest / abs(d))
         rest = free.copy()
-        rest[adr] = q + distance * back
+        rest[adr] = free[adr] - max(distance, 0.0) / largest * delta
         return rest
 
 

@@ -1,0 +1,176 @@
+"""Physics speed of decisions, and what the decision loop costs on top of MuJoCo.
+
+1. For arm8 and rod_maze in each motion mode: decisions with uniformly random
+   targets, each from the initial state (the reset is not timed). Per run: mean
+   physics steps per decision, decisions/s and physics steps/s inside
+   ``env.step``; then the same decisions replayed as bare MuJoCo calls
+   (``mj_kinematics`` + ``mj_collision`` per step in kinematic mode, ``mj_step1``
+   + ``mj_step2`` per step in dynamic mode, and the calls that put the robot back
+   after a collision): the raw rate on the same model and states, and the share of
+   the loop's time spent outside MuJoCo (its overhead; 50% means the loop costs as
+   much as the physics it runs).
+2. How often a uniformly random decision collides on its very first step (so the
+   robot does not move at all), with ``collision = "stop"`` and with "backoff"
+   0.1: chains of decisions as an agent makes them, a new episode only after the
+   goal or ``max_decisions``.
+
+Each figure is the median over ``--repeats`` runs (seeds 0, 1, ...).
+
+    python benchmarks/bench_physics.py [--decisions 2000] [--repeats 5] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import statistics
+import time
+
+import mujoco
+import numpy as np
+
+import rrcc
+from rrcc import taskfile
+from rrcc.decisions import Decision, DecisionEnvironment
+
+TASKS = ("arm8", "rod_maze")
+MODES = ("kinematic", "dynamic")
+RULES = (("stop", 0.0), ("backoff", 0.1))
+
+
+def environment(name: str, seed: int, **motion) -> DecisionEnvironment:
+    spec = taskfile.load(name)
+    return DecisionEnvironment(dataclasses.replace(spec, motion=dataclasses.replace(spec.motion, **motion)),
+                               seed=seed)
+
+
+def speed_run(name: str, mode: str, decisions: int, seed: int) -> dict[str, float]:
+    """One run of ``decisions`` random decisions from the initial state, and their replay."""
+    env = environment(name, seed, mode=mode)
+    box = env.task_spec.action
+    rng = np.random.default_rng(seed)
+    clock = time.perf_counter
+    loop = raw = 0.0
+    steps = 0
+    for _ in range(decisions):
+        env.reset()
+        targets = rng.uniform(box.low, box.high)
+        t0 = clock()
+        env.step(targets)
+        loop += clock() - t0
+        decision = env.last_decision
+        steps += decision.steps
+        env.reset()
+        raw += (replay_kinematic if mode == "kinematic" else replay_dynamic)(env, decision)
+    return {"steps_per_decision": steps / decisions, "decisions_per_s": decisions / loop,
+            "loop_steps_per_s": steps / loop, "raw_steps_per_s": steps / raw, "outside_mj": 1.0 - raw / loop}
+
+
+def replay_kinematic(env: DecisionEnvironment, decision: Decision) -> float:
+    """Seconds that MuJoCo alone takes for the kinematic decision's states."""
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    rows = decision.qpos[1:decision.steps + 1]
+    t0 = time.perf_counter()
+    for row in rows:
+        data.qpos[:] = row
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+    put_back(model, data, decision)
+    return time.perf_counter() - t0
+
+
+def replay_dynamic(env: DecisionEnvironment, decision: Decision) -> float:
+    """Seconds that MuJoCo alone takes for the dynamic decision's physics steps, with
+    the same servo reference (the straight line at the joints' speed)."""
+    spec = env.task_spec
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    start = data.qpos[spec.action_qpos].copy()
+    delta = decision.targets - start
+    n = max(int(math.ceil(float(np.max(np.abs(delta) / spec.motion.step)) - 1e-9)), 1)
+    reference = start + delta * np.minimum(np.arange(1, decision.steps + 1) / n, 1.0)[:, None]
+    servos = spec.servos
+    t0 = time.perf_counter()
+    for row in reference:
+        mujoco.mj_step1(model, data)
+        data.ctrl[servos] = row
+        mujoco.mj_step2(model, data)
+    mujoco.mj_step1(model, data)
+    put_back(model, data, decision)
+    return time.perf_counter() - t0
+
+
+def put_back(model: mujoco.MjModel, data: mujoco.MjData, decision: Decision) -> None:
+    """The MuJoCo calls of putting the robot back after a collision."""
+    if decision.outcome == "collision":
+        data.qpos[:] = decision.qpos[-1]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        mujoco.mj_forward(model, data)
+
+
+def first_step_run(name: str, mode: str, rule: str, backoff: float, decisions: int, seed: int) -> float:
+    """Share of chained random decisions that collide on their first physics step."""
+    env = environment(name, seed, mode=mode, collision=rule, backoff=backoff)
+    box = env.task_spec.action
+    rng = np.random.default_rng(seed)
+    env.reset()
+    taken = stuck = 0
+    while taken < decisions:
+        env.step(rng.uniform(box.low, box.high))
+        decision = env.last_decision
+        if decision is None:  # the step after a LAST step only resets
+            continue
+        taken += 1
+        stuck += decision.outcome == "collision" and decision.steps == 1
+    return stuck / decisions
+
+
+def median_of(runs: list[dict[str, float]]) -> dict[str, float]:
+    return {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--decisions", type=int, default=2000, help="decisions per run (default 2000)")
+    parser.add_argument("--repeats", type=int, default=5, help="runs per figure, seeds 0.. (default 5)")
+    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
+    args = parser.parse_args(argv)
+    seeds = range(args.repeats)
+
+    speed = {}
+    print(f"decisions from the initial state, uniformly random targets: medians of {args.repeats} runs "
+          f"of {args.decisions}")
+    print(f"{'task':9s} {'mode':10s} {'steps/dec':>9s} {'dec/s':>8s} {'loop st/s':>10s} {'raw st/s':>10s} "
+          f"{'outside mj_*':>12s}")
+    for name in TASKS:
+        for mode in MODES:
+            row = median_of([speed_run(name, mode, args.decisions, seed) for seed in seeds])
+            speed[f"{name}/{mode}"] = row
+            print(f"{name:9s} {mode:10s} {row['steps_per_decision']:9.1f} {row['decisions_per_s']:8.0f} "
+                  f"{row['loop_steps_per_s']:10.0f} {row['raw_steps_per_s']:10.0f} {row['outside_mj']:11.0%}")
+
+    stuck = {}
+    print(f"\nchained random decisions that collide on their first step (do not move): medians of "
+          f"{args.repeats} runs of {args.decisions}")
+    print(f"{'task':9s} {'mode':10s} " + " ".join(f"{rule + (f' {b:g}' if b else ''):>12s}" for rule, b in RULES))
+    for name in TASKS:
+        for mode in MODES:
+            shares = {f"{rule} {backoff:g}" if backoff else rule:
+                      statistics.median(first_step_run(name, mode, rule, backoff, args.decisions, seed)
+                                        for seed in seeds)
+                      for rule, backoff in RULES}
+            stuck[f"{name}/{mode}"] = shares
+            print(f"{name:9s} {mode:10s} " + " ".join(f"{share:12.1%}" for share in shares.values()))
+
+    result = {"decisions": args.decisions, "repeats": args.repeats, "mujoco": mujoco.__version__,
+              "rrcc": rrcc.__version__, "speed": speed, "first_step_collisions": stuck}
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(result, fh, indent=2)
+    return result
+
+
+if __name__ == "__main__":
+    main()
