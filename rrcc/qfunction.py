@@ -126,8 +126,8 @@ def update(w: np.ndarray, f: np.ndarray, g: np.ndarray, eta: float, complement: 
     with no complements Ŵ[j, k] += η on the active pairs."""
     t_s, t_a = w.shape[0] - 2, w.shape[1] - 2
     if complement:
-        rows, row_step = _write_vector(f, t_s, 2.0 * eta)
-        cols, col_step = _write_vector(g, t_a, 2.0)
+        rows, row_step = _write_vector(f, t_s, eta)
+        cols, col_step = _write_vector(g, t_a, 1.0)
     else:
         rows, row_step = f, np.full(f.size, eta)
         cols, col_step = g, np.ones(g.size)
@@ -138,12 +138,12 @@ def update(w: np.ndarray, f: np.ndarray, g: np.ndarray, eta: float, complement: 
 
 
 @numba.njit(cache=True)
-def _write_vector(active: np.ndarray, t: int, scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """Indices and values of scale/2 · [x̂, 1] = scale/2 · [2f, T - |f|, 1]: the
-    active features, the bias, the ones."""
+def _write_vector(active: np.ndarray, t: int, c: float) -> tuple[np.ndarray, np.ndarray]:
+    """The nonzero entries of c·[x̂, 1] = c·[2f, T - |f|, 1]: (indices, values) for
+    the active features, the bias and the ones."""
     index = np.empty(active.size + 2, dtype=np.int64)
-    step = np.full(active.size + 2, scale)
+    step = np.full(active.size + 2, 2.0 * c)
     index[: active.size] = active
-    index[active.size], step[active.size] = t, 0.5 * scale * (t - active.size)
-    index[active.size + 1], step[active.size + 1] = t + 1, 0.5 * scale
+    index[active.size], step[active.size] = t, c * (t - active.size)
+    index[active.size + 1], step[active.size + 1] = t + 1, c
     return index, step

@@ -4,10 +4,10 @@ brute force from a coding's definition (not through its masks)."""
 import numpy as np
 import pytest
 
-from rrcc.spaces import GridBox
 
+def _box(cells, low=-1.0, high=1.0):
+    from rrcc.spaces import GridBox  # here, so that this conftest never breaks collection
 
-def _box(cells, low=-1.0, high=1.0) -> GridBox:
     cells = np.asarray(cells)
     n = cells.size
     return GridBox(names=tuple(f"q{i}" for i in range(n)), low=np.full(n, low),
