@@ -3,7 +3,7 @@
 1. arm8 settings (T_s = T_a = 200, p = 0.3, 8-D state grid 10, D = 10, K = 40,
    M = 200): median microseconds per decision of the state features, the
    selection, the update (Q(s, a), TD, eq. 11) and a whole decision
-   (``observe`` + ``select_action``), over random states and rewards.
+   (``observe`` + ``select_action``, "select+update"), over random states and rewards.
 2. Flat versus Gibbs selection per decision for N = 1..8 at D = 10; flat only
    while D^N is within ``flat_limit``.
 
@@ -66,7 +66,7 @@ def stage_run(decisions: int, seed: int) -> dict[str, float]:
             stages[name].append(seconds)
         previous = f, chosen
     result = {name: us(seconds) for name, seconds in stages.items()}
-    result["decision"] = decision_run(agent, states, rewards)
+    result["select+update"] = decision_run(agent, states, rewards)
     return result
 
 
@@ -129,15 +129,16 @@ def main() -> None:
     stages = {name: {"median_us": statistics.median(r[name] for r in runs),
                      "runs_us": [r[name] for r in runs]} for name in runs[0]}
     print(f"arm8 settings {ARM8}, {args.decisions} decisions x {args.repeats} runs")
-    print(f"{'stage':<12}{'median us':>10}   runs")
+    print(f"{'stage':<14}{'median us':>10}   runs")
     for name, row in stages.items():
-        print(f"{name:<12}{row['median_us']:>10.1f}   " + " ".join(f"{x:.1f}" for x in row["runs_us"]))
+        print(f"{name:<14}{row['median_us']:>10.1f}   " + " ".join(f"{x:.1f}" for x in row["runs_us"]))
 
     rows = by_dimension(args.repeats, args.budget)
-    print(f"\nselection per decision at D = 10 (us, median of {args.repeats} runs)")
+    print(f"\nselection per decision at D = 10 (us, median of {args.repeats} runs; "
+          f"flat infeasible above flat_limit = {AgentConfig().flat_limit:,} cells)")
     print(f"{'N':>2} {'D^N':>12} {'flat':>14} {'gibbs':>10}")
     for row in rows:
-        flat = f"{row['flat_us']:.1f}" if row["flat_us"] is not None else f"infeasible"
+        flat = f"{row['flat_us']:.1f}" if row["flat_us"] is not None else "infeasible"
         print(f"{row['n']:>2} {row['cells']:>12,} {flat:>14} {row['gibbs_us']:>10.1f}")
 
     if args.json:

@@ -71,14 +71,15 @@ def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: n
     """Select an action for the action weights ``v`` of one state (eqs. 7-8).
 
     ``uniforms`` holds ``draws(method, n_random, sweeps, N)`` numbers in [0, 1).
-    ``start`` is where the Gibbs chain starts; "previous" starts at ``previous``
-    (the random start when it is None). Flat selection allocates D^N values:
-    check ``check_flat`` first.
+    ``start`` is where the Gibbs chain starts: "best_random" the best of the M
+    random actions, "random" the first of them (uniform, whatever Q is),
+    "previous" at ``previous`` (the random start when it is None). Flat
+    selection allocates D^N values: check ``check_flat`` first.
     """
     cell = np.zeros(box.ndim, dtype=np.int64)
     best_cell = np.zeros(box.ndim, dtype=np.int64)
     if method == "flat":
-        q, best_q = select_flat(v, float(norm), coding.masks, coding.cells, uniforms, n_random,
+        q, best_q = select_flat(v, float(norm), coding.masks, coding.cells, uniforms, int(n_random),
                                 float(temperature), cell, best_cell)
     else:
         code = START_CODES[start]
@@ -88,7 +89,7 @@ def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: n
             cell[:] = previous
         q, best_q = select_gibbs(v, float(norm), coding.masks, coding.sensitive_masks,
                                  coding.lo_by_dim, coding.hi_by_dim, coding.cells, uniforms,
-                                 n_random, sweeps, float(temperature), code, cell, best_cell)
+                                 int(n_random), int(sweeps), float(temperature), code, cell, best_cell)
     return Selection(box.centre_of(cell), cell, q, best_q)
 
 
