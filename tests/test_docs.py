@@ -1,0 +1,43 @@
+"""docs/task-files.md documents every key that a task file may hold."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+
+from rrcc import config, taskfile
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = (ROOT / "docs" / "task-files.md").read_text()
+
+
+def _documented(table: str) -> set[str]:
+    """The keys in the first column of the table under the heading ``### `[table]` ...``."""
+    section = re.search(rf"^### `\[{table}\]`.*?$(.*?)(?=^##)", DOC, re.S | re.M)
+    assert section, f"no section for [{table}]"
+    keys = set()
+    for cell in re.findall(r"^\| (.+?) \|", section.group(1), re.M):
+        keys |= set(re.findall(r"`([a-z_]+)`", cell))
+    return keys
+
+
+def test_every_agent_setting_is_documented():
+    assert _documented("agent") == {f.name for f in dataclasses.fields(config.AgentConfig)}
+
+
+def test_every_key_the_loader_reads_is_documented():
+    source = Path(taskfile.__file__).read_text()
+    read = set(re.findall(r"""\.(?:take|numbers|number)\(\s*"([a-z_]+)\"""", source))
+    documented = set()
+    for table in ("task", "state", "goal", "initial", "obstacles", "motion"):
+        documented |= _documented(table)
+    read |= set(taskfile.POINT_KINDS)
+    assert read - documented == set()
+    assert {"grid", "cells", "joints"} <= documented
+
+
+def test_worked_example_is_the_example_task_file():
+    example = (ROOT / "examples" / "reacher3d" / "task.toml").read_text()
+    shown = re.search(r"`examples/reacher3d/task.toml`:\n\n```toml\n(.*?)```", DOC, re.S).group(1)
+    assert shown == example
