@@ -72,9 +72,14 @@ ACROSS_START = INITIAL8
 ACROSS_END = INITIAL8 + np.array([0, -90, 0, 0, 0, 0, 0, 0]) * DEG
 
 
+@functools.cache
+def across_contact_fraction() -> float:
+    return first_contact_fraction(ACROSS_START, ACROSS_END, obstacle_2_clearance)
+
+
 def test_the_motion_across_obstacle_2_is_known_to_cross_it():
     assert free(ACROSS_START) and free(ACROSS_END)
-    t = first_contact_fraction(ACROSS_START, ACROSS_END, obstacle_2_clearance)
+    t = across_contact_fraction()
     assert 0.3 < t < 0.7
 
 
@@ -90,7 +95,7 @@ def test_motion_across_obstacle_2_ends_in_collision_before_it(mode):
     assert env.physics.data.ncon == 0  # where it rests is contact-free (MuJoCo) ...
     rest = state(env)
     assert free(rest)  # ... and by closed-form geometry
-    t_contact = first_contact_fraction(ACROSS_START, ACROSS_END, obstacle_2_clearance)
+    t_contact = across_contact_fraction()
     t_rest = (rest[1] - ACROSS_START[1]) / (ACROSS_END[1] - ACROSS_START[1])
     assert 0.0 < t_rest < t_contact  # on the near side: it never went through
     if mode == "kinematic":  # the contact was found at the first step past the crossing

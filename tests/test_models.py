@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import mujoco
@@ -9,6 +12,8 @@ import numpy as np
 import pytest
 
 import planar
+import rrcc
+import rrcc.physics
 from rrcc import cli, resources, taskfile
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
@@ -148,3 +153,30 @@ def test_initial_state_is_contact_free(name):
         points = planar.rod_points(*q)
         assert planar.chain_clearance(points, planar.ROD_OBSTACLES) > 0.005
         assert not planar.in_box(q[:2], planar.ROD_GOAL)
+
+
+def test_physics_queries_name_the_contacts_and_the_goal():
+    spec = taskfile.load("arm3")
+    physics = rrcc.physics.Physics.for_task(spec)
+    model = physics.model
+    # The arm pointing left at y = 0.5 lies along obstacle 2; one pointing up-left is clear.
+    for q, touching in [((np.pi, 0.0, 0.0), {"obstacle_2"}), ((0.75 * np.pi, 0.0, 0.0), set())]:
+        assert (planar.chain_clearance(planar.arm_points(np.array(q)), planar.ARM_OBSTACLES) < 0) == bool(touching)
+        with physics.reset_context():
+            physics.data.qpos[:] = q
+        pairs = physics.collisions()
+        assert {model.id2name(int(g), "geom") for g in pairs.ravel()} - {f"link_{i}" for i in (1, 2, 3)} == touching
+        np.testing.assert_allclose(physics.point_position()[:2], planar.arm_points(np.array(q))[-1], atol=1e-12)
+        assert not physics.in_goal()
+    with physics.reset_context():
+        physics.data.qpos[:] = planar.goal_configuration(3)
+    assert physics.in_goal() and len(physics.collisions()) == 0
+
+
+def test_importing_rrcc_needs_no_display():
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")}
+    code = "import os, rrcc; env = rrcc.load('arm3'); env.reset(); print(os.environ['MUJOCO_GL'])"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120,
+                         cwd=Path(rrcc.__file__).parents[1])
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "disable"
