@@ -324,6 +324,9 @@ def _initial(table: _Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.n
             raise table.error(f"qpos.{name}", "a finite number", value)
         if int(model.jnt_type[jid]) not in _SCALAR_JOINTS:
             raise table.error(f"qpos.{name}", "a hinge or slide joint", name)
+        lo, hi = model.jnt_range[jid]
+        if model.jnt_limited[jid] and not lo - 1e-9 <= value <= hi + 1e-9:
+            raise table.error(f"qpos.{name}", f"a value inside the joint's limits [{lo:.6g}, {hi:.6g}]", value)
         qpos[model.jnt_qposadr[jid]] = value
     for i, name in enumerate(state.names):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)

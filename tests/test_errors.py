@@ -34,6 +34,8 @@ BAD_TASKS = [
     ("state above the joint limit", "grid = 10 ", "high = 3.0\ngrid = 10 ", "[state] high", "3.0"),
     ("action below the joint limit", "cells = 10 ", "low = [-3.5, 0, 0]\ncells = 10 ", "[action] low", "-3.5"),
     ("empty range", "grid = 10 ", "low = 1.0\nhigh = 0.5\ngrid = 10 ", "[state] low/high", "[1.0, 0.5]"),
+    ("initial state outside the state box", "grid = 10 ", "low = [-2.0, -2.3, -2.3]\ngrid = 10 ",
+     "[initial] qpos.joint_1", "-2.356194490192345"),
     ("initial state outside the range", "qpos = { joint_1 = -2.356194490192345 }", "qpos = { joint_1 = 3.0 }",
      "[initial] qpos.joint_1", "3.0"),
     ("grid not a number", "grid = 10 ", 'grid = "ten" ', "[state] grid", "'ten'"),
