@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import fnmatch
 import math
+import sys
 import tomllib
 import warnings
 from pathlib import Path
@@ -196,7 +197,8 @@ def load(name_or_path: str | Path) -> TaskSpec:
     servos = np.array([_servo_of(model, jid[n]) for n in action_names], dtype=np.int64)
     if added:
         warnings.warn(f"{path}: added position servos for {', '.join(action_names[i] for i in added)} "
-                      f"(kp={servo_kp}, kv={servo_kv}): the model had no position actuator on them", stacklevel=2)
+                      f"(kp={servo_kp}, kv={servo_kv}): the model had no position actuator on them",
+                      stacklevel=_outside_rrcc())
     return TaskSpec(
         name=path.stem, path=path, model_path=model_path, model=model, state=state, action=action,
         state_qpos=np.array([model.jnt_qposadr[jid[n]] for n in state_names]),
@@ -208,6 +210,15 @@ def load(name_or_path: str | Path) -> TaskSpec:
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
         added_servos=tuple(action_names[i] for i in added), settings=data)
+
+
+def _outside_rrcc() -> int:
+    """The warnings stack level of the first caller outside the rrcc package."""
+    package = str(Path(__file__).resolve().parent)
+    frame, level = sys._getframe(1), 1
+    while frame is not None and frame.f_code.co_filename.startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 def _agent(table: _Table) -> config_lib.AgentConfig:

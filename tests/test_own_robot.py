@@ -57,6 +57,7 @@ def test_loading_adds_servos_and_says_so():
                                          r"\(kp=1000.0, kv=20.0\)") as record:
         env = rrcc.load(TASK, seed=0)
     assert str(TASK) in str(record[0].message)
+    assert record[0].filename == __file__  # the warning points at the caller, not into rrcc
     spec = env.task_spec
     assert spec.added_servos == JOINTS
     model = spec.model
