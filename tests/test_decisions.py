@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import planar
-from rrcc import DecisionEnvironment, taskfile
+from rrcc import DecisionEnvironment, resources, taskfile
 
 MODES = ["kinematic", "dynamic"]
 DEG = np.pi / 180
@@ -204,7 +204,7 @@ def test_both_motion_modes_agree_on_fixed_motions():
 @pytest.mark.parametrize("mode", MODES)
 def test_same_seed_gives_bit_identical_trajectories(mode, tmp_path):
     task = tmp_path / "jittered.toml"
-    text = (taskfile.resources.bundled_dir("tasks") / "arm4.toml").read_text()
+    text = (resources.bundled_dir("tasks") / "arm4.toml").read_text()
     task.write_text(text.replace("[initial]\n", "[initial]\njitter = 0.2\n")
                     .replace('mode = "kinematic"', f'mode = "{mode}"'))
 
