@@ -249,7 +249,7 @@ def plot_path(spec: TaskSpec, qpos: np.ndarray, out_png: str | Path, *,
     segs = segments(poses.xpos, poses.xmat, geom_axes(model, kin.geoms))[..., :2]
     between = np.setdiff1d(np.arange(0, len(qpos), motion_every), marks)
 
-    scene = _scene_outlines(spec)
+    scene = scene_outlines(spec)
     fig, ax = plt.subplots(figsize=(5.2, 5.2))
     for name, outline in scene["walls"].items():
         ax.add_patch(Polygon(outline, closed=True, facecolor="0.55", edgecolor="0.3", lw=0.6, zorder=1))
@@ -292,8 +292,9 @@ def plot_path(spec: TaskSpec, qpos: np.ndarray, out_png: str | Path, *,
                        obstacles={**scene["walls"], **scene["obstacles"]})
 
 
-def _scene_outlines(spec: TaskSpec) -> dict[str, dict[str, np.ndarray]]:
-    """Outlines of the fixed geoms at the initial pose: walls, obstacles and other visible ones."""
+def scene_outlines(spec: TaskSpec) -> dict[str, dict[str, np.ndarray]]:
+    """Outlines (k, 2) of the fixed geoms seen from above, at the initial pose, by geom name:
+    ``{"walls": ..., "obstacles": ..., "fixed": ...}`` (the robot and the goal geom left out)."""
     model = spec.model
     data = mujoco.MjData(model)
     data.qpos[:] = spec.initial_qpos

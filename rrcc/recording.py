@@ -562,12 +562,12 @@ def blueprint(spec: TaskSpec, seeds: Sequence[int]) -> rrb.Blueprint:
     """The default layout: the scene seen from above (one tab per seed) beside the learning
     curves, the per-decision scalars, the joint positions and the decision log, on the
     ``decision`` timeline (play ``sim_time`` to watch the motion)."""
-    model = spec.model
-    centre = np.array([0.5, 0.5, 0.0])
-    if model.stat.extent > 0:
-        centre = np.array(model.stat.center, dtype=float)
-        centre[2] = 0.0
-    eye = rrb.EyeControls3D(position=centre + [0.0, 0.0, 2.2 * max(model.stat.extent, 0.5)],
+    points = np.vstack([o for part in pathplot.scene_outlines(spec).values() for o in part.values()]
+                       + [spec.goal_low[None, :2], spec.goal_high[None, :2]])
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre = np.r_[(low + high) / 2, 0.0]
+    # straight down from high enough that the whole arena fits a roughly square view
+    eye = rrb.EyeControls3D(position=centre + [0.0, 0.0, 1.2 * float(np.max(high - low))],
                             look_target=centre, eye_up=[0.0, 1.0, 0.0])
 
     def spatial(name: str, contents: list[str]) -> rrb.Spatial3DView:
