@@ -69,6 +69,7 @@ def _parser() -> argparse.ArgumentParser:
 
     review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
     review.add_argument("paths", nargs="+", help="run folders or .rrd files")
+    review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
     review.set_defaults(run=_review)
     return parser
 
@@ -138,7 +139,7 @@ def _train(args: argparse.Namespace) -> int:
         task=args.task, out=out, decisions=args.decisions, seeds=_seeds(args.seeds), agent=overrides,
         motion=args.motion, window=args.window, checkpoint_every=args.checkpoint_every,
         eval_cap=args.eval_cap, eval_episodes=args.eval_episodes, eval_temperature=args.eval_temperature,
-        rerun=args.rerun, rerun_every=args.rerun_every)
+        rerun=args.rerun, rerun_every=args.rerun_every, rerun_spawn=args.rerun_spawn)
     summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress(options))
     if "interrupted" in summary:
         print(f"interrupted; checkpoints are in {out}. Continue with: rrcc train {args.task} --out {out} --resume",
@@ -195,6 +196,7 @@ def _add_eval(commands) -> None:
     ev.add_argument("--cap", type=int, default=50, help="decisions before giving up (default 50)")
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--rerun", metavar="FILE.rrd", help="record the evaluation episode to rerun")
+    ev.add_argument("--rerun-spawn", action="store_true", help="also open the rerun viewer")
     ev.set_defaults(run=_eval)
 
 
@@ -236,10 +238,10 @@ def _eval(args: argparse.Namespace) -> int:
 
     spec, agent, _ = _checkpoint(args.checkpoint)
     recorder = None
-    if args.rerun:
+    if args.rerun or args.rerun_spawn:
         from rrcc.recording import Recorder
 
-        recorder = Recorder(spec, args.rerun, recording_name=f"{spec.name} evaluation")
+        recorder = Recorder(spec, args.rerun, spawn=args.rerun_spawn, recording_name=f"{spec.name} evaluation")
     result = train.evaluate(agent, spec, temperature=args.temperature, cap=args.cap, seed=args.seed,
                             recorder=recorder)
     if recorder is not None:
@@ -318,13 +320,7 @@ def _plot_path(args: argparse.Namespace) -> None:
 def _review(args: argparse.Namespace) -> None:
     from rrcc import recording
 
-    files = []
-    for p in map(Path, args.paths):
-        found = sorted(p.rglob("*.rrd")) if p.is_dir() else [p]
-        if not found or not all(f.is_file() for f in found):
-            raise FileNotFoundError(f"{p}: no rerun recording (.rrd) there")
-        files.extend(found)
-    recording.review(files)
+    recording.review(args.paths, spawn=not args.wait)
 
 
 def _mjcf():

@@ -64,9 +64,11 @@ class RunOptions:
     eval_temperature: float = 0.1
     """Temperature of the sampled evaluation policy."""
     rerun: str | None = None
-    """Write a rerun recording per seed (``seed_<n>/recording.rrd``) when set to a file name."""
+    """Record to rerun: each seed to ``seed_<n>/<this file name>`` in the run folder."""
     rerun_every: int = 50
     """Log every n-th training episode to the recording (greedy evaluations always)."""
+    rerun_spawn: bool = False
+    """Also stream the recordings to a rerun viewer (spawned if none runs)."""
 
     def __post_init__(self) -> None:
         for name, low in (("decisions", 1), ("window", 1), ("checkpoint_every", 1), ("eval_cap", 1),
@@ -266,12 +268,13 @@ def _progress(seed: int, loop: _Loop, options: RunOptions) -> dict:
 
 
 def _recorder(options: RunOptions, spec, seed_dir: Path, seed: int):
-    if not options.rerun:
+    if not (options.rerun or options.rerun_spawn):
         return None
     from rrcc.recording import Recorder
 
-    return Recorder(spec, seed_dir / options.rerun, episodes_every=options.rerun_every,
-                    recording_name=f"{spec.name} seed {seed}")
+    path = seed_dir / Path(options.rerun).name if options.rerun else None
+    return Recorder(spec, path, spawn=options.rerun_spawn,
+                    episodes_every=options.rerun_every, recording_name=f"{spec.name} seed {seed}")
 
 
 def _finish(options: RunOptions, spec, seed: int, agent, loop: _Loop, seed_dir: Path, recorder) -> dict:
