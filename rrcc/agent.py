@@ -107,7 +107,7 @@ class Agent:
                                             self.action_space.ndim))
         return selection.select(self.action_coding, self.action_space, v, self._norm, u,
                                 method=cfg.selection, n_random=cfg.width_samples,
-                                sweeps=cfg.sweeps, temperature=temperature,
+                                sweeps=cfg.sweeps, temperature=temperature, width_floor=cfg.width_floor,
                                 start=cfg.chain_start, previous=self._previous)
 
     # -- acme actor interface ------------------------------------------------------

@@ -50,6 +50,8 @@ class AgentConfig:
     """K: Gibbs sweeps per decision."""
     width_samples: int = 200
     """M: random actions whose Q mean and standard deviation set offset and width."""
+    width_floor: float = 0.0
+    """Least width of eq. 7, in Q units (0: none, the paper's). The width is the spread of Q over the M random actions, so selection ignores the scale of Q; with a floor, Q differences far below it no longer decide the action, and an agent whose Q has shrunk towards 0 explores again instead of repeating one action."""
     chain_start: ChainStart = "best_random"
     """Where the Gibbs chain starts: the best of the M random actions, the previous action, or a random one."""
     rule: Rule = "q"
@@ -74,6 +76,7 @@ class AgentConfig:
                "temperature_end", "a number >= 0 or none", self.temperature_end)
         _check(self.anneal_decisions >= 0, "anneal_decisions", "an integer >= 0", self.anneal_decisions)
         _check(self.sweeps >= 0, "sweeps", "an integer >= 0", self.sweeps)
+        _check(self.width_floor >= 0.0, "width_floor", "a number >= 0", self.width_floor)
         _check(self.width_samples >= 2, "width_samples", "an integer >= 2", self.width_samples)
         _check(self.flat_limit >= 1, "flat_limit", "a positive integer", self.flat_limit)
         for name in ("grid_state_cells", "grid_action_cells"):
@@ -105,7 +108,7 @@ _LITERALS = {
     "chain_start": get_args(ChainStart),
 }
 _INT_FIELDS = {"state_features", "action_features", "anneal_decisions", "sweeps", "width_samples", "flat_limit"}
-_FLOAT_FIELDS = {"sensitivity", "alpha", "gamma", "temperature", "temperature_end"}
+_FLOAT_FIELDS = {"sensitivity", "alpha", "gamma", "temperature", "temperature_end", "width_floor"}
 _TUPLE_FIELDS = {"grid_state_cells", "grid_action_cells"}
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(AgentConfig))
 

@@ -66,21 +66,22 @@ def check_flat(box: GridBox, flat_limit: int) -> None:
 
 
 def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: np.ndarray, *,
-           method: str, n_random: int, sweeps: int, temperature: float,
+           method: str, n_random: int, sweeps: int, temperature: float, width_floor: float = 0.0,
            start: str = "best_random", previous: np.ndarray | None = None) -> Selection:
     """Select an action for the action weights ``v`` of one state (eqs. 7-8).
 
     ``uniforms`` holds ``draws(method, n_random, sweeps, N)`` numbers in [0, 1).
     ``start`` is where the Gibbs chain starts: "best_random" the best of the M
     random actions, "random" the first of them (uniform, whatever Q is),
-    "previous" at ``previous`` (the random start when it is None). Flat
+    "previous" at ``previous`` (the random start when it is None). The width of
+    eq. 7 is at least ``width_floor`` (Q units; 0, the paper's, is no floor). Flat
     selection allocates D^N values: check ``check_flat`` first.
     """
     cell = np.zeros(box.ndim, dtype=np.int64)
     best_cell = np.zeros(box.ndim, dtype=np.int64)
     if method == "flat":
         q, best_q = select_flat(v, float(norm), coding.masks, coding.cells, uniforms, int(n_random),
-                                float(temperature), cell, best_cell)
+                                float(temperature), float(width_floor * norm), cell, best_cell)
     else:
         code = START_CODES[start]
         if code == 1 and previous is None:
@@ -89,7 +90,8 @@ def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: n
             cell[:] = previous
         q, best_q = select_gibbs(v, float(norm), coding.masks, coding.sensitive_masks,
                                  coding.lo_by_dim, coding.hi_by_dim, coding.cells, uniforms,
-                                 int(n_random), int(sweeps), float(temperature), code, cell, best_cell)
+                                 int(n_random), int(sweeps), float(temperature), float(width_floor * norm),
+                                 code, cell, best_cell)
     return Selection(box.centre_of(cell), cell, q, best_q)
 
 
@@ -251,21 +253,23 @@ def random_stage(v: np.ndarray, masks: np.ndarray, cells: np.ndarray, uniforms: 
 
 
 @numba.njit(cache=True)
-def inverse_width(mean: float, std: float, temperature: float) -> float:
-    """1 / (T · width) in norm·Q units, 0 (uniform) when the width is float noise."""
-    if temperature == 0.0 or std <= _FLAT_WIDTH * abs(mean):
+def inverse_width(mean: float, std: float, temperature: float, floor: float) -> float:
+    """1 / (T · width) in norm·Q units, width = max(std, floor); 0 (uniform) when the
+    width is float noise."""
+    width = max(std, floor)
+    if temperature == 0.0 or width <= _FLAT_WIDTH * abs(mean):
         return 0.0
-    return 1.0 / (temperature * std)
+    return 1.0 / (temperature * width)
 
 
 @numba.njit(cache=True)
 def select_gibbs(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.ndarray,
                  lo: np.ndarray, hi: np.ndarray, cells: np.ndarray, uniforms: np.ndarray,
-                 n_random: int, sweeps: int, temperature: float, start: int,
+                 n_random: int, sweeps: int, temperature: float, floor: float, start: int,
                  cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
     """Random stage, then K Gibbs sweeps from ``start`` (START_CODES; 1 uses ``cell``
-    as given). ``cell`` ends as the chosen cell, ``best_cell`` as the best met.
-    Returns (Q of the chosen cell, Q of the best met)."""
+    as given), the width at least ``floor`` (norm·Q units). ``cell`` ends as the chosen
+    cell, ``best_cell`` as the best met. Returns (Q of the chosen cell, Q of the best met)."""
     ndim = cells.size
     best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell)
     if start == 0:
@@ -274,7 +278,7 @@ def select_gibbs(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.nd
         for n in range(ndim):
             cell[n] = uniform_cell(uniforms[n], cells[n])
     chain_best = best_cell.copy()
-    scale = inverse_width(mean, std, temperature)
+    scale = inverse_width(mean, std, temperature, floor)
     _, met = gibbs(v, masks, sensitive, lo, hi, cells, cell, uniforms[n_random * ndim:],
                    sweeps, scale, temperature == 0.0, chain_best)
     if met > best:
@@ -310,7 +314,7 @@ def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarra
 
 @numba.njit(cache=True)
 def select_flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray,
-                uniforms: np.ndarray, n_random: int, temperature: float,
+                uniforms: np.ndarray, n_random: int, temperature: float, floor: float,
                 cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
     """Eq. 7 over all cells, width from the M random actions, drawn with
     uniforms[M·N]. ``cell`` ends as the chosen, ``best_cell`` as the argmax.
@@ -320,7 +324,7 @@ def select_flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray
     top = values.argmax()
     chosen = top
     if temperature != 0.0:
-        chosen = draw(values, values.size, inverse_width(mean, std, temperature),
+        chosen = draw(values, values.size, inverse_width(mean, std, temperature, floor),
                       uniforms[n_random * cells.size], values[top], np.empty(values.size))
     for n in range(cells.size - 1, -1, -1):
         cell[n], chosen = chosen % cells[n], chosen // cells[n]

@@ -96,7 +96,7 @@ def test_greedy_gibbs_ends_at_a_coordinatewise_maximum(make_box, dense_features)
     ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=4)
     u = np.random.default_rng(5).random(selection.draws("gibbs", 30, 10, 3))
     cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
-    chosen, best_q = selection.select_gibbs(v, norm, *gibbs_args(ac), u, 30, 10, 0.0, 0, cell, best)
+    chosen, best_q = selection.select_gibbs(v, norm, *gibbs_args(ac), u, 30, 10, 0.0, 0.0, 0, cell, best)
     for n in range(3):
         assert axis_line(q, cell, n).max() == pytest.approx(q[tuple(cell)], abs=1e-12)
     assert chosen == pytest.approx(q[tuple(cell)], abs=1e-12)
@@ -108,7 +108,7 @@ def test_flat_selection_greedy_is_the_argmax(make_box, dense_features):
     ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=6)
     u = np.random.default_rng(7).random(selection.draws("flat", 20, 0, 3))
     cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
-    chosen, best_q = selection.select_flat(v, norm, ac.masks, ac.cells, u, 20, 0.0, cell, best)
+    chosen, best_q = selection.select_flat(v, norm, ac.masks, ac.cells, u, 20, 0.0, 0.0, cell, best)
     assert tuple(cell) == np.unravel_index(q.argmax(), cells) == tuple(best)
     assert chosen == pytest.approx(q.max(), abs=1e-12) and best_q == pytest.approx(q.max(), abs=1e-12)
 
@@ -146,7 +146,7 @@ def test_zero_width_selects_uniformly(make_box):
     box = make_box([4, 4])
     ac = coding.random_coding(box, 20, 0.5, np.random.default_rng(12))
     v, rng = np.zeros(21), np.random.default_rng(13)
-    assert selection.inverse_width(0.0, 0.0, 0.4) == 0.0
+    assert selection.inverse_width(0.0, 0.0, 0.4, 0.0) == 0.0
     picks = [np.ravel_multi_index(tuple(selection.select(
         ac, box, v, 400.0, rng.random(selection.draws("gibbs", 5, 2, 2)),
         method="gibbs", n_random=5, sweeps=2, temperature=0.4).cell), (4, 4)) for _ in range(8000)]
@@ -157,3 +157,35 @@ def test_flat_refuses_too_many_cells(make_box):
     selection.check_flat(make_box([10] * 6), 2_000_000)
     with pytest.raises(ValueError, match=r"D\^N = 10x10x10x10x10x10x10 = 10,000,000 .*'flat_limit' = 2,000,000"):
         selection.check_flat(make_box([10] * 7), 2_000_000)
+
+
+def test_width_floor_bounds_the_width():
+    # Below the floor the floor is the width; above it the spread of Q is, as in eq. 7.
+    assert selection.inverse_width(1.0, 0.002, 0.5, 0.01) == pytest.approx(1 / (0.5 * 0.01))
+    assert selection.inverse_width(1.0, 0.2, 0.5, 0.01) == pytest.approx(1 / (0.5 * 0.2))
+    assert selection.inverse_width(1.0, 0.2, 0.0, 0.01) == 0.0  # T = 0 stays greedy
+
+
+def test_width_floor_flattens_a_shrunken_q(make_box, dense_features):
+    """The same Q landscape scaled down 1000x: eq. 7 alone picks the same actions (it
+    divides by the spread), a floor far above that spread spreads them nearly uniformly."""
+    cells = (5, 5)
+    ac, box, v, norm, q = problem(make_box, dense_features, cells, seed=14)
+    tiny = v * 1e-3
+    spread = (q * 1e-3).std()
+
+    def distribution(weights, floor):
+        rng = np.random.default_rng(15)
+        picks = [np.ravel_multi_index(tuple(selection.select(
+            ac, box, weights, norm, rng.random(selection.draws("flat", 20, 0, 2)), method="flat",
+            n_random=20, sweeps=0, temperature=0.4, width_floor=floor).cell), cells) for _ in range(4000)]
+        return np.bincount(picks, minlength=25) / 4000
+
+    unfloored, shrunk = distribution(v, 0.0), distribution(tiny, 0.0)
+    assert total_variation_of(unfloored, shrunk) < 0.05
+    floored = distribution(tiny, 1000 * spread)
+    assert total_variation_of(floored, np.full(25, 1 / 25)) < 0.06 < total_variation_of(shrunk, np.full(25, 1 / 25))
+
+
+def total_variation_of(p, r):
+    return 0.5 * np.abs(np.asarray(p) - np.asarray(r)).sum()
