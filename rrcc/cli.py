@@ -182,8 +182,9 @@ def _print_summary(summary: dict, out: str) -> None:
         length = r["greedy_path_length"]
         print(f"  seed {r['seed']}: first goal at {r['first_goal']}, {r['goals']} goals, "
               f"final reward/100 {r['curve'][-1] if r['curve'] else 0:.0f}, greedy path "
-              f"{length if length is not None else 'not reached'}, low-T reach rate "
-              f"{r['sample_reach_rate']}, {r['decisions_per_second']:.0f} decisions/s")
+              f"{f'{length:g}' if length is not None else 'not reached'} "
+              f"(reached in {r['greedy_reach_rate']:.0%} of greedy rollouts), "
+              f"{r['decisions_per_second']:.0f} decisions/s")
     print(f"greedy reached the goal in {summary['greedy_reached']}/{len(summary['seeds'])} seeds"
           + (f", median path {summary['greedy_median_length']:g}" if summary["greedy_median_length"] else ""))
     print(f"written to {out}/ (summary.json, curve.png, seed_*/)")

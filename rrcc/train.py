@@ -284,7 +284,6 @@ def _finish(options: RunOptions, spec, seed: int, agent, loop: _Loop, seed_dir: 
               for i in range(max(options.eval_episodes, 1))]
     sampled = [evaluate(agent, spec, temperature=options.eval_temperature, cap=options.eval_cap, seed=seed)
                for _ in range(options.eval_episodes)]
-    reached = [p["length"] for p in sampled if p["reached"]]
     result = {
         "seed": seed,
         "decisions": loop.done,
@@ -292,10 +291,10 @@ def _finish(options: RunOptions, spec, seed: int, agent, loop: _Loop, seed_dir: 
         "first_goal": loop.first_goal if loop.first_goal >= 0 else None,
         "goals": loop.goals,
         "episodes": loop.episode,
-        "greedy_path_length": greedy[0]["length"] if greedy[0]["reached"] else None,
+        "greedy_path_length": _median_length(greedy),
         "greedy_reach_rate": float(np.mean([p["reached"] for p in greedy])),
         "sample_reach_rate": float(np.mean([p["reached"] for p in sampled])) if sampled else None,
-        "sample_median_length": float(np.median(reached)) if reached else None,
+        "sample_median_length": _median_length(sampled) if sampled else None,
         "decisions_per_second": loop.done / loop.seconds if loop.seconds else None,
         "agent_share": loop.agent_seconds / loop.seconds if loop.seconds else None,
         "wall_seconds": loop.seconds,
@@ -306,6 +305,17 @@ def _finish(options: RunOptions, spec, seed: int, agent, loop: _Loop, seed_dir: 
     _write_csv(seed_dir / "episodes.csv", ["end_decision", "length", "outcome"], loop.episodes)
     _write_json(seed_dir / "result.json", result)
     return result
+
+
+def _median_length(paths: list[dict]) -> float | None:
+    """Median path length of evaluation episodes, None unless at least half reached the goal.
+
+    The greedy policy is random too (its argmax search starts from the best of M random
+    actions), so one rollout says little; over several, this is its typical path."""
+    lengths = sorted(p["length"] for p in paths if p["reached"])
+    if 2 * len(lengths) < len(paths):
+        return None
+    return float(np.median(lengths))
 
 
 def evaluate(agent, spec: taskfile.TaskSpec, *, temperature: float, cap: int, seed: int = 0,
