@@ -35,12 +35,7 @@ def learning_curves(runs: list[tuple[str, dict]], out: str | Path, *, title: str
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left")
-    if title:
-        ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return Path(out)
+    return _save(plt, fig, ax, out, title)
 
 
 def q_landscape(values: np.ndarray, centres: tuple[np.ndarray, np.ndarray], names: tuple[str, str],
@@ -55,6 +50,10 @@ def q_landscape(values: np.ndarray, centres: tuple[np.ndarray, np.ndarray], name
     ax.set_xlabel(names[0])
     ax.set_ylabel(names[1])
     ax.set_zlabel("Q")
+    return _save(plt, fig, ax, out, title)
+
+
+def _save(plt, fig, ax, out: str | Path, title: str) -> Path:
     if title:
         ax.set_title(title)
     fig.tight_layout()
