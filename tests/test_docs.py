@@ -1,4 +1,4 @@
-"""docs/task-files.md documents every key that a task file may hold."""
+"""The README documents every key that a task file may hold."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 from rrcc import config, taskfile
 
 ROOT = Path(__file__).resolve().parents[1]
-DOC = (ROOT / "docs" / "task-files.md").read_text()
+DOC = (ROOT / "README.md").read_text()
 
 
 def _documented(table: str) -> set[str]:
