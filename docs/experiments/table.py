@@ -20,9 +20,9 @@ def row(run: Path) -> str:
     firsts = [r["first_goal"] for r in seeds if r["first_goal"] is not None]
     median_length = f"{statistics.median(lengths):g}" if lengths else "-"
     return (f"| {run.name} | {s['coding']} | {len(lengths)}/{n} | {median_length} "
-            f"| {max(lengths) if lengths else '-'} | {greedy_rate:.0%} "
+            f"| {f'{max(lengths):g}' if lengths else '-'} | {greedy_rate:.0%} "
             f"| {statistics.mean(sample):.0%} | {statistics.mean(finals):.1f} ± {statistics.pstdev(finals):.1f} "
-            f"| {statistics.median(firsts) if firsts else '-'} | {s['decisions']:,} "
+            f"| {f'{statistics.median(firsts):g}' if firsts else '-'} | {s['decisions']:,} "
             f"| {statistics.mean(r['wall_seconds'] for r in seeds):.0f} s "
             f"| {statistics.mean(r['decisions_per_second'] for r in seeds):,.0f} |")
 
