@@ -405,8 +405,11 @@ def _prepare(out: Path, options: RunOptions, resume: bool) -> None:
     elif out.exists() and any(out.iterdir()):
         raise ValueError(f"output folder {out} is not empty: pass --resume to continue that run, "
                          "or choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
     spec = load_spec(options)
+    from rrcc.agent import Agent
+
+    Agent(DecisionEnvironment(spec), seed=options.seeds[0], **agent_overrides(spec, options))  # bad settings fail here
+    out.mkdir(parents=True, exist_ok=True)
     agent_config = spec.agent.replace(**agent_overrides(spec, options))
     settings = {"options": options.to_dict(), "task": spec.name, "task_path": str(spec.path),
                 "motion": spec.motion.mode, "agent": agent_config.to_dict()}

@@ -131,12 +131,13 @@ def test_parallel_workers_match_serial(tmp_path):
     (["--sweeps", "2.5"], "sweeps"),
     (["--decisions", "0"], "--decisions"),
     (["--workers", "0"], "--workers"),
+    (["--selection", "flat", "--flat-limit", "10"], "flat_limit"),
 ])
 def test_bad_option_values_are_named(tmp_path, capsys, args, message):
     assert cli.main(["train", "arm3", "--out", str(tmp_path / "x"), *args]) == 2
     err = capsys.readouterr().err
     assert message in err and "error" in err
-    assert not (tmp_path / "x" / "summary.json").exists()
+    assert not (tmp_path / "x").exists()  # nothing written: a corrected run can use the folder
 
 
 def test_unknown_task_and_occupied_folder(tmp_path, capsys):
