@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections import Counter
 from collections.abc import Sequence
@@ -23,6 +24,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as err:
         print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # outside training's own handling (which checkpoints first)
+        print(f"rrcc {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -96,20 +100,22 @@ def _agent_overrides(args: argparse.Namespace) -> dict:
 def _add_train(commands) -> None:
     train = commands.add_parser("train", help="train on a task over several seeds, headless")
     train.add_argument("task", help="a bundled task name (see `rrcc tasks`) or a task file path")
-    train.add_argument("--seeds", default="1", help="a count N (seeds 0..N-1) or a list like 0,3,7 (default 1)")
-    train.add_argument("--decisions", type=int, default=20_000, help="decisions per seed (default 20000)")
-    train.add_argument("--out", help="output folder (default runs/TASK-CODING)")
+    train.add_argument("--seeds", help="a count N (seeds 0..N-1) or a list like 0,3,7 (default 1)")
+    train.add_argument("--decisions", type=int, help="decisions per seed (default 20000)")
+    train.add_argument("--out", help="output folder (default runs/TASK or runs/TASK-CODING)")
     train.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores)")
-    train.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoints")
-    train.add_argument("--checkpoint-every", type=int, default=5_000)
+    train.add_argument("--resume", action="store_true",
+                       help="continue the run in --out from its checkpoints, with its settings "
+                            "(a larger --decisions extends it)")
+    train.add_argument("--checkpoint-every", type=int, help="decisions between checkpoints (default 5000)")
     train.add_argument("--motion", choices=["kinematic", "dynamic"], help="override the task's motion mode")
-    train.add_argument("--window", type=int, default=100, help="decisions per learning-curve point")
-    train.add_argument("--eval-cap", type=int, default=50, help="decisions before an evaluation gives up")
-    train.add_argument("--eval-episodes", type=int, default=20)
-    train.add_argument("--eval-temperature", type=float, default=0.1)
-    train.add_argument("--rerun", metavar="FILE.rrd", help="record episodes to rerun (one file per seed)")
-    train.add_argument("--rerun-every", type=int, default=50, help="log every n-th episode (default 50)")
-    train.add_argument("--rerun-spawn", action="store_true", help="also open the rerun viewer")
+    train.add_argument("--window", type=int, help="decisions per learning-curve point (default 100)")
+    train.add_argument("--eval-cap", type=int, help="decisions before an evaluation gives up (default 50)")
+    train.add_argument("--eval-episodes", type=int, help="evaluation episodes per policy (default 20)")
+    train.add_argument("--eval-temperature", type=float, help="the sampled evaluation's T (default 0.1)")
+    train.add_argument("--rerun", metavar="FILE.rrd", help="record episodes to rerun (seed_<n>/FILE.rrd)")
+    train.add_argument("--rerun-every", type=int, help="log every n-th episode (default 50)")
+    train.add_argument("--rerun-spawn", action="store_true", default=None, help="also open the rerun viewer")
     _add_agent_options(train)
     train.set_defaults(run=_train)
 
@@ -127,19 +133,27 @@ def _seeds(text: str) -> tuple[int, ...]:
     return tuple(parts)
 
 
+_RUN_FLAGS = ("decisions", "motion", "window", "checkpoint_every", "eval_cap", "eval_episodes",
+              "eval_temperature", "rerun", "rerun_every", "rerun_spawn")
+
+
 def _train(args: argparse.Namespace) -> int:
     from rrcc import train
 
     overrides = _agent_overrides(args)
+    given = {name: getattr(args, name) for name in _RUN_FLAGS if getattr(args, name) is not None}
+    if args.seeds is not None:
+        given["seeds"] = _seeds(args.seeds)
+    if overrides:
+        given["agent"] = overrides
     coding = overrides.get("coding", "")
     out = args.out or f"runs/{Path(args.task).stem}{'-' + coding if coding else ''}"
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"option --workers: expected an integer >= 1, found {args.workers}")
-    options = train.RunOptions(
-        task=args.task, out=out, decisions=args.decisions, seeds=_seeds(args.seeds), agent=overrides,
-        motion=args.motion, window=args.window, checkpoint_every=args.checkpoint_every,
-        eval_cap=args.eval_cap, eval_episodes=args.eval_episodes, eval_temperature=args.eval_temperature,
-        rerun=args.rerun, rerun_every=args.rerun_every, rerun_spawn=args.rerun_spawn)
+    base = train.RunOptions(task=args.task, out=out)
+    if args.resume:
+        base = train.saved_options(out, task=args.task)
+    options = dataclasses.replace(base, **given)
     summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress(options))
     if "interrupted" in summary:
         print(f"interrupted; checkpoints are in {out}. Continue with: rrcc train {args.task} --out {out} --resume",
@@ -203,10 +217,9 @@ def _add_eval(commands) -> None:
 
 def _checkpoint(source: str):
     """The task spec and agent of a checkpoint given as run folder, seed folder or file."""
-    import json
-
     from rrcc import train
     from rrcc.agent import Agent
+    from rrcc.decisions import DecisionEnvironment
 
     path = Path(source)
     if path.is_dir() and (path / train.SETTINGS).exists():
@@ -218,20 +231,10 @@ def _checkpoint(source: str):
         path = path / "checkpoint.npz"
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
-    settings_path = path.parent.parent / train.SETTINGS
-    if not settings_path.exists():
-        raise FileNotFoundError(f"{path}: expected the run's {train.SETTINGS} at {settings_path}")
-    settings = json.loads(settings_path.read_text())
-    options = train.RunOptions(**{**settings["options"], "seeds": tuple(settings["options"]["seeds"])})
+    options = train.saved_options(path.parent.parent)
     spec = train.load_spec(options)
-    agent = Agent.load(path, rrcc_env(spec))
+    agent = Agent.load(path, DecisionEnvironment(spec))
     return spec, agent, options
-
-
-def rrcc_env(spec):
-    from rrcc.decisions import DecisionEnvironment
-
-    return DecisionEnvironment(spec)
 
 
 def _eval(args: argparse.Namespace) -> int:

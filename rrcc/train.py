@@ -89,6 +89,17 @@ class RunOptions:
         return out
 
 
+def saved_options(out: str | Path, *, task: str | None = None) -> RunOptions:
+    """The options a run in ``out`` was started with (for ``--resume``: ``task`` must match)."""
+    path = Path(out) / SETTINGS
+    if not path.exists():
+        raise FileNotFoundError(f"--resume: {path} does not exist: nothing to resume")
+    saved = json.loads(path.read_text())["options"]
+    if task is not None and saved["task"] != task:
+        raise ValueError(f"--resume: the run in {out} trained task {saved['task']!r}, found {task!r}")
+    return RunOptions(**{**saved, "seeds": tuple(saved["seeds"])})
+
+
 def load_spec(options: RunOptions) -> taskfile.TaskSpec:
     """The task of a run, with the run's motion override applied."""
     spec = taskfile.load(options.task)
@@ -245,9 +256,10 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False,
                 timestep = env.reset()
                 agent.observe_first(timestep)
             loop.seconds += time.perf_counter() - t0
-            if loop.done % options.checkpoint_every == 0:
+            checkpoint = loop.done % options.checkpoint_every == 0
+            if checkpoint:
                 _save_checkpoint(seed_dir, agent, env, loop, timestep)
-            if progress is not None and (t3 - last_report > 1.0 or loop.done == options.decisions):
+            if progress is not None and (checkpoint or t3 - last_report > 1.0 or loop.done == options.decisions):
                 last_report = t3
                 progress(_progress(seed, loop, options))
         _save_checkpoint(seed_dir, agent, env, loop, timestep)

@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -72,12 +71,22 @@ def test_same_seed_same_result(tmp_path):
 
 
 def test_resume_equals_uninterrupted(tmp_path):
+    """Ctrl-C (a real SIGINT, sent at the first checkpoint) stops the run after the
+    decision in progress; --resume then gives the uninterrupted result."""
     whole = json.loads((_train(tmp_path, "whole") / "seed_0" / "result.json").read_text())
     part = tmp_path / "part"
     args = ["train", "arm3", "--out", str(part), *TINY]
-    args[args.index("--decisions") + 1] = "150"
-    assert cli.main(args) == 0
-    assert cli.main(["train", "arm3", "--out", str(part), *TINY, "--resume"]) == 0
+    options = train.RunOptions(task="arm3", out=str(part), decisions=300, window=50, eval_episodes=2,
+                               eval_cap=10, checkpoint_every=100, agent={"sweeps": 5, "width_samples": 20})
+    train._prepare(part, options, resume=False)
+
+    def interrupt(report):
+        if report["done"] == 100:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    assert train.train_seed(options, 0, progress=interrupt) == {"seed": 0, "interrupted": True, "decisions": 100}
+    assert not (part / "seed_0" / "result.json").exists()
+    assert cli.main([*args, "--resume"]) == 0
     resumed = json.loads((part / "seed_0" / "result.json").read_text())
     assert resumed["decisions"] == 300
     for key in ("curve", "first_goal", "goals", "episodes", "greedy_path"):
@@ -87,7 +96,7 @@ def test_resume_equals_uninterrupted(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_checkpoints_and_resume_matches(tmp_path):
     """A real SIGINT to a real `rrcc train` process, then --resume."""
-    common = ["--decisions", "6000", "--window", "100", "--eval-episodes", "1", "--workers", "1",
+    common = ["--decisions", "20000", "--window", "100", "--eval-episodes", "1", "--workers", "1",
               "--checkpoint-every", "1000000"]
     whole = tmp_path / "whole"
     assert cli.main(["train", "arm3", "--out", str(whole), *common]) == 0
@@ -95,17 +104,15 @@ def test_ctrl_c_checkpoints_and_resume_matches(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parents[1])}
     proc = subprocess.Popen([sys.executable, "-m", "rrcc.cli", "train", "arm3", "--out", str(part), *common],
                             stderr=subprocess.PIPE, text=True, env=env)
-    deadline = time.time() + 120
-    while not (part / "settings.json").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.5)
+    first = proc.stderr.readline()  # the first progress line: training is under way
+    assert first.startswith("seed 0: "), first
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "--resume" in err
     with np.load(part / "seed_0" / "loop.npz") as data:
         done = json.loads(str(data["loop"]))["done"]
-    assert 0 < done < 6000
+    assert 0 < done < 20000
     assert cli.main(["train", "arm3", "--out", str(part), *common, "--resume"]) == 0
     a = json.loads((whole / "seed_0" / "result.json").read_text())
     b = json.loads((part / "seed_0" / "result.json").read_text())
@@ -183,3 +190,21 @@ def test_run_options_validate():
         train.RunOptions(task="arm3", out="x", window=0)
     with pytest.raises(ValueError, match="--motion"):
         train.RunOptions(task="arm3", out="x", motion="teleport")
+
+
+def test_resume_takes_the_run_settings(tmp_path, capsys):
+    """`--resume` alone continues with the options the run was started with; a larger
+    --decisions extends it (T constant here: an annealed run keeps its schedule) to the
+    result of a run that long from the start."""
+    constant = ["--temperature-end", "none"]
+    whole = json.loads((_train(tmp_path, "whole", *constant) / "seed_0" / "result.json").read_text())
+    part = tmp_path / "part"
+    args = ["train", "arm3", "--out", str(part), *TINY, *constant]
+    args[args.index("--decisions") + 1] = "150"
+    assert cli.main(args) == 0
+    assert cli.main(["train", "arm3", "--out", str(part), "--resume", "--decisions", "300",
+                     "--workers", "1"]) == 0
+    resumed = json.loads((part / "seed_0" / "result.json").read_text())
+    assert resumed["curve"] == whole["curve"] and resumed["greedy_path"] == whole["greedy_path"]
+    assert cli.main(["train", "arm4", "--out", str(part), "--resume"]) == 2
+    assert "arm3" in capsys.readouterr().err
