@@ -174,7 +174,7 @@ def _save_checkpoint(seed_dir: Path, agent, env: DecisionEnvironment, loop: _Loo
     os.replace(loop_tmp, seed_dir / "loop.npz")
 
 
-def _load_checkpoint(seed_dir: Path, spec: taskfile.TaskSpec, env: DecisionEnvironment):
+def _load_checkpoint(seed_dir: Path, env: DecisionEnvironment):
     from rrcc.agent import Agent
 
     agent = Agent.load(seed_dir / "checkpoint.npz", env)
@@ -223,7 +223,7 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False,
         if result["decisions"] >= options.decisions:
             return result
     if resume and (seed_dir / "loop.npz").exists():
-        agent, loop, timestep = _load_checkpoint(seed_dir, spec, env)
+        agent, loop, timestep = _load_checkpoint(seed_dir, env)
     else:
         from rrcc.agent import Agent
 
@@ -405,27 +405,27 @@ def _worker(options: RunOptions, seed: int, resume: bool, reports) -> dict:
 
 def _prepare(out: Path, options: RunOptions, resume: bool) -> None:
     """Create the run folder, or check that a resumed run is the same run."""
-    settings_path = out / SETTINGS
+    spec = load_spec(options)
     if resume:
-        if not settings_path.exists():
-            raise FileNotFoundError(f"--resume: {settings_path} does not exist: nothing to resume")
-        saved = json.loads(settings_path.read_text())["options"]
+        saved = saved_options(out).to_dict()
         for key, value in options.to_dict().items():
-            if key not in ("decisions", "out") and saved.get(key) != value:
-                raise ValueError(f"--resume: option --{key.replace('_', '-')} was {saved.get(key)!r} "
-                                 f"in {settings_path}, found {value!r}")
+            if key not in ("decisions", "out") and saved[key] != value:
+                raise ValueError(f"--resume: option --{key.replace('_', '-')} was {saved[key]!r} "
+                                 f"in {out / SETTINGS}, found {value!r}")
+        if (out / "task.toml").read_bytes() != spec.path.read_bytes():
+            raise ValueError(f"--resume: {spec.path} has changed since the run in {out} started "
+                             f"(its copy: {out / 'task.toml'})")
     elif out.exists() and any(out.iterdir()):
         raise ValueError(f"output folder {out} is not empty: pass --resume to continue that run, "
                          "or choose another --out")
-    spec = load_spec(options)
     from rrcc.agent import Agent
 
-    Agent(DecisionEnvironment(spec), seed=options.seeds[0], **agent_overrides(spec, options))  # bad settings fail here
+    overrides = agent_overrides(spec, options)
+    Agent(DecisionEnvironment(spec), seed=options.seeds[0], **overrides)  # bad settings fail here
     out.mkdir(parents=True, exist_ok=True)
-    agent_config = spec.agent.replace(**agent_overrides(spec, options))
     settings = {"options": options.to_dict(), "task": spec.name, "task_path": str(spec.path),
-                "motion": spec.motion.mode, "agent": agent_config.to_dict()}
-    _write_json(settings_path, settings)
+                "motion": spec.motion.mode, "agent": spec.agent.replace(**overrides).to_dict()}
+    _write_json(out / SETTINGS, settings)
     (out / "task.toml").write_bytes(spec.path.read_bytes())
 
 

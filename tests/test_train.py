@@ -208,3 +208,16 @@ def test_resume_takes_the_run_settings(tmp_path, capsys):
     assert resumed["curve"] == whole["curve"] and resumed["greedy_path"] == whole["greedy_path"]
     assert cli.main(["train", "arm4", "--out", str(part), "--resume"]) == 2
     assert "arm3" in capsys.readouterr().err
+
+
+def test_resume_refuses_a_changed_task_file(tmp_path, capsys):
+    from rrcc import resources
+
+    task = tmp_path / "mine.toml"
+    text = (resources.bundled_dir("tasks") / "arm3.toml").read_text()
+    task.write_text(text)
+    out = tmp_path / "run"
+    assert cli.main(["train", str(task), "--out", str(out), *TINY]) == 0
+    task.write_text(text.replace("alpha = 0.2", "alpha = 0.3"))
+    assert cli.main(["train", str(task), "--out", str(out), "--resume", "--decisions", "600"]) == 2
+    assert "has changed" in capsys.readouterr().err
