@@ -155,3 +155,26 @@ def test_load_refuses_a_different_environment(make_box, tmp_path):
 def test_flat_selection_refused_for_a_large_action_grid(make_box):
     with pytest.raises(ValueError, match="flat_limit"):
         Agent(fake_env(make_box, action_cells=(10,) * 7, selection="flat"))
+
+
+def test_codings_act_alike_until_the_first_reward():
+    """Before any reward Q is 0 everywhere, so selection is uniform whatever the coding,
+    and coarse coding and grid, drawing the same random numbers, take the same decisions."""
+    import rrcc
+
+    paths = {}
+    for kind in ("random", "grid"):
+        env = rrcc.load("arm3", seed=0)
+        agent = Agent(env, seed=0, coding=kind, sweeps=5, width_samples=20)
+        timestep = env.reset()
+        agent.observe_first(timestep)
+        path = []
+        for _ in range(60):
+            action = agent.select_action(timestep)
+            timestep = env.step(action)
+            agent.observe(action, timestep)
+            assert timestep.reward == 0.0 and agent.last_td == 0.0
+            path.append(env.last_decision.final_qpos.copy())
+        paths[kind] = np.array(path)
+    np.testing.assert_array_equal(paths["random"], paths["grid"])
+    assert np.unique(paths["random"].round(6), axis=0).shape[0] > 30  # it did wander
