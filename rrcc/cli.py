@@ -150,9 +150,10 @@ def _train(args: argparse.Namespace) -> int:
     out = args.out or f"runs/{Path(args.task).stem}{'-' + coding if coding else ''}"
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"option --workers: expected an integer >= 1, found {args.workers}")
-    base = train.RunOptions(task=args.task, out=out)
+    task = train.task_argument(args.task)
+    base = train.RunOptions(task=task, out=out)
     if args.resume:
-        base = train.saved_options(out, task=args.task)
+        base = train.saved_options(out, task=task)
     options = dataclasses.replace(base, **given)
     summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress(options))
     if "interrupted" in summary:

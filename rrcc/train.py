@@ -31,7 +31,7 @@ from typing import Any
 import dm_env
 import numpy as np
 
-from rrcc import taskfile
+from rrcc import resources, taskfile
 from rrcc.decisions import DecisionEnvironment
 
 SETTINGS = "settings.json"
@@ -87,6 +87,13 @@ class RunOptions:
         out = dataclasses.asdict(self)
         out["seeds"] = list(self.seeds)
         return out
+
+
+def task_argument(name_or_path: str) -> str:
+    """A task as a run records it: a bundled name as it is, a task file as its absolute
+    path (so that ``eval`` and ``--resume`` find it from any folder)."""
+    return str(resources.task_path(name_or_path)) if Path(name_or_path).suffix == ".toml" \
+        or Path(name_or_path).exists() else name_or_path
 
 
 def saved_options(out: str | Path, *, task: str | None = None) -> RunOptions:
