@@ -221,3 +221,16 @@ def test_resume_refuses_a_changed_task_file(tmp_path, capsys):
     task.write_text(text.replace("alpha = 0.2", "alpha = 0.3"))
     assert cli.main(["train", str(task), "--out", str(out), "--resume", "--decisions", "600"]) == 2
     assert "has changed" in capsys.readouterr().err
+
+
+def test_a_task_file_given_by_relative_path_is_found_from_elsewhere(tmp_path, monkeypatch, capsys):
+    from rrcc import resources
+
+    (tmp_path / "mine.toml").write_text((resources.bundled_dir("tasks") / "arm3.toml").read_text())
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["train", "mine.toml", "--out", "run", *TINY]) == 0
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert cli.main(["eval", str(tmp_path / "run"), "--cap", "3"]) == 0
+    assert "path length:" in capsys.readouterr().out
