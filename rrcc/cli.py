@@ -285,8 +285,7 @@ def q_grid(agent, spec, state: np.ndarray, dims: tuple[int, int], base: np.ndarr
     components at ``base`` (default: the greedy action): (values, centres of each component)."""
     greedy = agent.act(state, temperature=0.0).action if base is None else np.asarray(base, float)
     i, j = dims
-    ci = spec.action.centre_of(np.zeros(spec.action.ndim, int) + np.arange(spec.action.cells[i])[:, None])[:, i]
-    cj = spec.action.centre_of(np.zeros(spec.action.ndim, int) + np.arange(spec.action.cells[j])[:, None])[:, j]
+    ci, cj = spec.action.centres(i), spec.action.centres(j)
     values = np.empty((ci.size, cj.size))
     for a, x in enumerate(ci):
         for b, y in enumerate(cj):

@@ -57,6 +57,10 @@ class GridBox:
         cell = np.asarray(cell, dtype=np.float64)
         return self.low + (cell + 0.5) * (self.high - self.low) / self.cells
 
+    def centres(self, dim: int) -> np.ndarray:
+        """The centres of every cell of dimension ``dim``, in its units."""
+        return self.low[dim] + (np.arange(self.cells[dim]) + 0.5) * (self.high[dim] - self.low[dim]) / self.cells[dim]
+
     def to_dict(self) -> dict:
         return {"names": list(self.names), "low": self.low.tolist(),
                 "high": self.high.tolist(), "cells": self.cells.tolist()}

@@ -223,12 +223,12 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False,
     out = Path(options.out)
     seed_dir = out / f"seed_{seed}"
     seed_dir.mkdir(parents=True, exist_ok=True)
-    spec = load_spec(options)
-    env = DecisionEnvironment(spec, seed=seed)
     if resume and (seed_dir / "result.json").exists():
         result = json.loads((seed_dir / "result.json").read_text())
         if result["decisions"] >= options.decisions:
             return result
+    spec = load_spec(options)
+    env = DecisionEnvironment(spec, seed=seed)
     if resume and (seed_dir / "loop.npz").exists():
         agent, loop, timestep = _load_checkpoint(seed_dir, env)
     else:
@@ -239,6 +239,17 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False,
         timestep = env.reset()
         agent.observe_first(timestep)
     recorder = _recorder(options, spec, seed_dir, seed)
+    try:
+        return _train_loop(options, spec, seed, seed_dir, env, agent, loop, timestep, recorder, progress)
+    finally:
+        if recorder is not None:
+            recorder.close()
+
+
+def _train_loop(options: RunOptions, spec, seed: int, seed_dir: Path, env: DecisionEnvironment, agent,
+                loop: _Loop, timestep: dm_env.TimeStep, recorder, progress) -> dict:
+    """Decisions until the budget or Ctrl-C, checkpointing; then the seed's result (or a
+    record that says it was interrupted)."""
     last_report = 0.0
     with _Stop() as stop:
         while loop.done < options.decisions and not stop.requested:
@@ -271,13 +282,8 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False,
                 progress(_progress(seed, loop, options))
         _save_checkpoint(seed_dir, agent, env, loop, timestep)
     if loop.done < options.decisions:
-        if recorder is not None:
-            recorder.close()
         return {"seed": seed, "interrupted": True, "decisions": loop.done}
-    result = _finish(options, spec, seed, agent, loop, seed_dir, recorder)
-    if recorder is not None:
-        recorder.close()
-    return result
+    return _finish(options, spec, seed, agent, loop, seed_dir, recorder)
 
 
 def _progress(seed: int, loop: _Loop, options: RunOptions) -> dict:
@@ -370,7 +376,7 @@ def run(options: RunOptions, *, workers: int | None = None, resume: bool = False
         progress: Callable[[dict], None] | None = None) -> dict:
     """Train every seed (in ``workers`` processes), then write the summary and plot."""
     out = Path(options.out)
-    _prepare(out, options, resume)
+    spec = _prepare(out, options, resume)
     workers = max(1, min(workers or os.cpu_count() or 1, len(options.seeds)))
     if workers == 1:
         results = [train_seed(options, s, resume=resume, progress=progress) for s in options.seeds]
@@ -379,11 +385,11 @@ def run(options: RunOptions, *, workers: int | None = None, resume: bool = False
     interrupted = [r["seed"] for r in results if r.get("interrupted")]
     if interrupted:
         return {"interrupted": interrupted, "out": str(out)}
-    summary = summarise(options, results)
+    summary = summarise(options, spec, results)
     _write_json(out / SUMMARY, summary)
     from rrcc import plots
 
-    plots.learning_curves([(_label(summary), summary)], out / "curve.png",
+    plots.learning_curves([(f"{summary['coding']} coding", summary)], out / "curve.png",
                           title=f"{summary['task']}: {len(results)} seeds")
     return summary
 
@@ -410,8 +416,8 @@ def _worker(options: RunOptions, seed: int, resume: bool, reports) -> dict:
     return train_seed(options, seed, resume=resume, progress=reports.put)
 
 
-def _prepare(out: Path, options: RunOptions, resume: bool) -> None:
-    """Create the run folder, or check that a resumed run is the same run."""
+def _prepare(out: Path, options: RunOptions, resume: bool) -> taskfile.TaskSpec:
+    """Create the run folder, or check that a resumed run is the same run; the run's task."""
     spec = load_spec(options)
     if resume:
         saved = saved_options(out).to_dict()
@@ -434,13 +440,13 @@ def _prepare(out: Path, options: RunOptions, resume: bool) -> None:
                 "motion": spec.motion.mode, "agent": spec.agent.replace(**overrides).to_dict()}
     _write_json(out / SETTINGS, settings)
     (out / "task.toml").write_bytes(spec.path.read_bytes())
+    return spec
 
 
-def summarise(options: RunOptions, results: list[dict]) -> dict:
+def summarise(options: RunOptions, spec: taskfile.TaskSpec, results: list[dict]) -> dict:
     """The run's summary: per-seed records and the mean and standard deviation across seeds."""
     curves = np.array([r["curve"] for r in results], dtype=np.float64)
     lengths = [r["greedy_path_length"] for r in results if r["greedy_path_length"] is not None]
-    spec = load_spec(options)
     agent_config = spec.agent.replace(**agent_overrides(spec, options))
     return {
         "task": spec.name,
@@ -458,10 +464,6 @@ def summarise(options: RunOptions, results: list[dict]) -> dict:
         "mean_decisions_per_second": float(np.mean([r["decisions_per_second"] or 0 for r in results])),
         "mean_wall_seconds": float(np.mean([r["wall_seconds"] for r in results])),
     }
-
-
-def _label(summary: dict) -> str:
-    return f"{summary['coding']} coding"
 
 
 def _write_csv(path: Path, header: list[str], rows) -> None:

@@ -179,6 +179,9 @@ def test_q_grid_matches_q_value(tmp_path):
     greedy = agent.act(state, temperature=0.0).action
     values, (ci, cj) = cli.q_grid(agent, spec, state, (0, 2), base=greedy)
     assert values.shape == (spec.action.cells[0], spec.action.cells[2])
+    cells = np.zeros((spec.action.cells[0], spec.action.ndim), int)
+    cells[:, 0] = np.arange(spec.action.cells[0])
+    np.testing.assert_allclose(ci, spec.action.centre_of(cells)[:, 0], rtol=0, atol=1e-15)
     for a, b in ((0, 0), (3, 7), (9, 1)):
         action = greedy.copy()
         action[0], action[2] = ci[a], cj[b]
