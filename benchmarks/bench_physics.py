@@ -88,7 +88,7 @@ def replay_dynamic(env: DecisionEnvironment, decision: Decision) -> float:
     model, data = env.physics.model.ptr, env.physics.data.ptr
     start = data.qpos[spec.action_qpos].copy()
     delta = decision.targets - start
-    n = max(int(math.ceil(float(np.max(np.abs(delta) / spec.motion.step)) - 1e-9)), 1)
+    n = max(int(math.ceil(float(np.max(np.abs(delta) / spec.joint_step)) - 1e-9)), 1)
     reference = start + delta * np.minimum(np.arange(1, decision.steps + 1) / n, 1.0)[:, None]
     servos = spec.servos
     t0 = time.perf_counter()

@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+
+import rrcc
+from rrcc import config, mjcf, pathplot, plots, recording, resources, runs, settings, train
+from rrcc.loop import DecisionCollector, evaluate
+from rrcc.recording import Recorder
+from rrcc.runs import RunOptions
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -38,7 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     make_arm.set_defaults(run=_make_arm)
 
     make_rod = commands.add_parser("make-rod", help="print the MJCF of the rod in the maze")
-    make_rod.set_defaults(run=lambda args: print(_mjcf().make_rod_maze(), end=""))
+    make_rod.set_defaults(run=lambda args: print(mjcf.make_rod_maze(), end=""))
 
     tasks = commands.add_parser("tasks", help="list the bundled tasks")
     tasks.set_defaults(run=_tasks)
@@ -68,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
     plot_path = commands.add_parser("plot-path", help="draw a greedy path in the paper's style")
     plot_path.add_argument("source", help="a recording (.rrd) or a run folder / seed folder / checkpoint")
     plot_path.add_argument("--out", default="path.png")
-    plot_path.add_argument("--cap", type=int, default=50)
+    plot_path.add_argument("--cap", type=int, help="decisions before giving up (default: the run's --eval-cap)")
     plot_path.set_defaults(run=_plot_path)
 
     review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
@@ -78,84 +85,36 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_agent_options(parser: argparse.ArgumentParser) -> None:
-    from rrcc import config
-
-    group = parser.add_argument_group("agent settings (override the task file's [agent] table)")
-    docs = config.field_docs()
-    for name in config.FIELD_NAMES:
-        group.add_argument(f"--{name.replace('_', '-')}", dest=f"agent_{name}", default=None,
-                           metavar="V", help=docs.get(name, "").replace("%", "%%") or None)
-
-
-def _agent_overrides(args: argparse.Namespace) -> dict:
-    from rrcc import config
-
-    given = {name: getattr(args, f"agent_{name}") for name in config.FIELD_NAMES
-             if getattr(args, f"agent_{name}", None) is not None}
-    return {name: config.coerce(name, value, source=f"option --{name.replace('_', '-')}")
-            for name, value in given.items()}
-
-
 def _add_train(commands) -> None:
-    train = commands.add_parser("train", help="train on a task over several seeds, headless")
-    train.add_argument("task", help="a bundled task name (see `rrcc tasks`) or a task file path")
-    train.add_argument("--seeds", help="a count N (seeds 0..N-1) or a list like 0,3,7 (default 1)")
-    train.add_argument("--decisions", type=int, help="decisions per seed (default 20000)")
-    train.add_argument("--out", help="output folder (default runs/TASK or runs/TASK-CODING)")
-    train.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores)")
-    train.add_argument("--resume", action="store_true",
-                       help="continue the run in --out from its checkpoints, with its settings "
-                            "(a larger --decisions extends it)")
-    train.add_argument("--checkpoint-every", type=int, help="decisions between checkpoints (default 5000)")
-    train.add_argument("--motion", choices=["kinematic", "dynamic"], help="override the task's motion mode")
-    train.add_argument("--window", type=int, help="decisions per learning-curve point (default 100)")
-    train.add_argument("--eval-cap", type=int, help="decisions before an evaluation gives up (default 50)")
-    train.add_argument("--eval-episodes", type=int, help="evaluation episodes per policy (default 20)")
-    train.add_argument("--eval-temperature", type=float, help="the sampled evaluation's T (default 0.1)")
-    train.add_argument("--rerun", metavar="FILE.rrd", help="record episodes to rerun (seed_<n>/FILE.rrd)")
-    train.add_argument("--rerun-every", type=int, help="log every n-th episode (default 50)")
-    train.add_argument("--rerun-spawn", action="store_true", default=None, help="also open the rerun viewer")
-    _add_agent_options(train)
-    train.set_defaults(run=_train)
-
-
-def _seeds(text: str) -> tuple[int, ...]:
-    try:
-        parts = [int(p) for p in text.replace(" ", "").split(",") if p]
-    except ValueError:
-        raise ValueError(f"option --seeds: expected a count or a comma-separated list of integers, "
-                         f"found {text!r}") from None
-    if len(parts) == 1 and "," not in text:
-        if parts[0] < 1:
-            raise ValueError(f"option --seeds: expected a count >= 1, found {text!r}")
-        return tuple(range(parts[0]))
-    return tuple(parts)
-
-
-_RUN_FLAGS = ("decisions", "motion", "window", "checkpoint_every", "eval_cap", "eval_episodes",
-              "eval_temperature", "rerun", "rerun_every", "rerun_spawn")
+    train_parser = commands.add_parser("train", help="train on a task over several seeds, headless")
+    train_parser.add_argument("task", help="a bundled task name (see `rrcc tasks`) or a task file path")
+    run_group = train_parser.add_argument_group("run options")
+    settings.add_flags(run_group, RunOptions, prefix="run_", skip=("task", "agent"))
+    run_group.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores)")
+    run_group.add_argument("--resume", action="store_true",
+                           help="continue the run in --out from its checkpoints, with its settings "
+                                "(a larger --decisions extends it)")
+    agent_group = train_parser.add_argument_group("agent settings (override the task file's [agent] table)")
+    settings.add_flags(agent_group, config.AgentConfig, prefix="agent_", show_defaults=False)
+    train_parser.set_defaults(run=_train)
 
 
 def _train(args: argparse.Namespace) -> int:
-    from rrcc import train
-
-    overrides = _agent_overrides(args)
-    given = {name: getattr(args, name) for name in _RUN_FLAGS if getattr(args, name) is not None}
-    if args.seeds is not None:
-        given["seeds"] = _seeds(args.seeds)
+    given = settings.given_flags(args, RunOptions, prefix="run_", what="option")
+    overrides = settings.given_flags(args, config.AgentConfig, prefix="agent_", what="agent setting")
     if overrides:
         given["agent"] = overrides
-    coding = overrides.get("coding", "")
-    out = args.out or f"runs/{Path(args.task).stem}{'-' + coding if coding else ''}"
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"option --workers: expected an integer >= 1, found {args.workers}")
-    task = train.task_argument(args.task)
-    base = train.RunOptions(task=task, out=out)
+    task = runs.task_argument(args.task)
+    options = RunOptions(task=task, **given)
     if args.resume:
-        base = train.saved_options(out, task=task)
-    options = dataclasses.replace(base, **given)
-    summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress(options))
+        saved = runs.saved_options(options.folder)
+        if saved.task != task:
+            raise ValueError(f"--resume: the run in {options.folder} trained task {saved.task!r}, found {task!r}")
+        options = dataclasses.replace(saved, **given)
+    summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress())
+    out = options.folder
     if "interrupted" in summary:
         print(f"interrupted; checkpoints are in {out}. Continue with: rrcc train {args.task} --out {out} --resume",
               file=sys.stderr)
@@ -167,7 +126,7 @@ def _train(args: argparse.Namespace) -> int:
 class _Progress:
     """Progress of the seeds: a live line on a terminal, a few lines per seed otherwise."""
 
-    def __init__(self, options):
+    def __init__(self):
         self._tty = sys.stderr.isatty()
         self._latest: dict[int, dict] = {}
         self._quarters: dict[int, int] = {}
@@ -191,7 +150,7 @@ class _Progress:
                   file=sys.stderr, flush=True)
 
 
-def _print_summary(summary: dict, out: str) -> None:
+def _print_summary(summary: dict, out: Path) -> None:
     print(f"{summary['task']} ({summary['coding']} coding), {summary['decisions']} decisions per seed:")
     for r in summary["seeds"]:
         length = r["greedy_path_length"]
@@ -209,48 +168,24 @@ def _add_eval(commands) -> None:
     ev = commands.add_parser("eval", help="run the greedy policy of a checkpoint and print its path")
     ev.add_argument("checkpoint", help="a run folder, a seed folder or a checkpoint.npz")
     ev.add_argument("--temperature", type=float, default=0.0, help="0 = greedy (default)")
-    ev.add_argument("--cap", type=int, default=50, help="decisions before giving up (default 50)")
+    ev.add_argument("--cap", type=int, help="decisions before giving up (default: the run's --eval-cap)")
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--rerun", metavar="FILE.rrd", help="record the evaluation episode to rerun")
     ev.add_argument("--rerun-spawn", action="store_true", help="also open the rerun viewer")
     ev.set_defaults(run=_eval)
 
 
-def _checkpoint(source: str):
-    """The task spec and agent of a checkpoint given as run folder, seed folder or file."""
-    from rrcc import train
-    from rrcc.agent import Agent
-    from rrcc.decisions import DecisionEnvironment
-
-    path = Path(source)
-    if path.is_dir() and (path / train.SETTINGS).exists():
-        seeds = sorted(path.glob("seed_*/checkpoint.npz"))
-        if not seeds:
-            raise FileNotFoundError(f"{path}: no seed_*/checkpoint.npz in this run folder")
-        path = seeds[0]
-    elif path.is_dir():
-        path = path / "checkpoint.npz"
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
-    options = train.saved_options(path.parent.parent)
-    spec = train.load_spec(options)
-    agent = Agent.load(path, DecisionEnvironment(spec))
-    return spec, agent, options
-
-
 def _eval(args: argparse.Namespace) -> int:
-    from rrcc import train
-
-    spec, agent, _ = _checkpoint(args.checkpoint)
+    spec, agent, options = runs.open_checkpoint(args.checkpoint)
     recorder = None
     if args.rerun or args.rerun_spawn:
-        from rrcc.recording import Recorder
-
         recorder = Recorder(spec, args.rerun, spawn=args.rerun_spawn, recording_name=f"{spec.name} evaluation")
-    result = train.evaluate(agent, spec, temperature=args.temperature, cap=args.cap, seed=args.seed,
-                            recorder=recorder)
-    if recorder is not None:
-        recorder.close()
+    try:
+        result = evaluate(agent, spec, temperature=args.temperature, cap=args.cap or options.eval_cap,
+                          seed=args.seed, logger=recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()
     names = spec.action.names
     for i, step in enumerate(result["path"], start=1):
         targets = ", ".join(f"{n}={v:+.3f}" for n, v in zip(names, step["targets"]))
@@ -263,11 +198,7 @@ def _eval(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> None:
-    import json
-
-    from rrcc import plots
-
-    runs = []
+    found = []
     for i, folder in enumerate(args.runs):
         path = Path(folder) / "summary.json"
         if not path.exists():
@@ -275,78 +206,53 @@ def _compare(args: argparse.Namespace) -> None:
         summary = json.loads(path.read_text())
         label = args.labels[i] if args.labels and i < len(args.labels) else \
             f"{summary['task']} {summary['coding']} coding"
-        runs.append((label, summary))
-    plots.learning_curves(runs, args.out)
+        found.append((label, summary))
+    plots.learning_curves(found, args.out)
     print(f"wrote {args.out}")
 
 
-def q_grid(agent, spec, state: np.ndarray, dims: tuple[int, int], base: np.ndarray | None = None):
-    """Q over action components ``dims`` (0-based) on the action grid in ``state``, the other
-    components at ``base`` (default: the greedy action): (values, centres of each component)."""
-    greedy = agent.act(state, temperature=0.0).action if base is None else np.asarray(base, float)
-    i, j = dims
-    ci, cj = spec.action.centres(i), spec.action.centres(j)
-    values = np.empty((ci.size, cj.size))
-    for a, x in enumerate(ci):
-        for b, y in enumerate(cj):
-            action = greedy.copy()
-            action[i], action[j] = x, y
-            values[a, b] = agent.q_value(state, action)
-    return values, (ci, cj)
-
-
 def _plot_q(args: argparse.Namespace) -> None:
-    from rrcc import plots
-
-    spec, agent, _ = _checkpoint(args.checkpoint)
+    spec, agent, _ = runs.open_checkpoint(args.checkpoint)
     i, j = (d - 1 for d in args.dims)
     for d in (i, j):
         if not 0 <= d < spec.action.ndim:
             raise ValueError(f"option --dims: expected components 1..{spec.action.ndim}, found {d + 1}")
     state = spec.initial_qpos[spec.state_qpos]
-    values, centres = q_grid(agent, spec, state, (i, j))
+    values, centres = plots.q_grid(agent, spec, state, (i, j))
     plots.q_landscape(values, centres, (spec.action.names[i], spec.action.names[j]), args.out,
                       title=f"{spec.name}: Q in the initial state ({agent.config.coding} coding)")
     print(f"wrote {args.out}")
 
 
 def _plot_path(args: argparse.Namespace) -> None:
-    from rrcc import pathplot
-
     source = Path(args.source)
     if source.suffix == ".rrd":
         pathplot.plot_recording(source, args.out)
     else:
-        pathplot.plot_greedy(*_checkpoint(args.source)[:2], args.out, cap=args.cap)
+        spec, agent, options = runs.open_checkpoint(args.source)
+        collector = DecisionCollector()
+        result = evaluate(agent, spec, temperature=0.0, cap=args.cap or options.eval_cap, logger=collector)
+        qpos, marks = pathplot.trajectory_of(collector.decisions)
+        outcome = f"goal in {result['length']}" if result["reached"] else f"no goal after {len(result['path'])}"
+        pathplot.plot_path(spec, qpos, args.out, decision_rows=marks,
+                           title=f"{spec.name}: greedy path, {outcome} decisions")
     print(f"wrote {args.out}")
 
 
 def _review(args: argparse.Namespace) -> None:
-    from rrcc import recording
-
     recording.review(args.paths, spawn=not args.wait)
 
 
-def _mjcf():
-    from rrcc import mjcf
-
-    return mjcf
-
-
 def _make_arm(args: argparse.Namespace) -> None:
-    print(_mjcf().make_arm(args.links), end="")
+    print(mjcf.make_arm(args.links), end="")
 
 
 def _tasks(args: argparse.Namespace) -> None:
-    from rrcc import resources
-
     for name in resources.bundled_tasks():
         print(name)
 
 
 def _demo(args: argparse.Namespace) -> None:
-    import rrcc
-
     env = rrcc.load(args.task, seed=args.seed)
     spec = env.task_spec
     rng = np.random.default_rng(args.seed)

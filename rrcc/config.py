@@ -1,21 +1,27 @@
-"""The agent's settings: one documented dataclass, read from a task file's
-``[agent]`` table, overridable from Python (``rrcc.Agent(env, alpha=0.1)``) and
-from the command line (``rrcc train arm8 --alpha 0.1``).
+"""The settings a task file holds: the agent's (``[agent]``) and the motion's (``[motion]``).
 
-Every field is a setting of the paper (READING.md names them) or one that
-measurement showed to matter; none is a constant buried in code.
+Each is one documented dataclass (``rrcc.settings`` turns its fields into parsing,
+errors and command-line flags). An agent setting is read from a task file's
+``[agent]`` table, overridable from Python (``rrcc.Agent(env, alpha=0.1)``) and
+from the command line (``rrcc train arm8 --alpha 0.1``). Every field is a setting
+of the paper (docs/paper.md names them) or one that measurement showed to matter;
+none is a constant buried in code.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Literal, get_args
+from typing import Any, Literal
+
+from rrcc import settings
 
 Coding = Literal["random", "grid"]
 Selection = Literal["gibbs", "flat"]
 Rule = Literal["q", "sarsa"]
 Update = Literal["normalised", "literal"]
 ChainStart = Literal["best_random", "previous", "random"]
+MotionMode = Literal["kinematic", "dynamic"]
+CollisionRule = Literal["backoff", "stop"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,7 +49,7 @@ class AgentConfig:
     temperature_end: float | None = None
     """If set, T is annealed linearly to this value over ``anneal_decisions``."""
     anneal_decisions: int = 0
-    """Decisions over which T goes linearly from ``temperature`` to ``temperature_end``; 0 means over the whole training run (``rrcc train`` fills in its ``--decisions``)."""
+    """Decisions over which T goes linearly from ``temperature`` to ``temperature_end`` (needed with ``temperature_end``); T stays at ``temperature_end`` after them."""
     selection: Selection = "gibbs"
     """Gibbs sampling (eq. 8) or flat enumeration of all D^N action cells (eq. 7)."""
     sweeps: int = 40
@@ -62,10 +68,9 @@ class AgentConfig:
     """Flat selection refuses action spaces with more than this many cells."""
 
     def __post_init__(self) -> None:
-        for name, choices in _LITERALS.items():
-            value = getattr(self, name)
-            if value not in choices:
-                raise ValueError(f"agent setting {name!r}: expected one of {list(choices)}, found {value!r}")
+        for name in ("coding", "selection", "rule", "update", "chain_start"):
+            options = settings.choices(AgentConfig, name)
+            _check(getattr(self, name) in options, name, f"one of {list(options)}", getattr(self, name))
         _check(self.state_features >= 1, "state_features", "a positive integer", self.state_features)
         _check(self.action_features >= 1, "action_features", "a positive integer", self.action_features)
         _check(0.0 < self.sensitivity <= 1.0, "sensitivity", "a probability in (0, 1]", self.sensitivity)
@@ -75,6 +80,8 @@ class AgentConfig:
         _check(self.temperature_end is None or self.temperature_end >= 0.0,
                "temperature_end", "a number >= 0 or none", self.temperature_end)
         _check(self.anneal_decisions >= 0, "anneal_decisions", "an integer >= 0", self.anneal_decisions)
+        _check(self.temperature_end is None or self.anneal_decisions > 0, "anneal_decisions",
+               "a positive number of decisions when temperature_end is set", self.anneal_decisions)
         _check(self.sweeps >= 0, "sweeps", "an integer >= 0", self.sweeps)
         _check(self.width_floor >= 0.0, "width_floor", "a number >= 0", self.width_floor)
         _check(self.width_samples >= 2, "width_samples", "an integer >= 2", self.width_samples)
@@ -86,7 +93,7 @@ class AgentConfig:
 
     def temperature_at(self, decision: int) -> float:
         """The temperature T in force at the given decision index (0-based)."""
-        if self.temperature_end is None or self.anneal_decisions <= 0:
+        if self.temperature_end is None:
             return self.temperature
         frac = min(decision / self.anneal_decisions, 1.0)
         return self.temperature + frac * (self.temperature_end - self.temperature)
@@ -97,78 +104,63 @@ class AgentConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON/TOML-friendly dict of every setting."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
+        return settings.to_dict(self)
 
 
-_LITERALS = {
-    "coding": get_args(Coding),
-    "selection": get_args(Selection),
-    "rule": get_args(Rule),
-    "update": get_args(Update),
-    "chain_start": get_args(ChainStart),
-}
-_INT_FIELDS = {"state_features", "action_features", "anneal_decisions", "sweeps", "width_samples", "flat_limit"}
-_FLOAT_FIELDS = {"sensitivity", "alpha", "gamma", "temperature", "temperature_end", "width_floor"}
-_TUPLE_FIELDS = {"grid_state_cells", "grid_action_cells"}
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(AgentConfig))
 
 
 def field_docs() -> dict[str, str]:
-    """Each setting's docstring (the string under its field above), for ``--help``."""
-    import ast
-    import inspect
-
-    body = ast.parse(inspect.getsource(AgentConfig)).body[0].body
-    docs = {}
-    for node, after in zip(body, body[1:]):
-        if (isinstance(node, ast.AnnAssign) and isinstance(after, ast.Expr)
-                and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str)):
-            docs[node.target.id] = " ".join(after.value.value.split())
-    return docs
+    """Each agent setting's docstring, for ``--help`` and the README."""
+    return settings.field_docs(AgentConfig)
 
 
 def _check(ok: bool, name: str, expected: str, found: Any) -> None:
-    if not ok:
-        raise ValueError(f"agent setting {name!r}: expected {expected}, found {found!r}")
+    settings.check(ok, "agent setting", name, expected, found)
 
 
 def coerce(name: str, value: Any, *, source: str = "agent settings") -> Any:
-    """Convert one raw value (from TOML, JSON or a CLI string) to the field's type."""
-    if name not in FIELD_NAMES:
-        raise ValueError(f"{source}: unknown agent setting {name!r}; known: {', '.join(FIELD_NAMES)}")
-    try:
-        if name in _TUPLE_FIELDS:
-            if isinstance(value, str):
-                value = [v for v in value.replace("x", ",").split(",") if v.strip()]
-            if isinstance(value, (int, float)):
-                value = [value]
-            out = tuple(int(v) for v in value)
-            if any(float(v) != int(v) for v in value):
-                raise ValueError
-            return out
-        if name in _INT_FIELDS:
-            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
-                raise ValueError
-            return int(value)
-        if name in _FLOAT_FIELDS:
-            if value is None or (isinstance(value, str) and value.lower() in ("none", "null", "")):
-                if name == "temperature_end":
-                    return None
-                raise ValueError
-            if isinstance(value, bool):
-                raise ValueError
-            return float(value)
-        return str(value)
-    except (TypeError, ValueError):
-        kind = ("integers" if name in _TUPLE_FIELDS else
-                "an integer" if name in _INT_FIELDS else "a number")
-        raise ValueError(f"{source}: agent setting {name!r}: expected {kind}, found {value!r}") from None
+    """Convert one raw value (from TOML, JSON or a CLI string) to the setting's type."""
+    return settings.coerce(AgentConfig, name, value, source=source, what="agent setting")
 
 
 def from_mapping(values: dict[str, Any], *, source: str = "agent settings") -> AgentConfig:
     """Build a validated AgentConfig from raw values; errors name ``source`` and the key."""
-    kwargs = {name: coerce(name, value, source=source) for name, value in values.items()}
-    try:
-        return AgentConfig(**kwargs)
-    except ValueError as err:
-        raise ValueError(f"{source}: {err}") from None
+    return settings.from_mapping(AgentConfig, values, source=source, what="agent setting")
+
+
+@dataclasses.dataclass(frozen=True)
+class Motion:
+    """How one decision's macro-motion is simulated (a task file's ``[motion]`` table)."""
+
+    speed: tuple[float, ...]
+    """Largest speed of each action joint (rad/s or m/s; one value for all, or one each): a joint moves at most speed x timestep per physics step."""
+    mode: MotionMode = "dynamic"
+    """'kinematic': qpos set along the line, mj_kinematics + mj_collision per step (the paper's model); 'dynamic': position servos tracking the line under MuJoCo's dynamics."""
+    tolerance: float = 0.01
+    """Dynamic mode: a motion has arrived when every joint is this close to its target (rad or m) ..."""
+    settle_velocity: float = 0.05
+    """... and no joint moves faster than this (rad/s or m/s)."""
+    max_steps: int = 2000
+    """Physics steps after which a motion ends as 'timeout'."""
+    collision: CollisionRule = "backoff"
+    """After a collision: 'backoff' puts the robot back ``backoff`` further along its path, 'stop' at the last contact-free step."""
+    backoff: float = 0.1
+    """How far the robot backs off after a collision, on the joint that moved most (rad or m)."""
+
+    def __post_init__(self) -> None:
+        speed = tuple(float(v) for v in self.speed)
+        object.__setattr__(self, "speed", speed)
+        for name in ("mode", "collision"):
+            options = settings.choices(Motion, name)
+            settings.check(getattr(self, name) in options, "motion setting", name, f"one of {list(options)}",
+                           getattr(self, name))
+        settings.check(len(speed) >= 1 and all(v > 0 for v in speed), "motion setting", "speed",
+                       "positive speeds (rad/s or m/s)", list(speed))
+        for name in ("tolerance", "settle_velocity"):
+            settings.check(getattr(self, name) > 0, "motion setting", name, "a positive number", getattr(self, name))
+        settings.check(self.max_steps >= 1, "motion setting", "max_steps", "a positive integer", self.max_steps)
+        settings.check(self.backoff >= 0, "motion setting", "backoff", "a number >= 0 (rad or m)", self.backoff)
+
+    def replace(self, **changes: Any) -> "Motion":
+        return dataclasses.replace(self, **changes)

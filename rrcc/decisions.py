@@ -1,11 +1,14 @@
-"""The decision-level environment: one step is one macro-motion (READING.md's semi-MDP).
+"""The decision-level environment: one step is one macro-motion (the paper's semi-MDP,
+docs/paper.md).
 
 ``step(joint_targets)`` moves the robot from where it is toward the targets
 along a straight line in joint space, no joint moving more than its ``speed``
 allows per physics step, and ends the decision at the first of: a contact that
 counts as a collision, the reaching point entering the goal box, arrival at the
-targets, or the step cap. MuJoCo decides collisions (its contacts) in both
-motion modes:
+targets, or the step cap. MuJoCo decides collisions (its contacts, filtered by
+``Physics.collisions``) in both motion modes; what an outcome means for the
+episode (reward, termination, truncation) is the task's to say
+(``Reach.timestep_after``):
 
 - ``dynamic``: the position servos track the moving reference under MuJoCo's
   dynamics. Each physics step is split into ``mj_step1`` (kinematics and
@@ -25,19 +28,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Literal
 
 import dm_env
 import mujoco
 import numpy as np
 from dm_env import specs
 
+from rrcc import taskfile
 from rrcc.physics import Physics
-from rrcc.task import Reach
+from rrcc.spaces import as_slice
+from rrcc.task import OUTCOMES, Outcome, Reach
 from rrcc.taskfile import TaskSpec
 
-Outcome = Literal["goal", "collision", "arrived", "timeout"]
-OUTCOMES: tuple[Outcome, ...] = ("goal", "collision", "arrived", "timeout")
+__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "load"]
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
 _NO_CONTACTS.setflags(write=False)
 _STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
@@ -71,22 +74,15 @@ class DecisionEnvironment(dm_env.Environment):
         self._task = Reach(spec, random=seed)
         self._model = self._physics.model.ptr
         self._data = self._physics.data.ptr
-        self._adr = _as_slice(spec.action_qpos)
+        self._adr = as_slice(spec.action_qpos)
         # The action box and the joints' step as Python floats: per-element loops over a
         # handful of joints are cheaper than numpy calls on them.
         self._low, self._high = spec.action.low.tolist(), spec.action.high.tolist()
         self._slack = (1e-9 * (spec.action.high - spec.action.low)).tolist()
-        self._step = spec.motion.step.tolist()
-        self._dof = _as_slice(spec.action_dof)
-        self._servos = _as_slice(spec.servos)
-        # Views into MjData, which MuJoCo never reallocates: the hot loops index nothing by name.
-        self._qpos = self._data.qpos
-        self._point_xpos = {"site": self._data.site_xpos, "geom": self._data.geom_xpos,
-                            "body": self._data.xpos}[spec.point_kind][spec.point_id]
-        # A 2-D goal box leaves z free.
-        low = [*spec.goal_low.tolist(), -math.inf][:3]
-        high = [*spec.goal_high.tolist(), math.inf][:3]
-        self._goal_bounds = (low[0], high[0], low[1], high[1], low[2], high[2])
+        self._step = spec.joint_step.tolist()
+        self._dof = as_slice(spec.action_dof)
+        self._servos = as_slice(spec.servos)
+        self._qpos = self._data.qpos  # a view: MuJoCo never reallocates MjData's arrays
         self._decisions = 0
         self._reset_next = True
         self.last_decision: Decision | None = None
@@ -109,20 +105,12 @@ class DecisionEnvironment(dm_env.Environment):
             decision = self._move_dynamic(targets)
         self.last_decision = decision
         self._decisions += 1
-        observation = self._task.get_observation(self._physics)
-        if decision.outcome == "goal":
-            self._reset_next = True
-            return dm_env.termination(reward=1.0, observation=observation)
-        if self._spec.max_decisions and self._decisions >= self._spec.max_decisions:
-            self._reset_next = True
-            return dm_env.truncation(reward=0.0, observation=observation)
-        return dm_env.transition(reward=0.0, observation=observation)
+        timestep = self._task.timestep_after(decision.outcome, self._decisions, self._physics)
+        self._reset_next = timestep.last()
+        return timestep
 
     def observation_spec(self):
-        n = self._spec.state.ndim
-        return {"position": specs.Array((n,), np.float64, name="position"),
-                "velocity": specs.Array((n,), np.float64, name="velocity"),
-                "tip": specs.Array((3,), np.float64, name="tip")}
+        return self._task.observation_spec(self._physics)
 
     def action_spec(self) -> specs.BoundedArray:
         return self._task.action_spec(self._physics)
@@ -202,25 +190,6 @@ class DecisionEnvironment(dm_env.Environment):
         steps = max(abs(d) / s for d, s in zip(delta.tolist(), self._step))
         return int(math.ceil(steps - 1e-9))
 
-    def _in_goal(self) -> bool:
-        x, y, z = self._point_xpos.tolist()
-        x0, x1, y0, y1, z0, z1 = self._goal_bounds
-        return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
-
-    def _collision_pairs(self) -> np.ndarray | None:
-        ncon = self._data.ncon
-        if ncon == 0:
-            return None
-        geom = self._data.contact.geom[:ncon]
-        hits = geom[self._spec.collision_pairs[geom[:, 0], geom[:, 1]]]
-        return hits if len(hits) else None
-
-    def _contact_free(self, qpos: np.ndarray) -> bool:
-        self._qpos[:] = qpos
-        mujoco.mj_kinematics(self._model, self._data)
-        mujoco.mj_collision(self._model, self._data)
-        return self._collision_pairs() is None
-
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
         model, data, qpos, adr, motion = self._model, self._data, self._qpos, self._adr, self._spec.motion
         kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
@@ -231,19 +200,17 @@ class DecisionEnvironment(dm_env.Environment):
         traj = np.repeat(start[None], steps + 1, axis=0)
         traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
         outcome: Outcome = "arrived" if steps == n else "timeout"
-        # The hot loop: whole rows of qpos, contacts looked at only when there are any,
-        # the goal test inlined (this loop costs about as much as MuJoCo's calls in it).
-        point, (x0, x1, y0, y1, z0, z1) = self._point_xpos, self._goal_bounds
+        # The hot loop: whole rows of qpos, contacts looked at only when there are any.
+        physics = self._physics
         for k, row in enumerate(traj[1:], start=1):
             qpos[:] = row
             kinematics(model, data)
             collision(model, data)
             if data.ncon:
-                hits = self._collision_pairs()
-                if hits is not None:
+                hits = physics.collisions()
+                if len(hits):
                     return self._collided(traj[:k + 1], k, delta, targets, hits)
-            x, y, z = point.tolist()
-            if x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1:
+            if physics.in_goal():
                 outcome, traj = "goal", traj[:k + 1]
                 break
         data.qvel[:] = 0.0
@@ -262,14 +229,15 @@ class DecisionEnvironment(dm_env.Environment):
         traj = np.empty((motion.max_steps + 1, qpos.size))
         traj[0] = qpos
         outcome: Outcome = "timeout"
+        physics = self._physics
         for k in range(motion.max_steps + 1):
             step1(model, data)  # kinematics and contacts of the state reached by step k
             if k > 0:
                 if data.ncon:
-                    hits = self._collision_pairs()
-                    if hits is not None:
+                    hits = physics.collisions()
+                    if len(hits):
                         return self._collided(traj[:k + 1].copy(), k, delta, targets, hits)
-                if self._in_goal():
+                if physics.in_goal():
                     outcome = "goal"
                     break
                 if (k >= n and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
@@ -288,7 +256,7 @@ class DecisionEnvironment(dm_env.Environment):
         """Put the robot back after the collision found at step k; the Decision that says so."""
         free = traj[k - 1].copy()
         rest = self._backed_off(free, delta)
-        if rest is not free and not self._contact_free(rest):
+        if rest is not free and not self._physics.contact_free(rest):
             rest = free  # contact-free: the step before the contact, or the start
         data = self._data
         data.qpos[:] = rest
@@ -317,15 +285,6 @@ class DecisionEnvironment(dm_env.Environment):
         return rest
 
 
-def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
-    """A run of consecutive indices as a slice (cheaper to index with), else the indices."""
-    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
-        return slice(int(indices[0]), int(indices[0]) + indices.size)
-    return indices
-
-
 def load(name_or_path, *, seed=None) -> DecisionEnvironment:
     """The decision-level environment of a bundled task name or a task file path."""
-    from rrcc import taskfile
-
     return DecisionEnvironment(taskfile.load(name_or_path), seed=seed)

@@ -38,6 +38,21 @@ def learning_curves(runs: list[tuple[str, dict]], out: str | Path, *, title: str
     return _save(plt, fig, ax, out, title)
 
 
+def q_grid(agent, spec, state: np.ndarray, dims: tuple[int, int], base: np.ndarray | None = None):
+    """Q over action components ``dims`` (0-based) on the action grid in ``state``, the other
+    components at ``base`` (default: the greedy action): (values, centres of each component)."""
+    greedy = agent.act(state, temperature=0.0).action if base is None else np.asarray(base, float)
+    i, j = dims
+    ci, cj = spec.action.centres(i), spec.action.centres(j)
+    values = np.empty((ci.size, cj.size))
+    for a, x in enumerate(ci):
+        for b, y in enumerate(cj):
+            action = greedy.copy()
+            action[i], action[j] = x, y
+            values[a, b] = agent.q_value(state, action)
+    return values, (ci, cj)
+
+
 def q_landscape(values: np.ndarray, centres: tuple[np.ndarray, np.ndarray], names: tuple[str, str],
                 out: str | Path, *, title: str = "") -> Path:
     """Q over two action components (``values[i, j]`` at ``centres[0][i], centres[1][j]``)

@@ -1,6 +1,6 @@
 """A box with a regular grid per dimension: the discretisation that the codings
-and the action selection share (READING.md: "each dimension split into D regular
-cells")."""
+and the action selection share (docs/paper.md: "each dimension split into D
+regular cells"), and index helpers for the arrays that address it."""
 
 from __future__ import annotations
 
@@ -64,3 +64,10 @@ class GridBox:
     def to_dict(self) -> dict:
         return {"names": list(self.names), "low": self.low.tolist(),
                 "high": self.high.tolist(), "cells": self.cells.tolist()}
+
+
+def as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (cheaper to index with), else the indices."""
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices

@@ -1,16 +1,19 @@
 """The one generic dm-control task: drive joint targets until a point reaches a box.
 
 Both of the paper's tasks, and a user's own robot, are this task with another
-task file. At the control-step level (``control_environment``) an action is a
-vector of servo targets held for one physics step; the decision level
-(``rrcc.decisions``) builds its macro-motions on the same Physics and Task.
+task file. The task owns the episode's rules: the observation, the reward of each
+outcome, termination and truncation. At the control-step level
+(``control_environment``) an action is a vector of servo targets held for one
+physics step; at the decision level (``rrcc.decisions``) an action is a
+macro-motion whose outcome the task turns into a TimeStep (``timestep_after``).
 """
 
 from __future__ import annotations
 
 import collections
+from typing import Literal
 
-import mujoco
+import dm_env
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import base
@@ -19,14 +22,21 @@ from dm_env import specs
 from rrcc.physics import Physics
 from rrcc.taskfile import TaskSpec
 
+Outcome = Literal["goal", "collision", "arrived", "timeout"]
+"""How a macro-motion ended: the reaching point entered the goal box, a contact that
+counts ended it, the robot arrived at its targets, or the step cap ran out."""
+OUTCOMES: tuple[Outcome, ...] = ("goal", "collision", "arrived", "timeout")
+
 
 class Reach(base.Task):
     """Observation, reward and termination of a reaching task.
 
     Observations (dm_control's ordered dict): ``position`` and ``velocity`` of the
     state joints, and ``tip``, the world position of the reaching point.
-    Reward 1 while the point is inside the goal box, which also terminates
-    the episode (discount 0).
+    Reward 1 when the point is inside the goal box, which also terminates the
+    episode (discount 0); every other outcome gives 0. At the decision level an
+    episode is truncated (discount 1: a time limit is not termination) after the
+    task file's ``max_decisions``.
     """
 
     def __init__(self, spec: TaskSpec, random=None):
@@ -52,15 +62,11 @@ class Reach(base.Task):
         spec = self._spec
         if spec.jitter == 0.0:
             return spec.initial_qpos.copy()
-        model, data = physics.model.ptr, physics.data.ptr
         for _ in range(1000):
             qpos = spec.initial_qpos.copy()
             noise = self.random.uniform(-spec.jitter, spec.jitter, size=spec.state.ndim)
             qpos[spec.state_qpos] = np.clip(qpos[spec.state_qpos] + noise, spec.state.low, spec.state.high)
-            data.qpos[:] = qpos
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_collision(model, data)
-            if len(physics.collisions()) == 0:
+            if physics.contact_free(qpos):
                 return qpos
         raise RuntimeError(f"{spec.path}: [initial] jitter={spec.jitter}: found no contact-free initial "
                            "state in 1000 draws")
@@ -81,11 +87,52 @@ class Reach(base.Task):
             tip=physics.point_position(),
         )
 
+    def observation_spec(self, physics: Physics) -> collections.OrderedDict:
+        """Specs of ``get_observation``: positions within the joints' limits (unbounded
+        for a joint without), velocities and the reaching point unbounded."""
+        spec, model = self._spec, physics.model
+        n = spec.state.ndim
+        joints = model.dof_jntid[spec.state_dof]
+        limited = model.jnt_limited[joints].astype(bool)
+        low = np.where(limited, model.jnt_range[joints, 0], -np.inf)
+        high = np.where(limited, model.jnt_range[joints, 1], np.inf)
+        return collections.OrderedDict(
+            position=specs.BoundedArray((n,), np.float64, low, high, name="position"),
+            velocity=specs.Array((n,), np.float64, name="velocity"),
+            tip=specs.Array((3,), np.float64, name="tip"),
+        )
+
+    # --- the rules of an episode: one home each --------------------------------
+
+    @staticmethod
+    def reward_of(outcome: Outcome | None) -> float:
+        """The reward of a decision's outcome (None: a state on the way, no outcome yet)."""
+        return 1.0 if outcome == "goal" else 0.0
+
+    @staticmethod
+    def terminates(outcome: Outcome | None) -> bool:
+        """Whether the outcome ends the episode for good (nothing to bootstrap from)."""
+        return outcome == "goal"
+
+    def truncates(self, decisions: int) -> bool:
+        """Whether an episode of ``decisions`` decisions has reached its time limit."""
+        return bool(self._spec.max_decisions) and decisions >= self._spec.max_decisions
+
+    def timestep_after(self, outcome: Outcome, decisions: int, physics: Physics) -> dm_env.TimeStep:
+        """The TimeStep after the episode's ``decisions``-th decision ended in ``outcome``."""
+        observation = self.get_observation(physics)
+        reward = self.reward_of(outcome)
+        if self.terminates(outcome):
+            return dm_env.termination(reward=reward, observation=observation)
+        if self.truncates(decisions):
+            return dm_env.truncation(reward=reward, observation=observation)
+        return dm_env.transition(reward=reward, observation=observation)
+
     def get_reward(self, physics: Physics) -> float:
-        return 1.0 if physics.in_goal() else 0.0
+        return self.reward_of("goal" if physics.in_goal() else None)
 
     def get_termination(self, physics: Physics) -> float | None:
-        return 0.0 if physics.in_goal() else None
+        return 0.0 if self.terminates("goal" if physics.in_goal() else None) else None
 
 
 def control_environment(spec: TaskSpec, *, seed=None, time_limit: float = 20.0) -> control.Environment:

@@ -24,30 +24,15 @@ import mujoco
 import numpy as np
 
 from rrcc import config as config_lib
-from rrcc import resources
+from rrcc import resources, settings
 from rrcc.spaces import GridBox
 
-MOTION_MODES = ("kinematic", "dynamic")
-COLLISION_RULES = ("backoff", "stop")
 POINT_KINDS = ("site", "body", "geom")
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 class TaskFileError(ValueError):
     """A task file that cannot be used; the message names file, key and value."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Motion:
-    """How one decision's macro-motion is simulated (README: ``[motion]``)."""
-
-    mode: str
-    step: np.ndarray  # largest displacement per physics step, per action joint (rad or m)
-    tolerance: float
-    settle_velocity: float
-    max_steps: int
-    collision: str
-    backoff: float
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -75,11 +60,21 @@ class TaskSpec:
     robot_geoms: np.ndarray
     obstacle_geoms: np.ndarray
     collision_pairs: np.ndarray  # ngeom x ngeom bool: contacts that end a motion
-    motion: Motion
+    motion: config_lib.Motion
     max_decisions: int
     agent: config_lib.AgentConfig
     added_servos: tuple[str, ...]
     settings: dict  # the task file as read, for the record of a run
+
+    @property
+    def joint_step(self) -> np.ndarray:
+        """The largest displacement of each action joint in one physics step (rad or m):
+        its speed times the model's timestep."""
+        return np.asarray(self.motion.speed) * self.model.opt.timestep
+
+    def with_motion(self, **changes) -> "TaskSpec":
+        """This task with motion settings changed (e.g. ``mode="dynamic"``)."""
+        return dataclasses.replace(self, motion=self.motion.replace(**changes))
 
 
 class _Table:
@@ -190,7 +185,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     point_kind, point_name, point_id, goal_low, goal_high = _goal(_Table(path, "goal", data.get("goal")), model)
     initial_qpos, jitter = _initial(_Table(path, "initial", data.get("initial"), required=False), model, state)
     robot, obstacles, pairs = _collisions(_Table(path, "obstacles", data.get("obstacles")), model, action_names)
-    motion = _motion(_Table(path, "motion", data.get("motion")), model, len(action_names))
+    motion = _motion(_Table(path, "motion", data.get("motion")), len(action_names))
     agent = _agent(_Table(path, "agent", data.get("agent"), required=False))
 
     jid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec_joints}
@@ -402,24 +397,28 @@ def _moving_bodies(model: mujoco.MjModel, joint_names: list[str]) -> np.ndarray:
     return moving
 
 
-def _motion(table: _Table, model: mujoco.MjModel, n: int) -> Motion:
-    mode = table.take("mode", str, "dynamic")
-    if mode not in MOTION_MODES:
-        raise table.error("mode", f"one of {list(MOTION_MODES)}", mode)
+def _motion(table: _Table, n: int) -> config_lib.Motion:
+    """The [motion] table; the defaults are ``rrcc.config.Motion``'s."""
+    default = {f.name: f.default for f in dataclasses.fields(config_lib.Motion)}
+    modes, rules = (settings.choices(config_lib.Motion, k) for k in ("mode", "collision"))
+    mode = table.take("mode", str, default["mode"])
+    if mode not in modes:
+        raise table.error("mode", f"one of {list(modes)}", mode)
     speed = table.numbers("speed", n, check=lambda v: v > 0, expected="positive speeds (rad/s or m/s)")
     positive = {"check": lambda v: v > 0, "expected": "a positive number"}
-    tolerance = table.number("tolerance", 0.01, **positive)
-    settle = table.number("settle_velocity", 0.05, **positive)
-    max_steps = table.take("max_steps", int, 2000)
-    collision = table.take("collision", str, "backoff")
-    backoff = table.number("backoff", 0.1, check=lambda v: v >= 0, expected="a number >= 0 (rad or m)")
+    tolerance = table.number("tolerance", default["tolerance"], **positive)
+    settle = table.number("settle_velocity", default["settle_velocity"], **positive)
+    max_steps = table.take("max_steps", int, default["max_steps"])
+    collision = table.take("collision", str, default["collision"])
+    backoff = table.number("backoff", default["backoff"], check=lambda v: v >= 0,
+                           expected="a number >= 0 (rad or m)")
     table.finish()
     if max_steps < 1:
         raise table.error("max_steps", "a positive integer", max_steps)
-    if collision not in COLLISION_RULES:
-        raise table.error("collision", f"one of {list(COLLISION_RULES)}", collision)
-    return Motion(mode=mode, step=speed * model.opt.timestep, tolerance=tolerance, settle_velocity=settle,
-                  max_steps=max_steps, collision=collision, backoff=backoff)
+    if collision not in rules:
+        raise table.error("collision", f"one of {list(rules)}", collision)
+    return config_lib.Motion(speed=tuple(speed.tolist()), mode=mode, tolerance=tolerance, settle_velocity=settle,
+                             max_steps=max_steps, collision=collision, backoff=backoff)
 
 
 def _add_servos(mj_spec: mujoco.MjSpec, joints: list[str], kp: float, kv: float) -> list[int]:

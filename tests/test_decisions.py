@@ -100,7 +100,7 @@ def test_motion_across_obstacle_2_ends_in_collision_before_it(mode):
     assert 0.0 < t_rest < t_contact  # on the near side: it never went through
     if mode == "kinematic":  # the contact was found at the first step past the crossing
         steps = decision.steps
-        n = int(np.ceil(90 * DEG / env.task_spec.motion.step[1]))
+        n = int(np.ceil(90 * DEG / env.task_spec.joint_step[1]))
         assert (steps - 1) / n < t_contact <= steps / n + 1e-3
 
 
@@ -162,10 +162,10 @@ def test_free_motion_arrives_at_the_targets(mode):
     motion = env.task_spec.motion
     if mode == "kinematic":
         np.testing.assert_allclose(state(env), targets, atol=1e-12)
-        assert decision.steps == int(np.ceil(np.max(np.abs(targets - INITIAL8)) / motion.step[0]))
+        assert decision.steps == int(np.ceil(np.max(np.abs(targets - INITIAL8)) / env.task_spec.joint_step[0]))
         # every row is on the straight line, no joint moving more than one step's worth
         path = decision.qpos[:, env.task_spec.action_qpos]
-        assert np.max(np.abs(np.diff(path, axis=0))) <= motion.step[0] + 1e-12
+        assert np.max(np.abs(np.diff(path, axis=0))) <= env.task_spec.joint_step[0] + 1e-12
     else:
         assert np.max(np.abs(state(env) - targets)) <= motion.tolerance
         assert np.max(np.abs(timestep.observation["velocity"])) <= motion.settle_velocity

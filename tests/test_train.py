@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rrcc import cli, train
+from rrcc import cli, plots, runs, train
 
 TINY = ["--decisions", "300", "--window", "50", "--eval-episodes", "2", "--eval-cap", "10",
         "--checkpoint-every", "100", "--workers", "1", "--sweeps", "5", "--width-samples", "20"]
@@ -76,9 +76,9 @@ def test_resume_equals_uninterrupted(tmp_path):
     whole = json.loads((_train(tmp_path, "whole") / "seed_0" / "result.json").read_text())
     part = tmp_path / "part"
     args = ["train", "arm3", "--out", str(part), *TINY]
-    options = train.RunOptions(task="arm3", out=str(part), decisions=300, window=50, eval_episodes=2,
-                               eval_cap=10, checkpoint_every=100, agent={"sweeps": 5, "width_samples": 20})
-    train._prepare(part, options, resume=False)
+    options = runs.RunOptions(task="arm3", out=str(part), decisions=300, window=50, eval_episodes=2,
+                              eval_cap=10, checkpoint_every=100, agent={"sweeps": 5, "width_samples": 20})
+    train._prepare(options, resume=False)
 
     def interrupt(report):
         if report["done"] == 100:
@@ -174,10 +174,10 @@ def test_eval_plot_q_and_compare(tmp_path, capsys):
 def test_q_grid_matches_q_value(tmp_path):
     """plot-q's grid is Q itself, component by component (checked pointwise)."""
     out = _train(tmp_path, "run")
-    spec, agent, _ = cli._checkpoint(str(out))
+    spec, agent, _ = runs.open_checkpoint(str(out))
     state = spec.initial_qpos[spec.state_qpos]
     greedy = agent.act(state, temperature=0.0).action
-    values, (ci, cj) = cli.q_grid(agent, spec, state, (0, 2), base=greedy)
+    values, (ci, cj) = plots.q_grid(agent, spec, state, (0, 2), base=greedy)
     assert values.shape == (spec.action.cells[0], spec.action.cells[2])
     cells = np.zeros((spec.action.cells[0], spec.action.ndim), int)
     cells[:, 0] = np.arange(spec.action.cells[0])
@@ -190,9 +190,9 @@ def test_q_grid_matches_q_value(tmp_path):
 
 def test_run_options_validate():
     with pytest.raises(ValueError, match="--window"):
-        train.RunOptions(task="arm3", out="x", window=0)
+        runs.RunOptions(task="arm3", out="x", window=0)
     with pytest.raises(ValueError, match="--motion"):
-        train.RunOptions(task="arm3", out="x", motion="teleport")
+        runs.RunOptions(task="arm3", out="x", motion="teleport")
 
 
 def test_resume_takes_the_run_settings(tmp_path, capsys):
