@@ -18,12 +18,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from rrcc import train
+from rrcc import runs, train
 
 
 def _one(task: str, decisions: int, seed: int, rerun: bool, every: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        options = train.RunOptions(task=task, out=tmp, decisions=decisions, seeds=(seed,),
+        options = runs.RunOptions(task=task, out=tmp, decisions=decisions, seeds=(seed,),
                                    eval_episodes=0, checkpoint_every=decisions,
                                    rerun="bench.rrd" if rerun else None, rerun_every=every)
         start = time.perf_counter()

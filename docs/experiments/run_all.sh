@@ -24,7 +24,7 @@ train arm8-paper      docs/experiments/arm8_paper.toml --seeds 10 --decisions 40
 # arm8: each of rrcc's changes taken away or varied alone (5 seeds each).
 train arm8-no-floor   arm8 --seeds 5 --decisions 40000 --width-floor 0
 train arm8-constant-T arm8 --seeds 5 --decisions 40000 --temperature-end none
-train arm8-stop       docs/experiments/arm8_paper.toml --seeds 5 --decisions 40000 --temperature-end 0.1 --width-floor 0.01
+train arm8-stop       docs/experiments/arm8_paper.toml --seeds 5 --decisions 40000 --temperature-end 0.1 --anneal-decisions 40000 --width-floor 0.01
 train arm8-sarsa      arm8 --seeds 5 --decisions 40000 --rule sarsa
 train arm8-literal    arm8 --seeds 5 --decisions 40000 --update literal
 train arm8-dynamic    arm8 --seeds 5 --decisions 40000 --motion dynamic
