@@ -3,7 +3,7 @@
 Both tasks live in the same arena: the unit square 0 <= x, y <= 1 in a
 horizontal plane (z up), walled on four sides, with convex polygon obstacles
 extruded into prisms and a non-colliding box marking the goal region
-(READING.md, tasks 1 and 2). Every element is named systematically so that
+(docs/paper.md, tasks 1 and 2). Every element is named systematically so that
 Python reads the model by name only: ``link_i``, ``joint_i``, ``servo_i``,
 ``tip``, ``wall_*``, ``obstacle_*``, ``goal``.
 

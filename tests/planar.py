@@ -1,4 +1,4 @@
-"""Closed-form planar geometry of the paper's two tasks, written from READING.md
+"""Closed-form planar geometry of the paper's two tasks, written from the paper (docs/paper.md)
 alone (not from rrcc.mjcf), so that tests can check MuJoCo's model against it."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ ARM_LENGTH = 0.6
 RADIUS = 0.01  # capsule radius of the links and of the rod
 ROD_LENGTH = 0.4
 
-# READING.md, task 2 (arm) and task 1 (rod), as printed there.
+# docs/paper.md, task 2 (arm) and task 1 (rod), as printed there.
 ARM_OBSTACLES = {
     "obstacle_1": [(0.8, 0.0), (0.8, 0.2), (1.0, 0.3), (1.0, 0.0)],
     "obstacle_2": [(0.0, 0.45), (0.55, 0.45), (0.55, 0.55), (0.0, 0.55)],

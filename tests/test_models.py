@@ -1,4 +1,4 @@
-"""The MJCF models against READING.md's numbers and closed-form planar geometry."""
+"""The MJCF models against the paper's numbers (docs/paper.md) and closed-form planar geometry."""
 
 from __future__ import annotations
 
@@ -90,7 +90,7 @@ def test_obstacles_are_the_papers_convex_polygons(model_name, polygons):
     for name, polygon in polygons.items():
         found = _world_polygon(model, name)
         assert len(found) == len(polygon)
-        for vertex in polygon:  # each of READING.md's vertices is one of the mesh's
+        for vertex in polygon:  # each of the paper's vertices is one of the mesh's
             assert np.min(np.max(np.abs(found - vertex), axis=1)) < _FLOAT32
 
 
