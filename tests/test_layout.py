@@ -1,0 +1,91 @@
+"""The house stays drawable: imports only go down, modules and functions stay readable."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "rrcc"
+MODULES = sorted(p for p in PACKAGE.rglob("*.py") if "_bundled" not in p.parts)
+
+
+def _name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _rrcc_imports(tree: ast.AST, module: str) -> set[str]:
+    """The rrcc modules a module's top level imports (``from rrcc import x`` counts x when
+    x is a module)."""
+    names = {_name(p) for p in MODULES}
+    package = module if any(_name(p) == module and p.name == "__init__.py" for p in MODULES) \
+        else module.rpartition(".")[0]
+    found = set()
+    for node in tree.body:
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("rrcc")}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else []))
+            if not base.startswith("rrcc"):
+                continue
+            for alias in node.names:
+                full = f"{base}.{alias.name}"
+                found.add(full if full in names else base)
+    return {m for m in found if m in names and m != module}
+
+
+def _graph() -> dict[str, set[str]]:
+    return {_name(p): _rrcc_imports(ast.parse(p.read_text()), _name(p)) for p in MODULES}
+
+
+def test_no_import_loop():
+    graph = _graph()
+    state: dict[str, int] = {}
+
+    def visit(node: str, trail: list[str]) -> None:
+        state[node] = 1
+        for dep in graph[node]:
+            if dep.startswith(node + "."):  # a package's __init__ re-exporting its own modules
+                continue
+            if state.get(dep) == 1:
+                pytest.fail("import loop: " + " -> ".join([*trail, node, dep]))
+            if dep not in state:
+                visit(dep, [*trail, node])
+        state[node] = 2
+
+    for node in graph:
+        if node not in state:
+            visit(node, [])
+
+
+def test_no_rrcc_import_hides_inside_a_function():
+    """Function-local imports of rrcc modules hide the dependency graph. The one exception:
+    ``rrcc.Agent``, which the package resolves on first use so that ``import rrcc`` does not
+    compile numba kernels."""
+    hidden = []
+    for path in MODULES:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and (_name(path), node.name) != (
+                    "rrcc", "__getattr__"):
+                for inner in ast.walk(node):
+                    if isinstance(inner, ast.ImportFrom) and (inner.module or "").startswith("rrcc"):
+                        hidden.append(f"{_name(path)}.{node.name} imports {inner.module}")
+    assert hidden == []
+
+
+@pytest.mark.parametrize("path", MODULES, ids=_name)
+def test_module_and_functions_stay_readable(path):
+    source = path.read_text()
+    assert len(source.splitlines()) <= 620, f"{_name(path)} has {len(source.splitlines())} lines"
+    long = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            compiled = any("njit" in ast.unparse(d) or "jit" in ast.unparse(d) for d in node.decorator_list)
+            length = node.end_lineno - node.lineno + 1
+            if length > 60 and not compiled:
+                long.append(f"{node.name}: {length} lines")
+    assert long == []
