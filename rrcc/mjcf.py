@@ -81,7 +81,10 @@ def make_arm(links: int) -> str:
              f'      <geom name="base" type="cylinder" size="0.02 0.01" contype="0" conaffinity="0" '
              f'group="1" rgba="0.2 0.2 0.2 1"/>\n'
              + "".join(bodies) + "".join(reversed(close)) + "    </body>\n")
-    return _document(f"arm{links}", defaults, ARM_OBSTACLES, ARM_GOAL, robot, servos)
+    # Capsules of LINK_RADIUS would overlap their neighbours' neighbours once a link is
+    # shorter than 4 radii (arm32: 1.9 cm links), a self-collision in the straight start pose.
+    radius = min(LINK_RADIUS, length / 4)
+    return _document(f"arm{links}", defaults, ARM_OBSTACLES, ARM_GOAL, robot, servos, radius=radius)
 
 
 def make_rod_maze() -> str:
@@ -107,7 +110,7 @@ def make_rod_maze() -> str:
 
 
 def _document(name: str, defaults: str, obstacles: Sequence[Sequence[Point]],
-              goal: tuple[Point, Point], robot: str, servos: str) -> str:
+              goal: tuple[Point, Point], robot: str, servos: str, *, radius: float = LINK_RADIUS) -> str:
     h, t = _HALF_HEIGHT, _WALL
     meshes, geoms = [], []
     for i, polygon in enumerate(obstacles, start=1):
@@ -130,7 +133,7 @@ def _document(name: str, defaults: str, obstacles: Sequence[Sequence[Point]],
         '  <option timestep="0.002" gravity="0 0 0" integrator="implicitfast"/>\n'
         '  <default>\n'
         f'    <default class="robot">\n'
-        f'      <geom type="capsule" size="{_f(LINK_RADIUS)}" rgba="0.85 0.45 0.15 1"/>\n'
+        f'      <geom type="capsule" size="{_f(radius)}" rgba="0.85 0.45 0.15 1"/>\n'
         '    </default>\n'
         '    <default class="point">\n'
         '      <site size="0.012" rgba="0.1 0.1 0.9 1"/>\n'

@@ -64,21 +64,26 @@ def wall_distance(points: np.ndarray) -> float:
     return float(np.min(np.minimum(points, 1.0 - points)))
 
 
-def chain_clearance(points: np.ndarray, obstacles: dict) -> float:
+def link_radius(links: int) -> float:
+    """The arm's capsule radius: RADIUS, thinner for links shorter than 4 radii (arm16, arm32)."""
+    return min(RADIUS, ARM_LENGTH / links / 4)
+
+
+def chain_clearance(points: np.ndarray, obstacles: dict, radius: float = RADIUS) -> float:
     """Smallest gap between the capsules along the chain and the obstacles or walls
     (negative: they overlap)."""
     gaps = [wall_distance(points)]
     for polygon in obstacles.values():
         gaps += [segment_polygon_distance(a, b, polygon) for a, b in zip(points[:-1], points[1:])]
-    return min(gaps) - RADIUS
+    return min(gaps) - radius
 
 
-def self_clearance(points: np.ndarray) -> float:
+def self_clearance(points: np.ndarray, radius: float = RADIUS) -> float:
     """Smallest gap between the capsules of two non-adjacent links (negative: overlap)."""
     n = len(points) - 1
     gaps = [segment_distance(points[i], points[i + 1], points[j], points[j + 1])
             for i in range(n) for j in range(i + 2, n)]
-    return min(gaps) - 2 * RADIUS if gaps else math.inf
+    return min(gaps) - 2 * radius if gaps else math.inf
 
 
 def in_box(point, box) -> bool:

@@ -20,8 +20,8 @@ from rrcc.task import control_environment
 TASKS = resources.bundled_tasks()
 
 
-def test_the_four_tasks_are_bundled():
-    assert TASKS == ["arm3", "arm4", "arm8", "rod_maze"]
+def test_the_paper_tasks_and_the_long_arms_are_bundled():
+    assert {"arm3", "arm4", "arm8", "rod_maze", "arm16", "arm32"} <= set(TASKS)
 
 
 def _joint_limits(spec: taskfile.TaskSpec) -> tuple[np.ndarray, np.ndarray]:

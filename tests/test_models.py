@@ -24,7 +24,7 @@ def _compiled(name: str) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(str(MODELS / name))
 
 
-@pytest.mark.parametrize("links", [3, 4, 8])
+@pytest.mark.parametrize("links", [3, 4, 8, 16, 32])
 def test_committed_arm_models_are_what_the_builder_writes(links, capsys):
     assert cli.main(["make-arm", "--links", str(links)]) == 0
     assert capsys.readouterr().out == (MODELS / f"arm{links}.xml").read_text()
@@ -40,7 +40,7 @@ def test_make_arm_rejects_too_few_links(capsys):
     assert "found 1" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("links", [3, 4, 8])
+@pytest.mark.parametrize("links", [3, 4, 8, 16, 32])
 def test_tip_site_is_planar_forward_kinematics(links):
     model = _compiled(f"arm{links}.xml")
     data = mujoco.MjData(model)
@@ -58,7 +58,7 @@ def test_tip_site_is_planar_forward_kinematics(links):
             np.testing.assert_allclose(data.body(f"link_{i}").xpos[:2], points[i - 1], atol=1e-12)
 
 
-@pytest.mark.parametrize("links", [3, 4, 8])
+@pytest.mark.parametrize("links", [3, 4, 8, 16, 32])
 def test_arm_joints_are_limited_to_three_quarters_pi(links):
     model = _compiled(f"arm{links}.xml")
     for i in range(1, links + 1):
@@ -145,9 +145,9 @@ def test_initial_state_is_contact_free(name):
     assert data.ncon == 0
     q = spec.initial_qpos[spec.state_qpos]
     if name.startswith("arm"):  # the same, from closed-form geometry, with room to spare
-        points = planar.arm_points(q)
-        assert planar.chain_clearance(points, planar.ARM_OBSTACLES) > 0.005
-        assert planar.self_clearance(points) > 0.005
+        points, radius = planar.arm_points(q), planar.link_radius(q.size)
+        assert planar.chain_clearance(points, planar.ARM_OBSTACLES, radius) > 0.005
+        assert planar.self_clearance(points, radius) > 0.005
         assert not planar.in_box(points[-1], planar.ARM_GOAL)
     else:
         points = planar.rod_points(*q)
