@@ -33,6 +33,7 @@ import numpy as np
 from dm_env import specs
 
 from rrcc.physics import Physics
+from rrcc.spaces import as_slice
 from rrcc.task import Reach
 from rrcc.taskfile import TaskSpec
 
@@ -71,14 +72,14 @@ class DecisionEnvironment(dm_env.Environment):
         self._task = Reach(spec, random=seed)
         self._model = self._physics.model.ptr
         self._data = self._physics.data.ptr
-        self._adr = _as_slice(spec.action_qpos)
+        self._adr = as_slice(spec.action_qpos)
         # The action box and the joints' step as Python floats: per-element loops over a
         # handful of joints are cheaper than numpy calls on them.
         self._low, self._high = spec.action.low.tolist(), spec.action.high.tolist()
         self._slack = (1e-9 * (spec.action.high - spec.action.low)).tolist()
         self._step = spec.motion.step.tolist()
-        self._dof = _as_slice(spec.action_dof)
-        self._servos = _as_slice(spec.servos)
+        self._dof = as_slice(spec.action_dof)
+        self._servos = as_slice(spec.servos)
         # Views into MjData, which MuJoCo never reallocates: the hot loops index nothing by name.
         self._qpos = self._data.qpos
         self._point_xpos = {"site": self._data.site_xpos, "geom": self._data.geom_xpos,
@@ -315,13 +316,6 @@ class DecisionEnvironment(dm_env.Environment):
         rest = free.copy()
         rest[adr] = free[adr] - max(distance, 0.0) / largest * delta
         return rest
-
-
-def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
-    """A run of consecutive indices as a slice (cheaper to index with), else the indices."""
-    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
-        return slice(int(indices[0]), int(indices[0]) + indices.size)
-    return indices
 
 
 def load(name_or_path, *, seed=None) -> DecisionEnvironment:

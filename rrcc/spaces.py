@@ -64,3 +64,12 @@ class GridBox:
     def to_dict(self) -> dict:
         return {"names": list(self.names), "low": self.low.tolist(),
                 "high": self.high.tolist(), "cells": self.cells.tolist()}
+
+
+def as_slice(indices) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (a view, cheaper to index with than fancy
+    indexing), else the indices as an array."""
+    indices = np.asarray(indices, dtype=np.int64)
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
