@@ -311,14 +311,36 @@ def _plot_q(args: argparse.Namespace) -> None:
 
 
 def _plot_path(args: argparse.Namespace) -> None:
-    from rrcc import pathplot
+    from rrcc import pathplot, recording, taskfile, train
 
     source = Path(args.source)
     if source.suffix == ".rrd":
-        pathplot.plot_recording(source, args.out)
+        path = recording.read_recording(source).episode_path()
+        spec = taskfile.load(path.task_file if Path(path.task_file).is_file() else path.task)
+        qpos, marks = path.qpos, path.decision_rows
+        title = f"{spec.name} seed {path.seed}, {path.track} episode: {len(marks) - 1} decisions ({path.outcome})"
     else:
-        pathplot.plot_greedy(*_checkpoint(args.source)[:2], args.out, cap=args.cap)
+        spec, agent, _ = _checkpoint(args.source)
+        rollout = _Decisions()
+        result = train.evaluate(agent, spec, temperature=0.0, cap=args.cap, seed=0, recorder=rollout)
+        qpos, marks = pathplot.trajectory_of(rollout.records)
+        outcome = f"goal in {result['length']}" if result["reached"] else f"no goal after {len(rollout.records)}"
+        title = f"{spec.name}: greedy path, {outcome} decisions"
+    pathplot.plot_path(spec, qpos, args.out, decision_rows=marks, title=title)
     print(f"wrote {args.out}")
+
+
+class _Decisions:
+    """Stands in for a Recorder in ``train.evaluate``: keeps every Decision it is handed."""
+
+    def __init__(self):
+        self.records: list = []
+
+    def wants_episode(self, episode: int, *, greedy: bool = False) -> bool:
+        return True
+
+    def log_decision(self, *, record, **_) -> None:
+        self.records.append(record)
 
 
 def _review(args: argparse.Namespace) -> None:

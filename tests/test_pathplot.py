@@ -9,7 +9,7 @@ import pytest
 
 import planar
 import rrcc
-from rrcc import pathplot, recording, taskfile
+from rrcc import cli, pathplot, recording, taskfile
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -83,7 +83,7 @@ def test_bad_rows_are_refused_with_what_was_expected(tmp_path):
         pathplot.plot_path(spec, np.zeros((3, 4)), tmp_path / "x.png", decision_rows=[0, 3])
 
 
-def test_path_from_recording_is_the_greedy_episode(tmp_path):
+def test_a_recorded_greedy_episode_is_drawn(tmp_path):
     spec, training = _decisions("arm4", 4, seed=5)
     _, greedy = _decisions("arm4", 3, seed=6)
     path = tmp_path / "run.rrd"
@@ -93,20 +93,21 @@ def test_path_from_recording_is_the_greedy_episode(tmp_path):
         for k, r in enumerate(greedy):
             rec.log_decision(seed=0, episode=-1, decision=k, step_in_episode=k, record=r, q=0.0, td=None,
                              greedy=True)
-    found = pathplot.path_from_recording(path)
+    read = recording.read_recording(path)
+    found = read.episode_path()
     qpos, marks = pathplot.trajectory_of(greedy)
     assert (found.track, found.seed, found.episode, found.task) == ("greedy", 0, -1, "arm4")
     np.testing.assert_array_equal(found.qpos, qpos)
     np.testing.assert_array_equal(found.decision_rows, marks)
     assert found.outcome == greedy[-1].outcome
-    train = pathplot.path_from_recording(path, track="train")
+    train = read.episode_path(track="train")
     np.testing.assert_array_equal(train.qpos, pathplot.trajectory_of(training)[0])
-    drawn = pathplot.plot_recording(path, tmp_path / "path.png")
+    drawn = _drawn_by_cli(["plot-path", str(path), "--out", str(tmp_path / "path.png")])
     assert (tmp_path / "path.png").read_bytes()[:8] == PNG
     np.testing.assert_array_equal(drawn.qpos[drawn.decision_rows], qpos[marks])
 
 
-def test_plot_greedy_draws_the_agents_rollout(tmp_path):
+def test_a_checkpoints_greedy_rollout_is_drawn(tmp_path, monkeypatch):
     spec, records = _decisions("arm4", 3, seed=8)
 
     @dataclasses.dataclass
@@ -121,6 +122,24 @@ def test_plot_greedy_draws_the_agents_rollout(tmp_path):
         def act(self, state, *, temperature=None):
             return Choice(next(self.targets), 0.0)
 
-    drawn = pathplot.plot_greedy(spec, Replay(), tmp_path / "greedy.png", cap=3)
+    monkeypatch.setattr(cli, "_checkpoint", lambda source: (spec, Replay(), None))
+    drawn = _drawn_by_cli(["plot-path", "a checkpoint", "--out", str(tmp_path / "greedy.png"), "--cap", "3"])
     assert (tmp_path / "greedy.png").read_bytes()[:8] == PNG
     np.testing.assert_array_equal(drawn.qpos, pathplot.trajectory_of(records)[0])
+
+
+def _drawn_by_cli(argv: list[str]) -> pathplot.PathDrawing:
+    """Run ``rrcc plot-path``; what it drew."""
+    drawn, plot_path = [], pathplot.plot_path
+
+    def spy(*args, **kwargs):
+        drawn.append(plot_path(*args, **kwargs))
+        return drawn[-1]
+
+    pathplot.plot_path = spy
+    try:
+        assert cli.main(argv) == 0
+    finally:
+        pathplot.plot_path = plot_path
+    (out,) = drawn
+    return out

@@ -1,82 +1,33 @@
-"""Rerun recordings of training: what the robot did, decision by decision (issue 5).
+"""The writer: a :class:`Recorder` logs a task's scene once, then decisions and learning curves.
 
-This is the only module that imports rerun (pinned: rerun-sdk 0.41.0; its API
-changes between releases). Everything goes through one explicit
-``rr.RecordingStream``; nothing touches rerun's global recording.
-
-A :class:`Recorder` writes one recording (an ``.rrd`` file, and/or a spawned
-viewer). It can hold several seeds (entity paths start with ``seed_<n>``);
-``rrcc.train`` writes one file per seed, each its own recording, and
-``review`` opens them side by side. Give Recorders the same ``recording_id``
-to have the viewer merge their files into one recording.
-
-Entity layout::
-
-    scene/walls/<geom>, scene/obstacles/<geom>   static: the task's obstacle geoms, real shapes
-    scene/fixed/<geom>                           static: other fixed geoms (e.g. the arm's base)
-    scene/goal                                   static: the TaskSpec's goal box
-    seed_<n>/<track>/robot/<geom>                each robot geom: its shape, then one
-                                                 Transform3D per logged physics step
-    seed_<n>/<track>/qpos                        full qpos per logged physics step (Scalars)
-    seed_<n>/<track>/trail/d<k>                  decision k of the current episode: the robot
-                                                 at its decision point (dark) and the path of
-                                                 the reaching point during it (LineStrips3D)
-    seed_<n>/<track>/decisions                   per decision (at its start): episode,
-                                                 step_in_episode, decision, steps, outcome, greedy
-    seed_<n>/<track>/scalars/{q,td,outcome,steps}  per decision (at its end)
-    seed_<n>/<track>/log                         one line of text per decision
-    curves/seed_<n>/{reward_100,episode_length}  learning curves (``decision`` timeline only)
-
-``<track>`` is ``train`` for training episodes and ``greedy`` for greedy evaluations,
-so an evaluation never overwrites the training robot.
-
-Timelines:
-
-- ``sim_time`` (duration): the seed's physics steps × the model's timestep. Two
-  instants that are not physics steps also take one step each, so that latest-at
-  queries show them: the reset before an episode's first decision, and the put-back
-  after a collision (the contact pose stays visible for one step). Decisions of
-  episodes that are not logged still advance the clock when ``log_decision`` is
-  called for them, so call it for every decision to keep ``sim_time`` the run's
-  clock (it filters by itself); calling it only for wanted episodes also works, and
-  then ``sim_time`` counts only the logged steps.
-- ``decision`` (sequence): the caller's decision counter. A greedy evaluation is
-  placed at the last training decision seen for its seed (it happened after it).
-- ``episode`` (sequence): the caller's episode number (greedy evaluations: as given).
+Everything goes through one explicit ``rr.RecordingStream``; nothing touches
+rerun's global recording. Rows are buffered per track and sent as columns
+(``send_columns``), far cheaper than one ``log`` call per physics step. The
+entity layout and the timelines are described in ``rrcc.recording``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
-import shutil
-import subprocess
-import sys
 import uuid
 import warnings
-from collections.abc import Sequence
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pyarrow as pa
 import rerun as rr
-import rerun.blueprint as rrb
 
-from rrcc import pathplot
+from rrcc import geometry
 from rrcc.decisions import OUTCOMES, Decision
+from rrcc.recording.layout import TRACKS, blueprint
+from rrcc.recording.shapes import geom_rgba, geom_shape, rgba8, robot_groups, xyzw
+from rrcc.recording.viewer import spawn_viewer
 from rrcc.taskfile import TaskSpec
 
-TRACKS = ("train", "greedy")
-TIMELINES = ("sim_time", "decision", "episode")
-_ROW_ID = "rerun.controls.RowId"
-_GEOM = mujoco.mjtGeom
 _TRAIL_COLOURS = {"train": ((0.55, 0.2, 0.05), (0.8, 0.1, 0.1)), "greedy": ((0.05, 0.2, 0.55), (0.1, 0.45, 0.95))}
 _GREEDY_RGBA = (0.2, 0.45, 0.95, 1.0)
-
-
-def _rgba(values) -> np.ndarray:
-    return np.round(np.clip(np.asarray(values, dtype=np.float64), 0, 1) * 255).astype(np.uint8)
+_GOAL_RGBA = (0.2, 0.8, 0.3, 0.35)
 
 
 def _trail_style(g: int) -> dict[tuple[bool, bool], tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -95,109 +46,8 @@ def _trail_style(g: int) -> dict[tuple[bool, bool], tuple[np.ndarray, np.ndarray
 
 def _rgba32(rgb) -> int:
     """An opaque colour as rerun's packed 0xRRGGBBAA."""
-    r, g, b = _rgba(rgb)[:3].tolist()
+    r, g, b = rgba8(rgb)[:3].tolist()
     return (r << 24) | (g << 16) | (b << 8) | 255
-
-
-def _xyzw(wxyz: np.ndarray) -> np.ndarray:
-    return np.asarray(wxyz)[..., [1, 2, 3, 0]]
-
-
-def _geom_shape(model: mujoco.MjModel, geom: int, rgba) -> rr.AsComponents | None:
-    """The geom as a rerun archetype in the geom's own frame; None for planes, height fields, SDFs."""
-    kind, size = int(model.geom_type[geom]), model.geom_size[geom]
-    colour = _rgba(rgba)
-    if kind == _GEOM.mjGEOM_BOX:
-        return rr.Boxes3D(half_sizes=[size], colors=[colour], fill_mode="solid")
-    if kind == _GEOM.mjGEOM_SPHERE:
-        return rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], colors=[colour], fill_mode="solid")
-    if kind == _GEOM.mjGEOM_ELLIPSOID:
-        return rr.Ellipsoids3D(half_sizes=[size], colors=[colour], fill_mode="solid")
-    if kind == _GEOM.mjGEOM_CAPSULE:  # rerun's capsule starts at its origin and runs along +z
-        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]],
-                             colors=[colour])
-    if kind == _GEOM.mjGEOM_CYLINDER:
-        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[colour], fill_mode="solid")
-    if kind == _GEOM.mjGEOM_MESH:
-        mesh = int(model.geom_dataid[geom])
-        vert = model.mesh_vert[model.mesh_vertadr[mesh]:model.mesh_vertadr[mesh] + model.mesh_vertnum[mesh]]
-        face = model.mesh_face[model.mesh_faceadr[mesh]:model.mesh_faceadr[mesh] + model.mesh_facenum[mesh]]
-        corners = vert[face].astype(np.float32)  # flat shading: each face its own three vertices
-        normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-        return rr.Mesh3D(vertex_positions=corners.reshape(-1, 3),
-                         triangle_indices=np.arange(3 * len(face), dtype=np.uint32).reshape(-1, 3),
-                         vertex_normals=np.repeat(normals, 3, axis=0), albedo_factor=colour)
-    return None
-
-
-def _geom_rgba(model: mujoco.MjModel, geom: int) -> np.ndarray:
-    mat = int(model.geom_matid[geom])
-    return model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[geom]
-
-
-@dataclasses.dataclass(frozen=True)
-class _Group:
-    """Robot geoms of one kind drawn as the instances of one entity (or one mesh geom alone):
-    one row per physics step carries every instance's pose, far smaller than one entity per geom."""
-
-    entity: str
-    columns: np.ndarray  # which of the robot geoms (indices into Kinematics.geoms)
-    kind: int
-
-    def shape(self, model: mujoco.MjModel, geoms: np.ndarray, names: list[str], rgba) -> rr.AsComponents:
-        """The instances' shapes, colours and names (their poses come per row)."""
-        g = geoms[self.columns]
-        size = model.geom_size[g]
-        colours = [_rgba(rgba if rgba is not None else _geom_rgba(model, x)) for x in g]
-        labels = [names[j] for j in self.columns]
-        if self.kind == _GEOM.mjGEOM_CAPSULE:
-            return rr.Capsules3D(lengths=2 * size[:, 1], radii=size[:, 0], colors=colours, labels=labels,
-                                 show_labels=False)
-        if self.kind == _GEOM.mjGEOM_CYLINDER:
-            return rr.Cylinders3D(lengths=2 * size[:, 1], radii=size[:, 0], colors=colours, labels=labels,
-                                  show_labels=False, fill_mode="solid")
-        if self.kind == _GEOM.mjGEOM_BOX:
-            return rr.Boxes3D(half_sizes=size, colors=colours, labels=labels, show_labels=False, fill_mode="solid")
-        if self.kind in (_GEOM.mjGEOM_SPHERE, _GEOM.mjGEOM_ELLIPSOID):
-            half = np.where(self.kind == _GEOM.mjGEOM_SPHERE, size[:, :1], size)
-            return rr.Ellipsoids3D(half_sizes=half, colors=colours, labels=labels, show_labels=False,
-                                   fill_mode="solid")
-        return _geom_shape(model, int(g[0]), colours[0])  # a mesh
-
-    def pose_columns(self, model: mujoco.MjModel, geoms: np.ndarray, xpos: np.ndarray, xmat: np.ndarray,
-                     quat: np.ndarray) -> rr.ComponentColumnList:
-        """Each row's instance poses from geom poses (rows, g, ...) of all robot geoms."""
-        c = self.columns
-        xpos, quat = xpos[:, c], _xyzw(quat[:, c])
-        rows, k = xpos.shape[:2]
-        if self.kind == _GEOM.mjGEOM_MESH:
-            return rr.Transform3D.columns(translation=xpos[:, 0], quaternion=quat[:, 0])
-        if self.kind == _GEOM.mjGEOM_CAPSULE:  # rerun's capsule starts at its origin and runs along +z
-            base = xpos - model.geom_size[geoms[c], 1][None, :, None] * xmat[:, c][..., 2]
-            columns = rr.Capsules3D.columns(translations=base.reshape(-1, 3), quaternions=quat.reshape(-1, 4))
-        else:
-            kind = {int(_GEOM.mjGEOM_CYLINDER): rr.Cylinders3D, int(_GEOM.mjGEOM_BOX): rr.Boxes3D}.get(
-                self.kind, rr.Ellipsoids3D)
-            columns = kind.columns(centers=xpos.reshape(-1, 3), quaternions=quat.reshape(-1, 4))
-        return columns.partition(np.full(rows, k))
-
-
-def _robot_groups(model: mujoco.MjModel, geoms: np.ndarray, names: list[str]) -> list[_Group]:
-    """The robot's geoms grouped by kind: capsules, boxes, ... as one entity each; meshes alone."""
-    plural = {int(_GEOM.mjGEOM_CAPSULE): "capsules", int(_GEOM.mjGEOM_CYLINDER): "cylinders",
-              int(_GEOM.mjGEOM_BOX): "boxes", int(_GEOM.mjGEOM_SPHERE): "spheres",
-              int(_GEOM.mjGEOM_ELLIPSOID): "ellipsoids"}
-    kinds = model.geom_type[geoms].astype(int)
-    groups = [_Group(name, np.flatnonzero(kinds == kind), kind)
-              for kind, name in plural.items() if (kinds == kind).any()]
-    groups += [_Group(names[j], np.array([j]), int(_GEOM.mjGEOM_MESH))
-               for j in np.flatnonzero(kinds == _GEOM.mjGEOM_MESH)]
-    skipped = [names[j] for j in range(len(geoms)) if kinds[j] not in plural and kinds[j] != _GEOM.mjGEOM_MESH]
-    if skipped:
-        warnings.warn(f"Recorder: robot geoms {', '.join(skipped)} are of a type rerun cannot draw; left out",
-                      stacklevel=3)
-    return groups
 
 
 @dataclasses.dataclass
@@ -242,27 +92,20 @@ class Recorder:
         self.path = Path(path) if path is not None else None
         self.episodes_every, self.step_stride, self.greedy, self.trail = episodes_every, step_stride, greedy, trail
         self._dt_ns = int(round(spec.model.opt.timestep * 1e9))
-        self._kin = pathplot.Kinematics.of_robot(spec)
-        self._axes = pathplot.geom_axes(spec.model, self._kin.geoms)
-        self._names = [pathplot.geom_name(spec.model, g) for g in self._kin.geoms]
-        self._groups = _robot_groups(spec.model, self._kin.geoms, self._names)
+        self._kin = geometry.Kinematics.of_robot(spec)
+        self._axes = geometry.geom_axes(spec.model, self._kin.geoms)
+        self._names = [geometry.geom_name(spec.model, g) for g in self._kin.geoms]
+        self._groups = robot_groups(spec.model, self._kin.geoms, self._names)
         self._trail_style = _trail_style(len(self._axes))
         self.flush_rows = 20_000  # physics-step rows a track buffers before sending them
         self._seeds: dict[int, _Seed] = {}
         self._tracks: dict[tuple[int, str], _Track] = {}
-        self._closed = False
         self._rec = rr.RecordingStream(application_id, recording_id=recording_id or str(uuid.uuid4()))
         self._rec.set_log_time_enabled(False)
-        sinks = [rr.FileSink(self.path)] if self.path is not None else []
-        if spawn and _spawn_viewer(self._rec):
-            sinks.append(rr.GrpcSink())
-        if not sinks:
-            self._closed = True
+        self._closed = not self._open_sinks(spawn)
+        if self._closed:
             warnings.warn("Recorder: no viewer and no file: nothing will be recorded", stacklevel=2)
             return
-        if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._rec.set_sinks(*sinks)
         if recording_name:
             self._rec.send_recording_name(recording_name)
         self._rec.send_property("rrcc", rr.AnyValues(
@@ -271,6 +114,18 @@ class Recorder:
             robot_geoms=self._names))
         self._log_scene()
         self._rec.send_blueprint(blueprint(spec, []))
+
+    def _open_sinks(self, spawn: bool) -> bool:
+        """Point the stream at the file and/or a spawned viewer; False when there is neither."""
+        sinks = [rr.FileSink(self.path)] if self.path is not None else []
+        if spawn and spawn_viewer(self._rec):
+            sinks.append(rr.GrpcSink())
+        if not sinks:
+            return False
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._rec.set_sinks(*sinks)
+        return True
 
     # --- what to log ------------------------------------------------------
     def wants_episode(self, episode: int, *, greedy: bool = False) -> bool:
@@ -282,30 +137,27 @@ class Recorder:
 
     # --- the scene --------------------------------------------------------
     def _log_scene(self) -> None:
+        """The fixed geoms in their shapes and poses (``rrcc.geometry.fixed_scene``) and the goal box."""
         spec, model, rec = self.spec, self.spec.model, self._rec
-        data = mujoco.MjData(model)
-        data.qpos[:] = spec.initial_qpos
-        mujoco.mj_kinematics(model, data)
-        robot, obstacles = set(spec.robot_geoms.tolist()), set(spec.obstacle_geoms.tolist())
-        goal_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "goal")
-        for g in range(model.ngeom):
-            name = pathplot.geom_name(model, g)
-            if g in robot or g == goal_geom:
-                continue
-            shape = _geom_shape(model, g, _geom_rgba(model, g))
-            if shape is None:
-                continue
-            part = ("walls" if name.startswith("wall") else "obstacles") if g in obstacles else "fixed"
-            quat = np.empty(4)
-            mujoco.mju_mat2Quat(quat, data.geom_xmat[g])
-            rec.log(f"scene/{part}/{name}", shape,
-                    rr.Transform3D(translation=data.geom_xpos[g], quaternion=_xyzw(quat)), static=True)
+        scene = geometry.fixed_scene(spec)
+        data = scene.data
+        for part, geoms in scene.parts.items():
+            for g in geoms.tolist():
+                shape = geom_shape(model, g, geom_rgba(model, g))
+                if shape is None:
+                    continue
+                quat = np.empty(4)
+                mujoco.mju_mat2Quat(quat, data.geom_xmat[g])
+                rec.log(f"scene/{part}/{geometry.geom_name(model, g)}", shape,
+                        rr.Transform3D(translation=data.geom_xpos[g], quaternion=xyzw(quat)), static=True)
         low, high = spec.goal_low.astype(float), spec.goal_high.astype(float)
-        if low.size == 2:  # a 2-D goal box: draw it as thick as the goal geom (or the robot)
-            half = model.geom_size[goal_geom, 2] if goal_geom >= 0 else 0.05
-            low, high = np.append(low, -half), np.append(high, half)
+        if low.size == 2:  # a 2-D goal box: draw it as thick as its marker geom (or the robot)
+            marker = scene.goal_markers[0] if len(scene.goal_markers) else -1
+            half = model.geom_aabb[marker, 5] if marker >= 0 else 0.05
+            z = data.geom_xpos[marker, 2] if marker >= 0 else 0.0
+            low, high = np.append(low, z - half), np.append(high, z + half)
         rec.log("scene/goal", rr.Boxes3D(mins=[low[:3]], sizes=[(high - low)[:3]], labels=["goal"],
-                                         colors=[_rgba((0.2, 0.8, 0.3, 0.35))], fill_mode="solid"), static=True)
+                                         colors=[rgba8(_GOAL_RGBA)], fill_mode="solid"), static=True)
 
     def _track(self, seed: int, greedy: bool, ns: int, decision: int, episode: int) -> _Track:
         key = (seed, TRACKS[greedy])
@@ -319,8 +171,7 @@ class Recorder:
         for group in self._groups:
             self._rec.log(f"{track.root}/robot/{group.entity}",
                           group.shape(self.spec.model, self._kin.geoms, self._names, _GREEDY_RGBA if greedy else None))
-        qnames = _qpos_names(self.spec.model)
-        self._rec.log(f"{track.root}/qpos", rr.SeriesLines(names=qnames), static=True)
+        self._rec.log(f"{track.root}/qpos", rr.SeriesLines(names=_qpos_names(self.spec.model)), static=True)
         self._rec.log(f"{track.root}/scalars/outcome",
                       rr.SeriesPoints(names=["outcome: " + ", ".join(f"{i} {o}" for i, o in enumerate(OUTCOMES))],
                                       markers=["circle"], marker_sizes=[2.0]), static=True)
@@ -346,21 +197,11 @@ class Recorder:
             return
         state = self._seed(seed)
         first = step_in_episode == 0
-        steps = int(record.steps)
-        collided = len(record.qpos) == steps + 2  # the put-back row
-        start = state.clock + first
-        state.clock = start + steps + collided
-        if not greedy:
-            state.last_train_decision = max(state.last_train_decision, decision)
+        start = self._advance_clock(state, record, first=first, decision=None if greedy else decision)
         if not self.wants_episode(episode, greedy=greedy):
             return
-        rows = np.arange(0, steps + 1, self.step_stride)
-        if rows[-1] != steps:
-            rows = np.append(rows, steps)
-        if collided:
-            rows = np.append(rows, steps + 1)
-        ticks = rows  # the put-back row (steps + 1) comes one tick after the last step
-        ns = (start + ticks) * self._dt_ns
+        rows = self._logged_rows(record)
+        ns = (start + rows) * self._dt_ns  # the put-back row (steps + 1) comes one tick after the last step
         decision_t = state.last_train_decision if greedy else decision
         track = self._track(seed, greedy, int(ns[0]), decision_t, episode)
         if first:
@@ -368,6 +209,39 @@ class Recorder:
             track.episodes += 1
             self._set_time(ns[0], decision_t, episode)
             self._rec.log(f"{track.root}/trail", rr.Clear(recursive=True))
+        self._buffer_decision(track, record, rows, ns, decision_t, greedy=greedy,
+                              info=(episode, step_in_episode, decision), q=q, td=td)
+        if track.rows >= self.flush_rows:
+            self._flush(track)
+
+    @staticmethod
+    def _advance_clock(state: _Seed, record: Decision, *, first: bool, decision: int | None) -> int:
+        """Move the seed's clock past one decision (a reset tick before an episode's first, a
+        put-back tick after a collision); return the tick the decision starts at. ``decision``:
+        the training decision's number, None for a greedy one."""
+        start = state.clock + first
+        state.clock = start + int(record.steps) + _collided(record)
+        if decision is not None:
+            state.last_train_decision = max(state.last_train_decision, decision)
+        return start
+
+    def _logged_rows(self, record: Decision) -> np.ndarray:
+        """The rows of a decision's qpos that are logged: every ``step_stride``-th physics step,
+        always the last, and the put-back row after a collision."""
+        steps = int(record.steps)
+        rows = np.arange(0, steps + 1, self.step_stride)
+        if rows[-1] != steps:
+            rows = np.append(rows, steps)
+        if _collided(record):
+            rows = np.append(rows, steps + 1)
+        return rows
+
+    def _buffer_decision(self, track: _Track, record: Decision, rows: np.ndarray, ns: np.ndarray, decision_t: int,
+                         *, greedy: bool, info: tuple[int, int, int], q: float | None, td: float | None) -> None:
+        """Buffer one wanted decision's rows: poses and qpos, its record at its start, its
+        scalars and log line at its end, and its trail drawings."""
+        episode, step_in_episode, decision = info
+        first, steps = step_in_episode == 0, int(record.steps)
         qpos = record.qpos[rows]
         poses = self._kin(qpos)
         keep = 0
@@ -389,15 +263,13 @@ class Recorder:
             self._add_trail(track, k, at_start, poses, greedy, path=False)
         self._add_trail(track, k, at_end, poses, greedy, path=True)
         track.last_qpos = record.qpos[-1]
-        if track.rows >= self.flush_rows:
-            self._flush(track)
 
-    def _add_trail(self, track: _Track, slot: int, at: tuple, poses: pathplot.Poses, greedy: bool, *,
+    def _add_trail(self, track: _Track, slot: int, at: tuple, poses: geometry.Poses, greedy: bool, *,
                    path: bool) -> None:
         """Buffer one drawing of a trail slot: the robot at the decision's start as segments and,
         with ``path``, the reaching point's path and the robot where the decision left it."""
         rows = [0, len(poses.xpos) - 1] if path else [0]
-        ends = pathplot.segments(poses.xpos[rows], poses.xmat[rows], self._axes).reshape(-1, 3)
+        ends = geometry.segments(poses.xpos[rows], poses.xmat[rows], self._axes).reshape(-1, 3)
         g = len(self._axes)
         lengths, colours, radii = self._trail_style[greedy, path]
         if path:
@@ -408,44 +280,56 @@ class Recorder:
             points = ends
         track.trail.setdefault(slot, []).append((at, points, lengths, colours, radii))
 
+    # --- sending the buffered rows ------------------------------------------
     def _flush(self, track: _Track) -> None:
         """Send a track's buffered rows as columns: one send_columns per entity and component
         group, which costs a fraction of one log call per row."""
         if not track.steps and not track.trail:
             return
-        rec, root = self._rec, track.root
         if track.steps:
-            times = self._time_columns(*_join_times([t for t, *_ in track.steps]))
-            xpos = np.concatenate([x for _, x, _, _, _ in track.steps])
-            xmat = np.concatenate([x for _, _, x, _, _ in track.steps])
-            quat = pathplot.quat_mul(np.concatenate([x for _, _, _, x, _ in track.steps]), self._kin.geom_quat)
-            for group in self._groups:
-                rec.send_columns(f"{root}/robot/{group.entity}", indexes=times,
-                                 columns=group.pose_columns(self.spec.model, self._kin.geoms, xpos, xmat, quat))
-            rec.send_columns(f"{root}/qpos", indexes=times, columns=rr.Scalars.columns(
-                scalars=np.concatenate([x for *_, x in track.steps])))
+            self._send_steps(track)
         if track.starts:
-            times = self._time_columns(*_join_times([t for t, _ in track.starts]))
-            info = list(zip(*(i for _, i in track.starts)))
-            rec.send_columns(f"{root}/decisions", indexes=times, columns=rr.AnyValues.columns(
-                episode=np.array(info[0], np.int64), step_in_episode=np.array(info[1], np.int64),
-                decision=np.array(info[2], np.int64), steps=np.array(info[3], np.int64),
-                outcome=list(info[4]), greedy=np.array(info[5], bool), track_episode=np.array(info[6], np.int64)))
+            self._send_starts(track)
         if track.ends:
-            ns, decision, episode = _join_times([e[0] for e in track.ends])
-            for name, column in (("q", 1), ("td", 2), ("outcome", 3), ("steps", 4)):
-                given = np.array([e[column] is not None for e in track.ends])
-                if given.any():
-                    values = np.array([e[column] for e in track.ends if e[column] is not None], dtype=np.float64)
-                    rec.send_columns(f"{root}/scalars/{name}",
-                                     indexes=self._time_columns(ns[given], decision[given], episode[given]),
-                                     columns=rr.Scalars.columns(scalars=values))
-            rec.send_columns(f"{root}/log", indexes=self._time_columns(ns, decision, episode),
-                             columns=rr.TextLog.columns(text=[e[5] for e in track.ends]))
+            self._send_ends(track)
         for slot, drawings in sorted(track.trail.items()):
             times = self._time_columns(*_join_times([d[0] for d in drawings]))
-            rec.send_columns(f"{root}/trail/d{slot:03d}", indexes=times, columns=_strip_columns(drawings))
+            self._rec.send_columns(f"{track.root}/trail/d{slot:03d}", indexes=times, columns=_strip_columns(drawings))
         track.steps, track.starts, track.ends, track.trail, track.rows = [], [], [], {}, 0
+
+    def _send_steps(self, track: _Track) -> None:
+        """The robot's instance poses and the full qpos at every buffered physics-step row."""
+        times = self._time_columns(*_join_times([t for t, *_ in track.steps]))
+        xpos = np.concatenate([x for _, x, _, _, _ in track.steps])
+        xmat = np.concatenate([x for _, _, x, _, _ in track.steps])
+        quat = geometry.quat_mul(np.concatenate([x for _, _, _, x, _ in track.steps]), self._kin.geom_quat)
+        for group in self._groups:
+            self._rec.send_columns(f"{track.root}/robot/{group.entity}", indexes=times,
+                                   columns=group.pose_columns(self.spec.model, self._kin.geoms, xpos, xmat, quat))
+        self._rec.send_columns(f"{track.root}/qpos", indexes=times, columns=rr.Scalars.columns(
+            scalars=np.concatenate([x for *_, x in track.steps])))
+
+    def _send_starts(self, track: _Track) -> None:
+        """Each buffered decision's record, at its start."""
+        times = self._time_columns(*_join_times([t for t, _ in track.starts]))
+        info = list(zip(*(i for _, i in track.starts)))
+        self._rec.send_columns(f"{track.root}/decisions", indexes=times, columns=rr.AnyValues.columns(
+            episode=np.array(info[0], np.int64), step_in_episode=np.array(info[1], np.int64),
+            decision=np.array(info[2], np.int64), steps=np.array(info[3], np.int64),
+            outcome=list(info[4]), greedy=np.array(info[5], bool), track_episode=np.array(info[6], np.int64)))
+
+    def _send_ends(self, track: _Track) -> None:
+        """Each buffered decision's scalars (those given) and log line, at its end."""
+        ns, decision, episode = _join_times([e[0] for e in track.ends])
+        for name, column in (("q", 1), ("td", 2), ("outcome", 3), ("steps", 4)):
+            given = np.array([e[column] is not None for e in track.ends])
+            if given.any():
+                values = np.array([e[column] for e in track.ends if e[column] is not None], dtype=np.float64)
+                self._rec.send_columns(f"{track.root}/scalars/{name}",
+                                       indexes=self._time_columns(ns[given], decision[given], episode[given]),
+                                       columns=rr.Scalars.columns(scalars=values))
+        self._rec.send_columns(f"{track.root}/log", indexes=self._time_columns(ns, decision, episode),
+                               columns=rr.TextLog.columns(text=[e[5] for e in track.ends]))
 
     @staticmethod
     def _time_columns(ns, decision, episode) -> list[rr.TimeColumn]:
@@ -491,6 +375,11 @@ class Recorder:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _collided(record: Decision) -> bool:
+    """Whether a decision ended in a collision: its qpos has the put-back row after its steps."""
+    return len(record.qpos) == int(record.steps) + 2
 
 
 def _join_times(times: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -541,271 +430,3 @@ def _qpos_names(model: mujoco.MjModel) -> list[str]:
         for i in range(width):
             names[adr + i] = name if width == 1 else f"{name}[{i}]"
     return names
-
-
-def _spawn_viewer(rec: rr.RecordingStream) -> bool:
-    """Start a rerun viewer for ``rec`` to stream to; a warning and False when there is none."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        warnings.warn("Recorder: spawn=True but there is no display: not starting a viewer", stacklevel=3)
-        return False
-    try:
-        rec.spawn(connect=False)
-    except Exception as err:  # rerun raises RuntimeError or OSError, depending on what is missing
-        warnings.warn(f"Recorder: could not start a rerun viewer ({err}); recording without one", stacklevel=3)
-        return False
-    return True
-
-
-# --- the viewer's layout ------------------------------------------------------
-
-def blueprint(spec: TaskSpec, seeds: Sequence[int]) -> rrb.Blueprint:
-    """The default layout: the scene seen from above (one tab per seed) beside the learning
-    curves, the per-decision scalars, the joint positions and the decision log, on the
-    ``decision`` timeline (play ``sim_time`` to watch the motion)."""
-    points = np.vstack([o for part in pathplot.scene_outlines(spec).values() for o in part.values()]
-                       + [spec.goal_low[None, :2], spec.goal_high[None, :2]])
-    low, high = points.min(axis=0), points.max(axis=0)
-    centre = np.r_[(low + high) / 2, 0.0]
-    # straight down from high enough that the whole arena fits a roughly square view
-    eye = rrb.EyeControls3D(position=centre + [0.0, 0.0, 1.2 * float(np.max(high - low))],
-                            look_target=centre, eye_up=[0.0, 1.0, 0.0])
-
-    def spatial(name: str, contents: list[str]) -> rrb.Spatial3DView:
-        return rrb.Spatial3DView(name=name, origin="/", contents=contents, eye_controls=eye, line_grid=False)
-
-    if seeds:
-        scenes = [spatial(f"seed {s}", ["+ /scene/**", f"+ /seed_{s}/**"]) for s in seeds]
-    else:
-        scenes = [spatial(spec.name, ["+ /scene/**"])]
-    first = f"seed_{seeds[0]}" if seeds else "seed_0"
-    plots = rrb.Vertical(
-        rrb.TimeSeriesView(name="reward over the last 100 decisions", origin="/curves",
-                           contents=[f"+ /curves/seed_{s}/reward_100" for s in seeds] or ["+ /curves/**"]),
-        rrb.TimeSeriesView(name="Q and TD error of each decision", origin="/",
-                           contents=[f"+ /seed_{s}/{t}/scalars/{k}" for s in seeds for t in TRACKS
-                                     for k in ("q", "td")] or ["- /**"]),
-        rrb.TimeSeriesView(name=f"joint positions ({first.replace('_', ' ')})", origin=f"/{first}",
-                           contents=[f"+ /{first}/{t}/qpos" for t in TRACKS]),
-        rrb.TextLogView(name="decisions", origin="/", contents=[f"+ /seed_{s}/**" for s in seeds] or ["- /**"]),
-    )
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Tabs(*scenes) if len(scenes) > 1 else scenes[0], plots, column_shares=[3, 2]),
-        rrb.TimePanel(timeline="decision"),
-        collapse_panels=False,
-    )
-
-
-# --- opening recordings -----------------------------------------------------
-
-def viewer_command(paths: Sequence[str | Path]) -> list[str]:
-    """The command that opens ``paths`` (``.rrd`` files, or folders searched for them) in rerun's
-    viewer, the ``rerun`` executable that ships with rerun-sdk."""
-    files: list[Path] = []
-    for p in map(Path, paths):
-        found = sorted(p.rglob("*.rrd")) if p.is_dir() else [p]
-        missing = [f for f in found if not f.is_file()]
-        if not found or missing:
-            raise FileNotFoundError(f"{p}: no rerun recording (.rrd) there")
-        files.extend(found)
-    exe = shutil.which("rerun", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
-    if exe is None:
-        import rerun_cli
-
-        bundled = Path(rerun_cli.__file__).parent / "rerun"
-        if not bundled.is_file():
-            raise FileNotFoundError("no rerun viewer: neither a `rerun` executable on PATH nor rerun_cli's own")
-        exe = str(bundled)
-    return [exe, *map(str, files)]
-
-
-def review(paths: Sequence[str | Path], *, spawn: bool = True) -> None:
-    """Open recordings in rerun's viewer: in a process of its own when ``spawn`` (returns at once),
-    otherwise in the foreground until the viewer is closed."""
-    command = viewer_command(paths)
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        warnings.warn("review: no display here; run `rerun --web-viewer FILE.rrd` and open the printed address, "
-                      "or copy the .rrd files to a machine with a display", stacklevel=2)
-    if spawn:
-        subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    else:
-        subprocess.run(command, check=False)
-
-
-# --- reading recordings back ------------------------------------------------
-
-@dataclasses.dataclass(frozen=True)
-class Column:
-    """One component of one entity over time: rows in (time, log order) order."""
-
-    times: dict[str, np.ndarray]
-    """Per timeline the value of each row (int64; ``sim_time`` in nanoseconds)."""
-    values: list
-    """Each row's value, as Python data (a list per row for batch components)."""
-
-    def array(self) -> np.ndarray:
-        """The values as one float array (rows, ...); rows must have equal shapes."""
-        return np.asarray(self.values, dtype=np.float64)
-
-
-@dataclasses.dataclass(frozen=True)
-class RecordedPath:
-    """One episode's trajectory as recorded."""
-
-    seed: int
-    track: str
-    episode: int
-    """The caller's episode number."""
-    outcome: str
-    """The last decision's outcome."""
-    qpos: np.ndarray
-    """The logged qpos rows (n, nq), in time order, without repeats."""
-    decision_rows: np.ndarray
-    """Indices into ``qpos`` of each decision's start, then of the final row."""
-    sim_time: np.ndarray
-    """Seconds on the ``sim_time`` timeline of each row."""
-    task: str
-    task_file: str
-
-
-class Recording:
-    """What a recording holds, read back with rerun's own reader (``rerun.chunk.RrdReader``)."""
-
-    def __init__(self, path: str | Path):
-        from rerun.chunk import RrdReader
-
-        self.path = Path(path)
-        reader = RrdReader(self.path)
-        stores = reader.recordings()
-        if not stores:
-            raise ValueError(f"{self.path}: not a rerun recording (no recording store in it)")
-        self.application_id = stores[0].application_id
-        self.recording_id = stores[0].recording_id
-        self.blueprints = len(reader.blueprints())
-        self.static: dict[str, dict[str, list]] = {}
-        self.timelines: set[str] = set()
-        parts: dict[tuple[str, str], list[tuple[dict[str, np.ndarray], list]]] = {}
-        for chunk in reader.stream(store=stores[0]):
-            batch = chunk.to_record_batch()
-            entity = chunk.entity_path
-            times, data = {}, {}
-            for field, column in zip(batch.schema, batch.columns):
-                meta = field.metadata or {}
-                kind = meta.get(b"rerun:kind", b"").decode()
-                if kind == "index":
-                    times[meta.get(b"rerun:index_name", field.name.encode()).decode()] = _int_times(column)
-                elif kind == "control":
-                    times[_ROW_ID] = _row_ids(column)
-                else:
-                    data[field.name] = column.to_pylist()
-            self.timelines.update(n for n in times if n != _ROW_ID)
-            for name, values in data.items():
-                if chunk.is_static:
-                    self.static.setdefault(entity, {})[name] = values[-1]
-                else:
-                    parts.setdefault((entity, name), []).append((times, values))
-        self._parts = parts
-
-    @property
-    def entities(self) -> set[str]:
-        """Every entity path (with its leading slash) holding static or temporal data."""
-        return set(self.static) | {e for e, _ in self._parts}
-
-    def components(self, entity: str) -> set[str]:
-        entity = _slash(entity)
-        return set(self.static.get(entity, {})) | {c for e, c in self._parts if e == entity}
-
-    def column(self, entity: str, component: str, *, timeline: str = "sim_time") -> Column:
-        """The temporal rows of ``entity``'s ``component`` that have ``timeline``, sorted by it
-        (rows at one time stay in the order they were logged)."""
-        entity = _slash(entity)
-        parts = [p for p in self._parts.get((entity, component), []) if timeline in p[0]]
-        if not parts:
-            raise KeyError(f"{self.path}: no {component!r} of {entity!r} on the {timeline!r} timeline")
-        names = set.intersection(*(set(t) for t, _ in parts))
-        times = {n: np.concatenate([t[n] for t, _ in parts]) for n in names}
-        values = [v for _, vs in parts for v in vs]
-        row_id = times.pop(_ROW_ID)
-        order = np.lexsort((row_id[:, 1], row_id[:, 0], times[timeline]))
-        return Column({n: t[order] for n, t in times.items()}, [values[i] for i in order])
-
-    @property
-    def properties(self) -> dict[str, object]:
-        """The recorder's own notes on the run (task, task file, timestep, settings)."""
-        props = self.static.get("/__properties/rrcc", {})
-        return {k.split(":")[-1]: (v[0] if isinstance(v, list) and len(v) == 1 else v) for k, v in props.items()}
-
-    @property
-    def seeds(self) -> list[int]:
-        return sorted({int(e.split("/")[1][len("seed_"):]) for e in self.entities if e.startswith("/seed_")})
-
-    def decisions(self, *, seed: int, track: str = "train") -> list[dict]:
-        """Each logged decision's record (episode, step_in_episode, decision, steps, outcome,
-        greedy, track_episode) with its start ``sim_time`` in nanoseconds, in time order."""
-        entity = f"/seed_{seed}/{track}/decisions"
-        keys = [c for e, c in self._parts if e == entity]
-        if not keys:
-            return []
-        columns = {k: self.column(entity, k) for k in keys}
-        start = next(iter(columns.values())).times["sim_time"]
-        return [{"sim_time": int(start[i]), **{k.split(":")[-1]: _scalar(c.values[i]) for k, c in columns.items()}}
-                for i in range(len(start))]
-
-    def trajectory(self, *, seed: int, track: str = "train") -> tuple[np.ndarray, np.ndarray]:
-        """All logged qpos rows of a track (n, nq) and their ``sim_time`` in nanoseconds."""
-        column = self.column(f"/seed_{seed}/{track}/qpos", "Scalars:scalars")
-        return column.array(), column.times["sim_time"]
-
-    def episode_path(self, *, seed: int | None = None, track: str = "greedy", episode: int = -1) -> RecordedPath:
-        """One logged episode of a track (``episode`` counts the track's logged episodes; -1 the
-        last); with ``track="greedy"`` and no greedy episode logged, the training track's."""
-        seeds = self.seeds
-        if not seeds:
-            raise ValueError(f"{self.path}: no seed logged a decision")
-        seed = seeds[0] if seed is None else seed
-        records = self.decisions(seed=seed, track=track)
-        if not records and track == "greedy":
-            track, records = "train", self.decisions(seed=seed, track="train")
-        if not records:
-            raise ValueError(f"{self.path}: seed {seed} logged no {track} decision")
-        logged = sorted({r["track_episode"] for r in records})
-        try:
-            chosen = logged[episode]
-        except IndexError:
-            raise ValueError(f"{self.path}: seed {seed} logged {len(logged)} {track} episodes, "
-                             f"found episode={episode}") from None
-        mine = [r for r in records if r["track_episode"] == chosen]
-        later = [r["sim_time"] for r in records if r["track_episode"] > chosen]
-        qpos, ns = self.trajectory(seed=seed, track=track)
-        inside = (ns >= mine[0]["sim_time"]) & (ns < (later[0] if later else np.iinfo(np.int64).max))
-        qpos, ns = qpos[inside], ns[inside]
-        starts = np.searchsorted(ns, [r["sim_time"] for r in mine], side="right") - 1
-        props = self.properties
-        return RecordedPath(seed=seed, track=track, episode=int(mine[0]["episode"]), outcome=str(mine[-1]["outcome"]),
-                            qpos=qpos, decision_rows=np.append(starts, len(qpos) - 1), sim_time=ns * 1e-9,
-                            task=str(props.get("task", "")), task_file=str(props.get("task_file", "")))
-
-
-def read_recording(path: str | Path) -> Recording:
-    """Read an .rrd written by :class:`Recorder` (or any rerun recording) back into memory."""
-    return Recording(path)
-
-
-def _slash(entity: str) -> str:
-    return entity if entity.startswith("/") else "/" + entity
-
-
-def _int_times(column: pa.Array) -> np.ndarray:
-    if pa.types.is_duration(column.type) or pa.types.is_timestamp(column.type):
-        column = column.cast(pa.int64())
-    return np.asarray(column.to_numpy(zero_copy_only=False), dtype=np.int64)
-
-
-def _row_ids(column: pa.Array) -> np.ndarray:
-    """Row ids (rerun TUIDs: 8 bytes of time, 8 of a counter, big-endian), sorted like TUIDs
-    when sorted by column 0 then column 1: (n, 2) uint64."""
-    raw = np.frombuffer(column.buffers()[1], dtype=">u8", offset=column.offset * 16, count=2 * len(column))
-    return raw.reshape(-1, 2).astype(np.uint64)
-
-
-def _scalar(value):
-    return value[0] if isinstance(value, list) and len(value) == 1 else value
