@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 import rrcc
-from rrcc import config, mjcf, pathplot, plots, recording, resources, runs, settings, train
+from rrcc import config, mjcf, pathplot, plots, recording, resources, runs, settings, taskfile, train
 from rrcc.loop import DecisionCollector, evaluate
 from rrcc.recording import Recorder
 from rrcc.runs import RunOptions
@@ -227,15 +227,18 @@ def _plot_q(args: argparse.Namespace) -> None:
 def _plot_path(args: argparse.Namespace) -> None:
     source = Path(args.source)
     if source.suffix == ".rrd":
-        pathplot.plot_recording(source, args.out)
+        path = recording.read_recording(source).episode_path()
+        spec = taskfile.load(path.task_file if Path(path.task_file).is_file() else path.task)
+        qpos, marks = path.qpos, path.decision_rows
+        title = f"{spec.name} seed {path.seed}, {path.track} episode: {len(marks) - 1} decisions ({path.outcome})"
     else:
         spec, agent, options = runs.open_checkpoint(args.source)
         collector = DecisionCollector()
         result = evaluate(agent, spec, temperature=0.0, cap=args.cap or options.eval_cap, logger=collector)
         qpos, marks = pathplot.trajectory_of(collector.decisions)
         outcome = f"goal in {result['length']}" if result["reached"] else f"no goal after {len(result['path'])}"
-        pathplot.plot_path(spec, qpos, args.out, decision_rows=marks,
-                           title=f"{spec.name}: greedy path, {outcome} decisions")
+        title = f"{spec.name}: greedy path, {outcome} decisions"
+    pathplot.plot_path(spec, qpos, args.out, decision_rows=marks, title=title)
     print(f"wrote {args.out}")
 
 

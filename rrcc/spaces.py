@@ -1,6 +1,6 @@
 """A box with a regular grid per dimension: the discretisation that the codings
-and the action selection share (docs/paper.md: "each dimension split into D
-regular cells"), and index helpers for the arrays that address it."""
+and the action selection share (READING.md: "each dimension split into D regular
+cells")."""
 
 from __future__ import annotations
 
@@ -66,8 +66,10 @@ class GridBox:
                 "high": self.high.tolist(), "cells": self.cells.tolist()}
 
 
-def as_slice(indices: np.ndarray) -> slice | np.ndarray:
-    """A run of consecutive indices as a slice (cheaper to index with), else the indices."""
+def as_slice(indices) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (a view, cheaper to index with than fancy
+    indexing), else the indices as an array."""
+    indices = np.asarray(indices, dtype=np.int64)
     if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
         return slice(int(indices[0]), int(indices[0]) + indices.size)
     return indices
