@@ -22,7 +22,9 @@ import statistics
 import time
 
 import dm_env
+import numba
 import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from rrcc.agent import Agent
 from rrcc.config import AgentConfig
@@ -114,6 +116,200 @@ def by_dimension(repeats: int, budget: float) -> list[dict]:
                           if feasible else None)
         rows.append(row)
     return rows
+
+
+# ---------------------------------------------------------------------------------
+# The yardstick: one minimal fused kernel per decision, written for this benchmark
+# (not used by rrcc). It does an arm8 decision's work with every shortcut the issue
+# measured: features by 64-bit masks, M random actions and K Gibbs sweeps with
+# in-kernel counter-based random numbers, Boltzmann weights as products of per-feature
+# factors (no exp per cell), Q(s, a) and eq. 11 on the compact weights, work arrays
+# allocated once. Random coding with complements only.
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+@numba.njit(cache=True)
+def _uniform(key: np.uint64, i: np.uint64) -> float:
+    """The i-th uniform in [0, 1) of stream ``key``: splitmix64 of a counter."""
+    z = key + i * _GOLDEN
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z ^= z >> np.uint64(31)
+    return np.float64(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@numba.njit(cache=True)
+def _and_words(masks, cell, words):
+    n_words = masks.shape[2]
+    for w in range(n_words):
+        words[w] = masks[0, cell[0], w]
+    for n in range(1, cell.size):
+        for w in range(n_words):
+            words[w] &= masks[n, cell[n], w]
+
+
+@numba.njit(cache=True)
+def _sum_bits(v, words):
+    total = 0.0
+    for w in range(words.size):
+        word = words[w]
+        while word:
+            total += v[64 * w + np.int64(trailing_zeros(word))]
+            word &= word - np.uint64(1)
+    return total
+
+
+@numba.njit(cache=True)
+def reference_decision(x, low, high, w, s_masks, s_cells, a_masks, a_sensitive, a_lo, a_hi, a_cells,
+                       prev_f, prev_cell, reward, discount, alpha, temperature, n_random, sweeps,
+                       key, counter, fw, iw, uw):
+    """One decision: select in state ``x`` (its features replace ``prev_f``, its action
+    ``prev_cell``) and update Q at the previous (features, cell). ``fw``, ``iw``, ``uw``
+    are float64, int64 and uint64 work arrays. Returns the next counter."""
+    ndim, n_words = a_cells.size, a_masks.shape[2]
+    t_s, t_a = w.shape[0] - 2, w.shape[1] - 2
+    size = a_cells.max() + 1
+    v, values = fw[:t_a + 1], fw[t_a + 1:t_a + 1 + n_random]
+    base = t_a + 1 + n_random
+    up, down = fw[base:base + t_a], fw[base + t_a:base + 2 * t_a]
+    base += 2 * t_a
+    out, diff, ratio = fw[base:base + size], fw[base + size:base + 2 * size], fw[base + 2 * size:base + 3 * size]
+    f_new, cell, best_cell, g = iw[:t_s], iw[t_s:t_s + ndim], iw[t_s + ndim:t_s + 2 * ndim], iw[t_s + 2 * ndim:]
+    words, before, others = uw[:n_words], uw[n_words:2 * n_words], uw[2 * n_words:3 * n_words]
+    after = uw[3 * n_words:].reshape(ndim + 1, n_words)
+    # Features of x.
+    s_cell = cell
+    for n in range(x.size):
+        c = np.int64(np.floor((x[n] - low[n]) / (high[n] - low[n]) * s_cells[n]))
+        s_cell[n] = min(max(c, 0), s_cells[n] - 1)
+    s_words = uw[:s_masks.shape[2]]
+    _and_words(s_masks, s_cell, s_words)
+    n_f = 0
+    for wd in range(s_words.size):
+        word = s_words[wd]
+        while word:
+            f_new[n_f] = 64 * wd + np.int64(trailing_zeros(word))
+            n_f += 1
+            word &= word - np.uint64(1)
+    # Action weights v.
+    for k in range(t_a + 1):
+        v[k] = w[t_s, k] - n_f * w[t_s + 1, k]
+    ones = w[t_s, t_a + 1] - n_f * w[t_s + 1, t_a + 1]
+    for j in range(n_f):
+        row = w[f_new[j]]
+        for k in range(t_a + 1):
+            v[k] += row[k]
+        ones += row[t_a + 1]
+    for k in range(t_a):
+        v[k] -= ones
+    # M random actions.
+    best, total, total2 = -np.inf, 0.0, 0.0
+    for m in range(n_random):
+        for n in range(ndim):
+            cell[n] = min(np.int64(_uniform(key, counter) * a_cells[n]), a_cells[n] - 1)
+            counter += np.uint64(1)
+        _and_words(a_masks, cell, words)
+        q = v[t_a] + _sum_bits(v, words)
+        values[m] = q
+        total += q
+        if q > best:
+            best = q
+            best_cell[:] = cell
+    mean = total / n_random
+    for m in range(n_random):
+        total2 += (values[m] - mean) ** 2
+    std = np.sqrt(total2 / n_random)
+    scale = 0.0 if std <= 1e-12 * abs(mean) else 1.0 / (temperature * std)
+    for k in range(t_a):
+        up[k] = np.exp(scale * v[k])
+        down[k] = 1.0 / up[k]
+    # K Gibbs sweeps from the best random action.
+    cell[:] = best_cell
+    current = best
+    for sweep in range(sweeps):
+        after[ndim] = ~np.uint64(0)
+        for n in range(ndim - 1, 0, -1):
+            for wd in range(n_words):
+                after[n, wd] = after[n + 1, wd] & a_masks[n, cell[n], wd]
+        before[:] = ~np.uint64(0)
+        for n in range(ndim):
+            d_n = a_cells[n]
+            for d in range(d_n + 1):
+                diff[d] = 0.0
+                ratio[d] = 1.0
+            for wd in range(n_words):
+                word = before[wd] & after[n + 1, wd] & a_sensitive[n, wd]
+                while word:
+                    k = 64 * wd + np.int64(trailing_zeros(word))
+                    word &= word - np.uint64(1)
+                    diff[a_lo[n, k]] += v[k]
+                    diff[a_hi[n, k] + 1] -= v[k]
+                    ratio[a_lo[n, k]] *= up[k]
+                    ratio[a_hi[n, k] + 1] *= down[k]
+            acc, p, top, top_value = 0.0, 1.0, 0, -np.inf
+            for d in range(d_n):
+                acc += diff[d]
+                out[d] = acc
+                p *= ratio[d]
+                ratio[d] = p
+                top = d if acc > top_value else top
+                top_value = max(acc, top_value)
+            rest = current - out[cell[n]]
+            if top_value + rest > best:
+                best = top_value + rest
+                best_cell[:] = cell
+                best_cell[n] = top
+            cdf = 0.0
+            for d in range(d_n):
+                cdf += ratio[d]
+                ratio[d] = cdf
+            target = _uniform(key, counter) * cdf
+            counter += np.uint64(1)
+            new = 0
+            for d in range(d_n):
+                new += ratio[d] <= target
+            new = min(new, d_n - 1)
+            current = out[new] + rest
+            cell[n] = new
+            for wd in range(n_words):
+                before[wd] &= a_masks[n, new, wd]
+    # Q(s, a) at the previous decision and eq. 11 with alpha·td (normalised).
+    _and_words(a_masks, prev_cell, words)
+    n_g = 0
+    for wd in range(n_words):
+        word = words[wd]
+        while word:
+            g[n_g] = 64 * wd + np.int64(trailing_zeros(word))
+            n_g += 1
+            word &= word - np.uint64(1)
+    n_p = prev_f[prev_f.size - 1]
+    q_tm1 = 0.0
+    for a in range(n_p + 1):
+        j = prev_f[a] if a < n_p else t_s
+        row = w[j]
+        r = row[t_a] - n_g * row[t_a + 1]
+        for b in range(n_g):
+            r += row[g[b]]
+        q_tm1 += r
+    row = w[t_s + 1]
+    r = row[t_a] - n_g * row[t_a + 1]
+    for b in range(n_g):
+        r += row[g[b]]
+    q_tm1 = (q_tm1 - n_p * r) / (t_s * t_a)
+    eta = alpha * (reward + discount * best / (t_s * t_a) - q_tm1)
+    for a in range(n_p + 2):
+        j = prev_f[a] if a < n_p else t_s + a - n_p
+        x_j = 2.0 * eta if a < n_p else (eta * (t_s - n_p) if a == n_p else eta)
+        row = w[j]
+        for b in range(n_g):
+            row[g[b]] += 2.0 * x_j
+        row[t_a] += x_j * (t_a - n_g)
+        row[t_a + 1] += x_j
+    prev_f[:n_f] = f_new[:n_f]
+    prev_f[prev_f.size - 1] = n_f
+    prev_cell[:] = cell
+    return counter
 
 
 def main() -> None:
