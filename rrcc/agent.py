@@ -9,6 +9,11 @@ the ``select_action`` that follows on the same observation.
 
 Randomness: one seed, split by ``SeedSequence(seed).spawn(2)`` into the stream
 that draws the features and the stream that selects actions.
+
+Speed: a decision is one compiled call (``_decide``: the state's features, the
+action weights, the selection and, from ``observe``, the update of the
+previous decision) on work arrays allocated once per agent, after one
+``rng.random(out=...)`` for the selection's uniforms (benchmarks/bench_agent.py).
 """
 
 from __future__ import annotations
@@ -17,11 +22,12 @@ import json
 import math
 import os
 
+import numba
 import numpy as np
 
 from rrcc import coding, qfunction, selection
 from rrcc.config import AgentConfig, from_mapping
-from rrcc.selection import Selection
+from rrcc.selection import Choice, Work
 from rrcc.spaces import GridBox
 from rrcc.td import q_learning_td, sarsa_td
 
@@ -69,8 +75,12 @@ class Agent:
         agent._norm = float(state_coding.norm * action_coding.norm)
         # Writeable copies of the box bounds: numba dispatches read-only arrays slowly.
         agent._low, agent._high = state.low.copy(), state.high.copy()
-        agent._pending = None   # (state features, Selection) awaiting its outcome
-        agent._next = None      # (observation, state features, Selection) chosen in s'
+        agent._action_low, agent._action_high = action.low.copy(), action.high.copy()
+        agent._work = selection.workspace(action_coding, config.width_samples)
+        agent._uniforms = np.empty(selection.draws(config.selection, config.width_samples,
+                                                   config.sweeps, action.ndim))
+        agent._pending = None   # (state features, Choice) awaiting its outcome
+        agent._next = None      # (observation, state features, Choice) chosen in s'
         agent._previous = None  # cell of the last decision, for chain_start "previous"
         return agent
 
@@ -78,37 +88,69 @@ class Agent:
 
     def features(self, state: np.ndarray) -> np.ndarray:
         """Indices (int64) of the state's active base features."""
+        sc = self.state_coding
+        return coding.active_at_point(sc.masks, self._state_array(state), self._low, self._high, sc.cells)
+
+    def _state_array(self, state: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(state, dtype=np.float64)
         if x.shape != self._low.shape:
             box = self.state_space
             raise ValueError(f"agent state: expected shape ({box.ndim},) for {list(box.names)}, "
                              f"found {x.shape}")
-        sc = self.state_coding
-        return coding.active_at_point(sc.masks, x, self._low, self._high, sc.cells)
+        return x
 
     def q_value(self, state: np.ndarray, action: np.ndarray) -> float:
         """Q(s, a) of eq. 6; ``action`` is joint targets, read as the cell holding them."""
         g = self.action_coding.active(self.action_space.cell_of(action))
         return qfunction.value(self.weights, self.features(state), g, self._norm)
 
-    def act(self, state: np.ndarray, *, temperature: float | None = None) -> Selection:
+    def act(self, state: np.ndarray, *, temperature: float | None = None) -> Choice:
         """Select an action in ``state`` without learning (consumes the action stream).
         ``temperature`` defaults to the schedule's; 0 gives the greedy sweeps."""
-        return self.select(self.features(state), temperature=temperature)
+        if temperature is None:
+            temperature = self.config.temperature_at(self.decisions)
+        return self._decide(state, temperature)[1]
 
-    def select(self, features: np.ndarray, *, temperature: float | None = None) -> Selection:
+    def select(self, features: np.ndarray, *, temperature: float | None = None) -> Choice:
         """Select an action for a state given by its active ``features`` (``act`` without
         the coding of the state)."""
         cfg = self.config
         if temperature is None:
             temperature = cfg.temperature_at(self.decisions)
         v = qfunction.action_weights(self.weights, features)
-        u = self.rng.random(selection.draws(cfg.selection, cfg.width_samples, cfg.sweeps,
-                                            self.action_space.ndim))
-        return selection.select(self.action_coding, self.action_space, v, self._norm, u,
-                                method=cfg.selection, n_random=cfg.width_samples,
-                                sweeps=cfg.sweeps, temperature=temperature, width_floor=cfg.width_floor,
-                                start=cfg.chain_start, previous=self._previous)
+        return selection.select(self.action_coding, self.action_space, v, self._norm,
+                                self.rng.random(out=self._uniforms), method=cfg.selection,
+                                n_random=cfg.width_samples, sweeps=cfg.sweeps,
+                                temperature=temperature, width_floor=cfg.width_floor,
+                                start=cfg.chain_start, previous=self._previous, work=self._work)
+
+    def _decide(self, state: np.ndarray, temperature: float,
+                learn: tuple | None = None) -> tuple[np.ndarray, Choice]:
+        """(active features, choice) in ``state``, as ``select(features(state))`` does,
+        in one compiled call; with ``learn`` = (features, cell, r_t, discount_t) of the
+        previous decision, then ``learn`` on it with the choice's Q as q_t."""
+        cfg, box = self.config, self.action_space
+        x = self._state_array(state)
+        code = selection.start_code(cfg.chain_start, self._previous)
+        cell = self._previous.copy() if code == 1 else np.zeros(box.ndim, dtype=np.int64)
+        action = np.empty(box.ndim)
+        sc, ac = self.state_coding, self.action_coding
+        if learn is None:
+            learn_f, learn_cell, r_t, discount_t = _NO_FEATURES, cell, 0.0, 0.0
+        else:
+            learn_f, learn_cell, r_t, discount_t = learn
+        f, q, best_q, q_tm1, error = _decide(
+            x, self._low, self._high, sc.masks, sc.cells, self.weights, self._norm,
+            ac.masks, ac.sensitive_masks, ac.lo_by_dim, ac.hi_by_dim, ac.cells,
+            self._action_low, self._action_high, self.rng.random(out=self._uniforms),
+            cfg.selection == "flat", cfg.width_samples, cfg.sweeps, float(temperature),
+            float(cfg.width_floor * self._norm), code, cell, action, self._work,
+            learn is not None, learn_f, learn_cell, float(r_t), float(discount_t),
+            cfg.rule == "sarsa", cfg.alpha, cfg.update == "literal", sc.complement)
+        if learn is not None:
+            self.decisions += 1
+            self.last_td, self.last_q = error, q_tm1
+        return f, Choice(action, cell, q, best_q)
 
     # -- acme actor interface ------------------------------------------------------
 
@@ -123,8 +165,7 @@ class Agent:
         if self._next is not None and _same(self._next[0], obs):
             _, f, chosen = self._next
         else:
-            f = self.features(obs)
-            chosen = self.select(f)
+            f, chosen = self._decide(obs, self.config.temperature_at(self.decisions))
         self._next = None
         self._pending = (f, chosen)
         self._previous = chosen.cell
@@ -141,16 +182,18 @@ class Agent:
         action = np.asarray(action, dtype=np.float64)
         cell = chosen.cell if _same(action, chosen.action) else self.action_space.cell_of(action)
         discount_t = cfg.gamma * float(next_timestep.discount)
-        q_t = 0.0
+        r_t = float(next_timestep.reward)
         self._next = None
         if not next_timestep.last() or discount_t != 0.0:
+            # Select in s' and learn on (s, a) in one call: the max Q met in s' (or,
+            # for SARSA, the chosen Q) is q_t.
             obs = _position(next_timestep)
-            f_t = self.features(obs)
-            chosen_t = self.select(f_t, temperature=cfg.temperature_at(self.decisions + 1))
-            q_t = chosen_t.best_q if cfg.rule == "q" else chosen_t.q
+            f_t, chosen_t = self._decide(obs, cfg.temperature_at(self.decisions + 1),
+                                         (f, cell, r_t, discount_t))
             if not next_timestep.last():
                 self._next = (obs.copy(), f_t, chosen_t)
-        self.learn(f, cell, float(next_timestep.reward), discount_t, q_t)
+        else:
+            self.learn(f, cell, r_t, discount_t, 0.0)
         self._pending = None
 
     def learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float,
@@ -159,12 +202,10 @@ class Agent:
         the action ``cell``; ``q_t`` is the max (Q-learning) or the chosen Q (SARSA)
         in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
         cfg = self.config
-        g = coding.active_at_cell(self.action_coding.masks, cell)
-        q_tm1 = qfunction.value(self.weights, features, g, self._norm)
-        rule = q_learning_td if cfg.rule == "q" else sarsa_td
-        error = rule(q_tm1, r_t, discount_t, q_t)
-        eta = qfunction.step_size(cfg.alpha, error, self._norm, cfg.update)
-        qfunction.update(self.weights, features, g, eta, self.state_coding.complement)
+        q_tm1, error = _learn(self.weights, features, np.asarray(cell, dtype=np.int64),
+                              self.action_coding.masks, float(r_t), float(discount_t), float(q_t),
+                              cfg.rule == "sarsa", cfg.alpha, self._norm, cfg.update == "literal",
+                              self.state_coding.complement)
         self.decisions += 1
         self.last_td, self.last_q = error, q_tm1
         return error
@@ -236,15 +277,15 @@ def _position(timestep) -> np.ndarray:
     return np.asarray(timestep.observation["position"], dtype=np.float64)
 
 
-def _choice_arrays(prefix: str, f: np.ndarray, chosen: Selection) -> dict[str, np.ndarray]:
+def _choice_arrays(prefix: str, f: np.ndarray, chosen: Choice) -> dict[str, np.ndarray]:
     return {prefix + "features": f, prefix + "cell": chosen.cell,
             prefix + "q": np.array([chosen.q, chosen.best_q])}
 
 
-def _choice_from(arrays, prefix: str, box: GridBox) -> tuple[np.ndarray, Selection]:
+def _choice_from(arrays, prefix: str, box: GridBox) -> tuple[np.ndarray, Choice]:
     cell = arrays[prefix + "cell"]
     q, best_q = arrays[prefix + "q"].tolist()
-    return arrays[prefix + "features"], Selection(box.centre_of(cell), cell, q, best_q)
+    return arrays[prefix + "features"], Choice(box.centre_of(cell), cell, q, best_q)
 
 
 def _box(d: dict) -> GridBox:
@@ -259,3 +300,46 @@ def _check_spaces(path, saved: GridBox, env_box: GridBox, side: str) -> None:
              for name in ("names", "low", "high", "cells") if found[name] != expected[name]]
     if wrong:
         raise ValueError(f"{path}: agent does not fit the environment's {side} space: " + "; ".join(wrong))
+
+
+_NO_FEATURES = np.zeros(0, dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _learn(w: np.ndarray, f: np.ndarray, cell: np.ndarray, action_masks: np.ndarray, r_t: float,
+           discount_t: float, q_t: float, sarsa: bool, alpha: float, norm: float, literal: bool,
+           complement: bool) -> tuple[float, float]:
+    """Eqs. 9-11 in place on ``w`` for the state features ``f`` and action ``cell``:
+    returns (Q(s, a) before the update, the TD error)."""
+    g = coding.active_at_cell(action_masks, cell)
+    q_tm1 = qfunction.value(w, f, g, norm)
+    error = sarsa_td(q_tm1, r_t, discount_t, q_t) if sarsa else q_learning_td(q_tm1, r_t, discount_t, q_t)
+    qfunction.update(w, f, g, qfunction.eta(alpha, error, norm, literal), complement)
+    return q_tm1, error
+
+
+@numba.njit(cache=True)
+def _decide(x: np.ndarray, low: np.ndarray, high: np.ndarray, state_masks: np.ndarray,
+            state_cells: np.ndarray, w: np.ndarray, norm: float, masks: np.ndarray,
+            sensitive: np.ndarray, lo: np.ndarray, hi: np.ndarray, cells: np.ndarray,
+            action_low: np.ndarray, action_high: np.ndarray, uniforms: np.ndarray, flat: bool,
+            n_random: int, sweeps: int, temperature: float, floor: float, start: int,
+            cell: np.ndarray, action: np.ndarray, work: Work, learn: bool, learn_f: np.ndarray,
+            learn_cell: np.ndarray, r_t: float, discount_t: float, sarsa: bool, alpha: float,
+            literal: bool, complement: bool) -> tuple[np.ndarray, float, float, float, float]:
+    """One decision in state ``x``: its active features, then the selection into
+    ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it),
+    then, if ``learn``, eqs. 9-11 for (``learn_f``, ``learn_cell``) with q_t the best
+    Q met (Q-learning) or the chosen Q (SARSA), on the weights before this update.
+    Returns (features, Q chosen, best Q met, Q(s, a) before the update, TD error)."""
+    f = coding.active_at_point(state_masks, x, low, high, state_cells)
+    v = qfunction.action_weights(w, f)
+    q, best_q = selection.choose(v, norm, masks, sensitive, lo, hi, cells, uniforms, flat, n_random,
+                                 sweeps, temperature, floor, start, cell, work.best, work)
+    for n in range(cell.size):
+        action[n] = action_low[n] + (cell[n] + 0.5) * (action_high[n] - action_low[n]) / cells[n]
+    q_tm1, error = np.nan, np.nan
+    if learn:
+        q_tm1, error = _learn(w, learn_f, learn_cell, masks, r_t, discount_t,
+                              best_q if not sarsa else q, sarsa, alpha, norm, literal, complement)
+    return f, q, best_q, q_tm1, error

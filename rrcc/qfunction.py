@@ -77,7 +77,13 @@ def from_dense(w: np.ndarray, complement: bool) -> np.ndarray:
 def step_size(alpha: float, td: float, norm: float, update: Update) -> float:
     """η of eq. 11: alpha·td ("normalised": Q(s, a) moves by alpha·td) or
     alpha·td / norm ("literal" eq. 11: Q(s, a) moves by alpha·td / norm)."""
-    return alpha * td if update == "normalised" else alpha * td / norm
+    return eta(alpha, td, norm, update == "literal")
+
+
+@numba.njit(cache=True)
+def eta(alpha: float, td: float, norm: float, literal: bool) -> float:
+    """``step_size`` with the update rule as a flag, for compiled callers."""
+    return alpha * td / norm if literal else alpha * td
 
 
 @numba.njit(cache=True)
@@ -125,25 +131,21 @@ def update(w: np.ndarray, f: np.ndarray, g: np.ndarray, eta: float, complement: 
     """Eq. 11 in place: Ŵ += η [x̂, 1][ŷ, 1]ᵀ (see the module docstring), or
     with no complements Ŵ[j, k] += η on the active pairs."""
     t_s, t_a = w.shape[0] - 2, w.shape[1] - 2
-    if complement:
-        rows, row_step = _write_vector(f, t_s, eta)
-        cols, col_step = _write_vector(g, t_a, 1.0)
-    else:
-        rows, row_step = f, np.full(f.size, eta)
-        cols, col_step = g, np.ones(g.size)
-    for a in range(rows.size):
-        row, x = w[rows[a]], row_step[a]
-        for b in range(cols.size):
-            row[cols[b]] += x * col_step[b]
-
-
-@numba.njit(cache=True)
-def _write_vector(active: np.ndarray, t: int, c: float) -> tuple[np.ndarray, np.ndarray]:
-    """The nonzero entries of c·[x̂, 1] = c·[2f, T - |f|, 1]: (indices, values) for
-    the active features, the bias and the ones."""
-    index = np.empty(active.size + 2, dtype=np.int64)
-    step = np.full(active.size + 2, 2.0 * c)
-    index[: active.size] = active
-    index[active.size], step[active.size] = t, c * (t - active.size)
-    index[active.size + 1], step[active.size + 1] = t + 1, c
-    return index, step
+    if not complement:
+        for j in f:
+            row = w[j]
+            for k in g:
+                row[k] += eta
+        return
+    # Rows: η·[x̂, 1] = η·[2f, T_s - |f|, 1]; columns: [ŷ, 1] = [2g, T_a - |g|, 1].
+    for a in range(f.size + 2):
+        if a < f.size:
+            row, x = w[f[a]], 2.0 * eta
+        elif a == f.size:
+            row, x = w[t_s], eta * (t_s - f.size)
+        else:
+            row, x = w[t_s + 1], eta
+        for k in g:
+            row[k] += x * 2.0
+        row[t_a] += x * (t_a - g.size)
+        row[t_a + 1] += x

@@ -16,8 +16,16 @@ features sensitive to n and active on every other dimension change with the
 cell; their v[k] go into a difference array over the D cells, so a conditional
 costs O(#features sensitive to n + D), not O(T_a · D).
 
+The Boltzmann weights of a conditional are products of per-feature factors
+exp(v[k] / (T · width)), computed once per decision (``factors``), so a
+conditional multiplies instead of calling exp per cell; when a product could
+leave float range the exp per cell is used instead. Both give the same
+distribution; the draws agree except when a uniform falls within rounding of a
+CDF entry.
+
 Kernels take pre-drawn uniforms in [0, 1) (numpy's Generator), so the same
-draws give the same actions bit for bit.
+draws give the same actions bit for bit, and work in arrays allocated once
+(``Work``, from ``workspace``).
 """
 
 from __future__ import annotations
@@ -37,7 +45,12 @@ _FLAT_WIDTH = 1e-12
 """A width at or below this fraction of |offset| is float noise on a flat Q."""
 
 
-class Selection(NamedTuple):
+_RATIO_RANGE = 600.0
+"""Products of Boltzmann factors stay in float range (e^±709) while the sum of
+|v[k]| / (T · width) is at most this."""
+
+
+class Choice(NamedTuple):
     """One selected action."""
 
     action: np.ndarray
@@ -49,6 +62,52 @@ class Selection(NamedTuple):
     best_q: float
     """The largest Q met while selecting (all cells for flat; random actions and
     every conditional's D cells for Gibbs): the max of Q-learning's target."""
+
+
+class Work(NamedTuple):
+    """Work arrays of one selection, allocated once (``workspace``) and reused."""
+
+    values: np.ndarray
+    """(M,) norm·Q of the random actions."""
+    up: np.ndarray
+    """(T_a,) Boltzmann factor of each action feature (``factors``)."""
+    down: np.ndarray
+    """(T_a,) its inverse."""
+    out: np.ndarray
+    """(D + 1,) the varying part of a conditional over the cells of one dimension."""
+    diff: np.ndarray
+    """(D + 1,) its difference array."""
+    ratio: np.ndarray
+    """(D + 1,) the ratio array of its Boltzmann weights."""
+    scratch: np.ndarray
+    """(D + 1,) a CDF."""
+    words: np.ndarray
+    """(words,) uint64, a feature bit set."""
+    before: np.ndarray
+    """(words,) uint64, AND of the masks of the dimensions already resampled."""
+    others: np.ndarray
+    """(words,) uint64, the features a conditional visits."""
+    after: np.ndarray
+    """(N + 1, words) uint64, AND of the masks of the dimensions after each."""
+    cell: np.ndarray
+    """(N,) int64, a random action."""
+    chain_best: np.ndarray
+    """(N,) int64, the best cell the chain met."""
+    best: np.ndarray
+    """(N,) int64, the best cell met, for callers that do not keep it."""
+
+
+def workspace(coding: Coding, n_random: int) -> Work:
+    """Work arrays for selections over ``coding``'s cells with M = ``n_random``."""
+    return _work(coding.masks.shape[2], coding.cells, coding.n_features, n_random)
+
+
+def _work(n_words: int, cells: np.ndarray, t_a: int, n_random: int) -> Work:
+    size, ndim = int(cells.max()) + 1, cells.size
+    floats = [np.ones(n) for n in (n_random, t_a, t_a, size, size, size, size)]
+    words = [np.zeros(n_words, dtype=np.uint64) for _ in range(3)]
+    return Work(*floats, *words, np.zeros((ndim + 1, n_words), dtype=np.uint64),
+                *(np.zeros(ndim, dtype=np.int64) for _ in range(3)))
 
 
 def draws(method: str, n_random: int, sweeps: int, ndim: int) -> int:
@@ -65,9 +124,17 @@ def check_flat(box: GridBox, flat_limit: int) -> None:
                          f"agent setting 'flat_limit' = {flat_limit:,}; use selection = 'gibbs'")
 
 
+def start_code(start: str, previous: np.ndarray | None) -> int:
+    """The kernels' code (START_CODES) of chain start ``start``: "previous" with no
+    previous cell starts at random."""
+    code = START_CODES[start]
+    return START_CODES["random"] if code == 1 and previous is None else code
+
+
 def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: np.ndarray, *,
            method: str, n_random: int, sweeps: int, temperature: float, width_floor: float = 0.0,
-           start: str = "best_random", previous: np.ndarray | None = None) -> Selection:
+           start: str = "best_random", previous: np.ndarray | None = None,
+           work: Work | None = None) -> Choice:
     """Select an action for the action weights ``v`` of one state (eqs. 7-8).
 
     ``uniforms`` holds ``draws(method, n_random, sweeps, N)`` numbers in [0, 1).
@@ -75,24 +142,19 @@ def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: n
     random actions, "random" the first of them (uniform, whatever Q is),
     "previous" at ``previous`` (the random start when it is None). The width of
     eq. 7 is at least ``width_floor`` (Q units; 0, the paper's, is no floor). Flat
-    selection allocates D^N values: check ``check_flat`` first.
+    selection allocates D^N values: check ``check_flat`` first. ``work`` is
+    ``workspace(coding, n_random)``, made here if not given.
     """
     cell = np.zeros(box.ndim, dtype=np.int64)
     best_cell = np.zeros(box.ndim, dtype=np.int64)
-    if method == "flat":
-        q, best_q = select_flat(v, float(norm), coding.masks, coding.cells, uniforms, int(n_random),
-                                float(temperature), float(width_floor * norm), cell, best_cell)
-    else:
-        code = START_CODES[start]
-        if code == 1 and previous is None:
-            code = START_CODES["random"]
-        elif code == 1:
-            cell[:] = previous
-        q, best_q = select_gibbs(v, float(norm), coding.masks, coding.sensitive_masks,
-                                 coding.lo_by_dim, coding.hi_by_dim, coding.cells, uniforms,
-                                 int(n_random), int(sweeps), float(temperature), float(width_floor * norm),
-                                 code, cell, best_cell)
-    return Selection(box.centre_of(cell), cell, q, best_q)
+    code = start_code(start, previous)
+    if method == "gibbs" and code == 1:
+        cell[:] = previous
+    q, best_q = choose(v, float(norm), coding.masks, coding.sensitive_masks, coding.lo_by_dim,
+                       coding.hi_by_dim, coding.cells, uniforms, method == "flat", int(n_random),
+                       int(sweeps), float(temperature), float(width_floor * norm), code, cell,
+                       best_cell, work if work is not None else workspace(coding, n_random))
+    return Choice(box.centre_of(cell), cell, q, best_q)
 
 
 @numba.njit(cache=True)
@@ -115,7 +177,12 @@ def bit_sum(v: np.ndarray, words: np.ndarray) -> float:
 @numba.njit(cache=True)
 def raw_value(v: np.ndarray, masks: np.ndarray, cell: np.ndarray) -> float:
     """norm·Q(s, a) at the action ``cell``: v[T_a] plus v over the active features."""
-    words = np.empty(masks.shape[2], dtype=np.uint64)
+    return raw_value_in(v, masks, cell, np.empty(masks.shape[2], dtype=np.uint64))
+
+
+@numba.njit(cache=True)
+def raw_value_in(v: np.ndarray, masks: np.ndarray, cell: np.ndarray, words: np.ndarray) -> float:
+    """``raw_value`` with ``words`` (n_words uint64) as work space."""
     active_words(masks, cell, words)
     return v[v.size - 1] + bit_sum(v, words)
 
@@ -169,30 +236,63 @@ def draw(out: np.ndarray, size: int, scale: float, u: float, top: float,
     for d in range(size):
         acc += math.exp(scale * (out[d] - top))
         scratch[d] = acc
+    return _invert(scratch, size, u * acc)
+
+
+@numba.njit(cache=True)
+def draw_ratio(ratio: np.ndarray, size: int, u: float, scratch: np.ndarray) -> int:
+    """Index d < size drawn with P(d) ∝ ratio[0]·…·ratio[d] by inverting the CDF at ``u``."""
+    acc, p = 0.0, 1.0
+    for d in range(size):
+        p *= ratio[d]
+        acc += p
+        scratch[d] = acc
+    return _invert(scratch, size, u * acc)
+
+
+@numba.njit(cache=True)
+def _invert(cdf: np.ndarray, size: int, target: float) -> int:
     # Count the CDF entries at or below the target rather than searching: a loop
     # without a data-dependent exit avoids a mispredicted branch per draw.
-    target = u * acc
     count = 0
     for d in range(size):
-        count += scratch[d] <= target
+        count += cdf[d] <= target
     return min(count, size - 1)
 
 
 @numba.njit(cache=True)
-def gibbs(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
-          hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, uniforms: np.ndarray,
-          sweeps: int, scale: float, greedy: bool, best_cell: np.ndarray) -> tuple[float, float]:
+def factors(v: np.ndarray, scale: float, up: np.ndarray, down: np.ndarray) -> bool:
+    """up[k] = exp(scale·v[k]), down[k] = 1 / up[k] for the T_a features, so that a
+    conditional's Boltzmann weights are products of factors, one exp per feature and
+    decision instead of one per cell and conditional. Returns False (and sets them
+    to 1) when a product could leave float range: the caller then uses ``draw``."""
+    t_a = up.size
+    spread = 0.0
+    for k in range(t_a):
+        spread += abs(v[k])
+    usable = scale * spread <= _RATIO_RANGE
+    for k in range(t_a):
+        up[k] = math.exp(scale * v[k]) if usable else 1.0
+        down[k] = 1.0 / up[k]
+    return usable
+
+
+@numba.njit(cache=True)
+def gibbs_in(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
+             hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, uniforms: np.ndarray,
+             sweeps: int, scale: float, greedy: bool, best_cell: np.ndarray,
+             work: Work) -> tuple[float, float]:
     """K Gibbs sweeps from ``cell``, which ends as the sample; ``best_cell`` ends as
     the best cell met. Greedy takes each conditional's argmax (keeping the current
     cell on ties). Returns (norm·Q of the sample, norm·Q of the best met)."""
     ndim, n_words = cells.size, masks.shape[2]
-    size = cells.max() + 1
-    out, diff, scratch = np.empty(size), np.empty(size), np.empty(size)
+    out, diff, ratio, scratch = work.out, work.diff, work.ratio, work.scratch
+    up, down = work.up, work.down
     # others = AND of the masks of the dimensions before n (already resampled this
     # sweep, kept in `before`) and after n (`after`, from the previous sweep).
-    after = np.empty((ndim + 1, n_words), dtype=np.uint64)
-    before, others = np.empty(n_words, dtype=np.uint64), np.empty(n_words, dtype=np.uint64)
-    total = raw_value(v, masks, cell)
+    after, before, others = work.after, work.before, work.others
+    ratios = False if greedy else factors(v, scale, up, down)
+    total = raw_value_in(v, masks, cell, work.words)
     best = total
     best_cell[:] = cell
     for sweep in range(sweeps):
@@ -202,23 +302,57 @@ def gibbs(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarra
                 after[n, w] = after[n + 1, w] & masks[n, cell[n], w]
         before[:] = ~np.uint64(0)
         for n in range(ndim):
+            size = cells[n]
             for w in range(n_words):
                 others[w] = before[w] & after[n + 1, w] & sensitive[n, w]
-            top = varying_part(v, lo, hi, n, cells[n], others, out, diff)
+            # The part of norm·Q that changes with a[n] as a difference array over
+            # the cells (and its Boltzmann weights as a ratio array) from the
+            # features sensitive to n and active on every other dimension.
+            for d in range(size + 1):
+                diff[d] = 0.0
+                ratio[d] = 1.0
+            for w in range(n_words):
+                word = others[w]
+                while word:
+                    k = 64 * w + np.int64(trailing_zeros(word))
+                    word &= word - np.uint64(1)
+                    diff[lo[n, k]] += v[k]
+                    diff[hi[n, k] + 1] -= v[k]
+                    ratio[lo[n, k]] *= up[k]
+                    ratio[hi[n, k] + 1] *= down[k]
+            acc, top, top_value = 0.0, 0, -np.inf
+            for d in range(size):
+                acc += diff[d]
+                out[d] = acc
+                better = acc > top_value   # selects, not branches: the argmax is unpredictable
+                top = d if better else top
+                top_value = acc if better else top_value
             base = total - out[cell[n]]
             if out[top] + base > best:
                 best = out[top] + base
                 best_cell[:] = cell
                 best_cell[n] = top
+            u = uniforms[sweep * ndim + n]
             if greedy:
                 new = cell[n] if out[cell[n]] >= out[top] else top
+            elif ratios:
+                new = draw_ratio(ratio, size, u, scratch)
             else:
-                new = draw(out, cells[n], scale, uniforms[sweep * ndim + n], out[top], scratch)
+                new = draw(out, size, scale, u, out[top], scratch)
             total = out[new] + base
             cell[n] = new
             for w in range(n_words):
                 before[w] &= masks[n, new, w]
     return total, best
+
+
+def gibbs(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
+          hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, uniforms: np.ndarray,
+          sweeps: int, scale: float, greedy: bool, best_cell: np.ndarray) -> tuple[float, float]:
+    """``gibbs_in`` with its own work arrays (for tests and inspection)."""
+    work = _work(masks.shape[2], cells, v.size - 1, 1)
+    return gibbs_in(v, masks, sensitive, lo, hi, cells, cell, uniforms, sweeps, scale, greedy,
+                    best_cell, work)
 
 
 @numba.njit(cache=True)
@@ -229,27 +363,34 @@ def uniform_cell(u: float, cells: int) -> int:
 
 @numba.njit(cache=True)
 def random_stage(v: np.ndarray, masks: np.ndarray, cells: np.ndarray, uniforms: np.ndarray,
-                 n_random: int, best_cell: np.ndarray) -> tuple[float, float, float]:
+                 n_random: int, best_cell: np.ndarray, work: Work) -> tuple[float, float, float]:
     """Q over M uniformly random cells (from uniforms[:M·N]): returns norm·Q of the
     best, and the mean and standard deviation (ddof 0) of norm·Q; ``best_cell``
     ends as the best."""
-    ndim = cells.size
-    values = np.empty(n_random)
-    cell = np.empty(ndim, dtype=np.int64)
-    words = np.empty(masks.shape[2], dtype=np.uint64)
-    best = -np.inf
+    ndim, n_words = cells.size, masks.shape[2]
+    values, cell, words = work.values, work.cell, work.words
+    best, total = -np.inf, 0.0
     for m in range(n_random):
         for n in range(ndim):
             cell[n] = uniform_cell(uniforms[m * ndim + n], cells[n])
         # All words first, then the sums: the bit loops' mispredicted exits do
         # not hold up the next word's masks.
-        active_words(masks, cell, words)
-        values[m] = v[v.size - 1] + bit_sum(v, words)
-        if values[m] > best:
-            best = values[m]
+        for w in range(n_words):
+            words[w] = masks[0, cell[0], w]
+        for n in range(1, ndim):
+            for w in range(n_words):
+                words[w] &= masks[n, cell[n], w]
+        value = v[v.size - 1] + bit_sum(v, words)
+        values[m] = value
+        total += value
+        if value > best:
+            best = value
             best_cell[:] = cell
-    mean = values.mean()
-    return best, mean, np.sqrt(((values - mean) ** 2).mean())
+    mean = total / n_random
+    spread = 0.0
+    for m in range(n_random):
+        spread += (values[m] - mean) ** 2
+    return best, mean, np.sqrt(spread / n_random)
 
 
 @numba.njit(cache=True)
@@ -263,6 +404,33 @@ def inverse_width(mean: float, std: float, temperature: float, floor: float) -> 
 
 
 @numba.njit(cache=True)
+def choose(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.ndarray,
+           lo: np.ndarray, hi: np.ndarray, cells: np.ndarray, uniforms: np.ndarray, flat: bool,
+           n_random: int, sweeps: int, temperature: float, floor: float, start: int,
+           cell: np.ndarray, best_cell: np.ndarray, work: Work) -> tuple[float, float]:
+    """One selection (eqs. 7-8), flat or Gibbs, in the work arrays ``work``: see
+    ``select_gibbs`` and ``select_flat``. Returns (Q of the chosen cell, Q of the best met)."""
+    if flat:
+        return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell,
+                     best_cell, work)
+    ndim = cells.size
+    best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
+    if start == 0:
+        cell[:] = best_cell
+    elif start == 2:
+        for n in range(ndim):
+            cell[n] = uniform_cell(uniforms[n], cells[n])
+    chain_best = work.chain_best
+    scale = inverse_width(mean, std, temperature, floor)
+    _, met = gibbs_in(v, masks, sensitive, lo, hi, cells, cell, uniforms[n_random * ndim:],
+                      sweeps, scale, temperature == 0.0, chain_best, work)
+    if met > best:
+        best_cell[:] = chain_best
+    # Exact sums for the two reported values (the chain's totals are running sums).
+    return (raw_value_in(v, masks, cell, work.words) / norm,
+            raw_value_in(v, masks, best_cell, work.words) / norm)
+
+
 def select_gibbs(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.ndarray,
                  lo: np.ndarray, hi: np.ndarray, cells: np.ndarray, uniforms: np.ndarray,
                  n_random: int, sweeps: int, temperature: float, floor: float, start: int,
@@ -270,21 +438,9 @@ def select_gibbs(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.nd
     """Random stage, then K Gibbs sweeps from ``start`` (START_CODES; 1 uses ``cell``
     as given), the width at least ``floor`` (norm·Q units). ``cell`` ends as the chosen
     cell, ``best_cell`` as the best met. Returns (Q of the chosen cell, Q of the best met)."""
-    ndim = cells.size
-    best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell)
-    if start == 0:
-        cell[:] = best_cell
-    elif start == 2:
-        for n in range(ndim):
-            cell[n] = uniform_cell(uniforms[n], cells[n])
-    chain_best = best_cell.copy()
-    scale = inverse_width(mean, std, temperature, floor)
-    _, met = gibbs(v, masks, sensitive, lo, hi, cells, cell, uniforms[n_random * ndim:],
-                   sweeps, scale, temperature == 0.0, chain_best)
-    if met > best:
-        best_cell[:] = chain_best
-    # Exact sums for the two reported values (the chain's totals are running sums).
-    return raw_value(v, masks, cell) / norm, raw_value(v, masks, best_cell) / norm
+    work = _work(masks.shape[2], cells, v.size - 1, n_random)
+    return choose(v, norm, masks, sensitive, lo, hi, cells, uniforms, False, n_random, sweeps,
+                  temperature, floor, start, cell, best_cell, work)
 
 
 @numba.njit(cache=True)
@@ -313,13 +469,10 @@ def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarra
 
 
 @numba.njit(cache=True)
-def select_flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray,
-                uniforms: np.ndarray, n_random: int, temperature: float, floor: float,
-                cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
-    """Eq. 7 over all cells, width from the M random actions, drawn with
-    uniforms[M·N]. ``cell`` ends as the chosen, ``best_cell`` as the argmax.
-    Returns (Q of the chosen cell, the max of Q)."""
-    _, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell)
+def _flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray,
+          uniforms: np.ndarray, n_random: int, temperature: float, floor: float,
+          cell: np.ndarray, best_cell: np.ndarray, work: Work) -> tuple[float, float]:
+    _, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
     values = all_values(v, masks, cells)
     top = values.argmax()
     chosen = top
@@ -329,4 +482,15 @@ def select_flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray
     for n in range(cells.size - 1, -1, -1):
         cell[n], chosen = chosen % cells[n], chosen // cells[n]
         best_cell[n], top = top % cells[n], top // cells[n]
-    return raw_value(v, masks, cell) / norm, raw_value(v, masks, best_cell) / norm
+    return (raw_value_in(v, masks, cell, work.words) / norm,
+            raw_value_in(v, masks, best_cell, work.words) / norm)
+
+
+def select_flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray,
+                uniforms: np.ndarray, n_random: int, temperature: float, floor: float,
+                cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
+    """Eq. 7 over all cells, width from the M random actions, drawn with
+    uniforms[M·N]. ``cell`` ends as the chosen, ``best_cell`` as the argmax.
+    Returns (Q of the chosen cell, the max of Q)."""
+    work = _work(masks.shape[2], cells, v.size - 1, n_random)
+    return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell, best_cell, work)
