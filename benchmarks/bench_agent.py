@@ -4,13 +4,18 @@
    M = 200): median microseconds per decision of the state features, the
    selection, the update (Q(s, a), TD, eq. 11) and a whole decision
    (``observe`` + ``select_action``, "select+update"), over random states and rewards.
-2. Flat versus Gibbs selection per decision for N = 1..8 at D = 10; flat only
+2. The yardstick: select+update against ``reference_decision``, a minimal fused
+   kernel written for this benchmark (one call per decision, in-kernel
+   counter-based random numbers, no exp per cell, work arrays allocated once), the
+   two timed alternately on the same states and rewards, and their ratio.
+3. Flat versus Gibbs selection per decision for N = 1..8 at D = 10; flat only
    while D^N is within ``flat_limit``.
 
 Each figure is the median over ``--repeats`` runs (seeds 0, 1, ...) of the
-per-run median.
+per-run median; a ratio is the median of the per-run ratios.
 
     python benchmarks/bench_agent.py [--decisions 3000] [--repeats 5] [--json out.json]
+                                     [--reference-only]
 """
 
 from __future__ import annotations
@@ -167,6 +172,7 @@ def reference_decision(x, low, high, w, s_masks, s_cells, a_masks, a_sensitive, 
     """One decision: select in state ``x`` (its features replace ``prev_f``, its action
     ``prev_cell``) and update Q at the previous (features, cell). ``fw``, ``iw``, ``uw``
     are float64, int64 and uint64 work arrays. Returns the next counter."""
+    counter = np.uint64(counter)   # an int64 would turn uint64 arithmetic into float64
     ndim, n_words = a_cells.size, a_masks.shape[2]
     t_s, t_a = w.shape[0] - 2, w.shape[1] - 2
     size = a_cells.max() + 1
@@ -312,15 +318,90 @@ def reference_decision(x, low, high, w, s_masks, s_cells, a_masks, a_sensitive, 
     return counter
 
 
+class Reference:
+    """``reference_decision`` on the codings and a copy of the weights of an agent."""
+
+    def __init__(self, agent: Agent, seed: int) -> None:
+        sc, ac, cfg = agent.state_coding, agent.action_coding, agent.config
+        self.agent, self.w = agent, agent.weights.copy()
+        n_words, ndim, size = ac.masks.shape[2], ac.cells.size, int(ac.cells.max()) + 1
+        t_s, t_a = sc.n_features, ac.n_features
+        self.fw = np.zeros(3 * t_a + 1 + cfg.width_samples + 3 * size)
+        self.iw = np.zeros(t_s + 2 * ndim + t_a, dtype=np.int64)
+        self.uw = np.zeros(max(3 * n_words, sc.masks.shape[2]) + (ndim + 1) * n_words, dtype=np.uint64)
+        self.prev_f = np.zeros(t_s + 1, dtype=np.int64)   # the features, then their count
+        self.prev_cell = np.zeros(ndim, dtype=np.int64)
+        self.key = np.uint64(np.random.default_rng(seed).integers(0, 2**63))
+        self.counter = np.uint64(0)
+
+    def decide(self, x: np.ndarray, reward: float) -> None:
+        a, sc, ac, cfg = self.agent, self.agent.state_coding, self.agent.action_coding, self.agent.config
+        self.counter = np.uint64(reference_decision(
+            x, a._low, a._high, self.w, sc.masks, sc.cells, ac.masks, ac.sensitive_masks,
+            ac.lo_by_dim, ac.hi_by_dim, ac.cells, self.prev_f, self.prev_cell, reward, cfg.gamma,
+            cfg.alpha, cfg.temperature, cfg.width_samples, cfg.sweeps, self.key, self.counter,
+            self.fw, self.iw, self.uw))
+
+
+def reference_run(decisions: int, seed: int) -> dict[str, float]:
+    """Median µs per decision of the agent's ``observe`` + ``select_action`` and of the
+    reference kernel, timed alternately on the same random states and rewards."""
+    agent = arm_agent(8, seed)
+    reference = Reference(agent, seed)
+    rng = np.random.default_rng(seed)
+    states = rng.uniform(-LIMIT, LIMIT, (decisions + 1, 8))
+    rewards = (rng.random(decisions) < 0.05).astype(float)
+    timestep = dm_env.restart({"position": states[0]})
+    agent.observe_first(timestep)
+    action = agent.select_action(timestep)
+    reference.decide(states[0], 0.0)
+    clock = time.perf_counter
+    agent_s, reference_s = [], []
+    for i, (x, r) in enumerate(zip(states[1:], rewards)):
+        timestep = dm_env.transition(r, {"position": x})
+        for turn in ((0, 1) if i % 2 else (1, 0)):   # alternate which goes first
+            t0 = clock()
+            if turn == 0:
+                agent.observe(action, timestep)
+                action = agent.select_action(timestep)
+                agent_s.append(clock() - t0)
+            else:
+                reference.decide(x, r)
+                reference_s.append(clock() - t0)
+    a, b = us(agent_s), us(reference_s)
+    return {"agent_us": a, "reference_us": b, "ratio": a / b}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--decisions", type=int, default=3000, help="decisions per run (arm8 stages)")
     parser.add_argument("--repeats", type=int, default=5, help="runs per figure; the median is quoted")
     parser.add_argument("--budget", type=float, default=1.0, help="seconds per flat/Gibbs measurement")
     parser.add_argument("--json", metavar="PATH", help="also write the figures to this JSON file")
+    parser.add_argument("--reference-only", action="store_true",
+                        help="only the comparison with the reference kernel (table 2)")
     args = parser.parse_args()
 
-    arm_agent(8, 0).act(np.zeros(8))   # compile (or load the numba cache) outside the timing
+    reference_run(3, 0)   # compile (or load the numba cache) outside the timing
+    report = {"settings": ARM8, "decisions": args.decisions, "repeats": args.repeats}
+    pairs = [reference_run(args.decisions, seed) for seed in range(args.repeats)]
+    report["reference"] = {name: {"median": statistics.median(p[name] for p in pairs),
+                                  "runs": [p[name] for p in pairs]} for name in pairs[0]}
+    if not args.reference_only:
+        report.update(stage_table(args))
+    print(f"\nselect+update against the reference fused kernel ({args.decisions} decisions "
+          f"x {args.repeats} runs, timed alternately)")
+    for name, row in report["reference"].items():
+        print(f"{name:<14}{row['median']:>10.2f}   " + " ".join(f"{x:.2f}" for x in row["runs"]))
+    ratio = report["reference"]["ratio"]["median"]
+    print(f"ratio agent / reference: {ratio:.2f} (target at most 1.25)")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=2)
+
+
+def stage_table(args) -> dict:
+    """Tables 1 and 3, printed; returns their figures."""
     runs = [stage_run(args.decisions, seed) for seed in range(args.repeats)]
     stages = {name: {"median_us": statistics.median(r[name] for r in runs),
                      "runs_us": [r[name] for r in runs]} for name in runs[0]}
@@ -336,11 +417,7 @@ def main() -> None:
     for row in rows:
         flat = f"{row['flat_us']:.1f}" if row["flat_us"] is not None else "infeasible"
         print(f"{row['n']:>2} {row['cells']:>12,} {flat:>14} {row['gibbs_us']:>10.1f}")
-
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"settings": ARM8, "decisions": args.decisions, "repeats": args.repeats,
-                       "stages": stages, "selection_by_n": rows}, fh, indent=2)
+    return {"stages": stages, "selection_by_n": rows}
 
 
 if __name__ == "__main__":
