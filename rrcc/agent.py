@@ -75,10 +75,19 @@ class Agent:
         agent._norm = float(state_coding.norm * action_coding.norm)
         # Writeable copies of the box bounds: numba dispatches read-only arrays slowly.
         agent._low, agent._high = state.low.copy(), state.high.copy()
-        agent._action_low, agent._action_high = action.low.copy(), action.high.copy()
         agent._work = selection.workspace(action_coding, config.width_samples)
         agent._uniforms = np.empty(selection.draws(config.selection, config.width_samples,
                                                    config.sweeps, action.ndim))
+        agent._ndim, agent._n_state = action.ndim, state_coding.n_features
+        agent._start_code = selection.START_CODES[config.chain_start]
+        # What _decide reads besides the decision's own arguments, in its order.
+        sc, ac = state_coding, action_coding
+        agent._static = (agent._low, agent._high, sc.masks, sc.cells, agent._norm, ac.masks,
+                         ac.sensitive_masks, ac.lo_by_dim, ac.hi_by_dim, ac.cells,
+                         action.low.copy(), action.high.copy(), config.selection == "flat",
+                         config.width_samples, config.sweeps, float(config.width_floor * agent._norm),
+                         config.rule == "sarsa", config.alpha, config.update == "literal",
+                         sc.complement, *selection.work_buffers(ac, config.width_samples))
         agent._pending = None   # (state features, Choice) awaiting its outcome
         agent._next = None      # (observation, state features, Choice) chosen in s'
         agent._previous = None  # cell of the last decision, for chain_start "previous"
@@ -124,33 +133,30 @@ class Agent:
                                 temperature=temperature, width_floor=cfg.width_floor,
                                 start=cfg.chain_start, previous=self._previous, work=self._work)
 
-    def _decide(self, state: np.ndarray, temperature: float,
-                learn: tuple | None = None) -> tuple[np.ndarray, Choice]:
+    def _decide(self, state: np.ndarray, temperature: float, learn_f: np.ndarray | None = None,
+                learn_cell: np.ndarray | None = None, r_t: float = 0.0,
+                discount_t: float = 0.0) -> tuple[np.ndarray, Choice]:
         """(active features, choice) in ``state``, as ``select(features(state))`` does,
-        in one compiled call; with ``learn`` = (features, cell, r_t, discount_t) of the
-        previous decision, then ``learn`` on it with the choice's Q as q_t."""
-        cfg, box = self.config, self.action_space
-        x = self._state_array(state)
-        code = selection.start_code(cfg.chain_start, self._previous)
-        cell = self._previous.copy() if code == 1 else np.zeros(box.ndim, dtype=np.int64)
-        action = np.empty(box.ndim)
-        sc, ac = self.state_coding, self.action_coding
-        if learn is None:
-            learn_f, learn_cell, r_t, discount_t = _NO_FEATURES, cell, 0.0, 0.0
-        else:
-            learn_f, learn_cell, r_t, discount_t = learn
-        f, q, best_q, q_tm1, error = _decide(
-            x, self._low, self._high, sc.masks, sc.cells, self.weights, self._norm,
-            ac.masks, ac.sensitive_masks, ac.lo_by_dim, ac.hi_by_dim, ac.cells,
-            self._action_low, self._action_high, self.rng.random(out=self._uniforms),
-            cfg.selection == "flat", cfg.width_samples, cfg.sweeps, float(temperature),
-            float(cfg.width_floor * self._norm), code, cell, action, self._work,
-            learn is not None, learn_f, learn_cell, float(r_t), float(discount_t),
-            cfg.rule == "sarsa", cfg.alpha, cfg.update == "literal", sc.complement)
-        if learn is not None:
+        in one compiled call; given the features ``learn_f`` and ``learn_cell`` of the
+        previous decision, its reward and discount, then ``learn`` on it with the
+        choice's Q as q_t. Python work here is per decision: keep it short."""
+        x = np.ascontiguousarray(state, dtype=np.float64)
+        if x.shape != self._low.shape:
+            self._state_array(x)   # raises
+        previous, code = self._previous, self._start_code
+        if code == 1 and previous is None:
+            code = 2
+        cell = previous.copy() if code == 1 else np.empty(self._ndim, dtype=np.int64)
+        action, f = np.empty(self._ndim), np.empty(self._n_state, dtype=np.int64)
+        learn = learn_f is not None
+        count, q, best_q, q_tm1, error = _decide(
+            x, f, cell, action, self.rng.random(out=self._uniforms), self.weights, float(temperature),
+            code, learn, learn_f if learn else _NO_FEATURES, learn_cell if learn else cell, r_t,
+            discount_t, *self._static)
+        if learn:
             self.decisions += 1
             self.last_td, self.last_q = error, q_tm1
-        return f, Choice(action, cell, q, best_q)
+        return f[:count], Choice(action, cell, q, best_q)
 
     # -- acme actor interface ------------------------------------------------------
 
@@ -179,18 +185,21 @@ class Agent:
             raise RuntimeError("Agent.observe: no action awaits an outcome; call select_action first")
         cfg = self.config
         f, chosen = self._pending
-        action = np.asarray(action, dtype=np.float64)
-        cell = chosen.cell if _same(action, chosen.action) else self.action_space.cell_of(action)
+        if action is chosen.action or _same(np.asarray(action, dtype=np.float64), chosen.action):
+            cell = chosen.cell
+        else:
+            cell = self.action_space.cell_of(action)
         discount_t = cfg.gamma * float(next_timestep.discount)
         r_t = float(next_timestep.reward)
+        last = next_timestep.last()
         self._next = None
-        if not next_timestep.last() or discount_t != 0.0:
+        if not last or discount_t != 0.0:
             # Select in s' and learn on (s, a) in one call: the max Q met in s' (or,
             # for SARSA, the chosen Q) is q_t.
             obs = _position(next_timestep)
-            f_t, chosen_t = self._decide(obs, cfg.temperature_at(self.decisions + 1),
-                                         (f, cell, r_t, discount_t))
-            if not next_timestep.last():
+            f_t, chosen_t = self._decide(obs, cfg.temperature_at(self.decisions + 1), f, cell,
+                                         r_t, discount_t)
+            if not last:
                 self._next = (obs.copy(), f_t, chosen_t)
         else:
             self.learn(f, cell, r_t, discount_t, 0.0)
@@ -202,8 +211,8 @@ class Agent:
         the action ``cell``; ``q_t`` is the max (Q-learning) or the chosen Q (SARSA)
         in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
         cfg = self.config
-        q_tm1, error = _learn(self.weights, features, np.asarray(cell, dtype=np.int64),
-                              self.action_coding.masks, float(r_t), float(discount_t), float(q_t),
+        g = coding.active_at_cell(self.action_coding.masks, np.asarray(cell, dtype=np.int64))
+        q_tm1, error = _learn(self.weights, features, g, float(r_t), float(discount_t), float(q_t),
                               cfg.rule == "sarsa", cfg.alpha, self._norm, cfg.update == "literal",
                               self.state_coding.complement)
         self.decisions += 1
@@ -306,12 +315,11 @@ _NO_FEATURES = np.zeros(0, dtype=np.int64)
 
 
 @numba.njit(cache=True)
-def _learn(w: np.ndarray, f: np.ndarray, cell: np.ndarray, action_masks: np.ndarray, r_t: float,
-           discount_t: float, q_t: float, sarsa: bool, alpha: float, norm: float, literal: bool,
+def _learn(w: np.ndarray, f: np.ndarray, g: np.ndarray, r_t: float, discount_t: float, q_t: float,
+           sarsa: bool, alpha: float, norm: float, literal: bool,
            complement: bool) -> tuple[float, float]:
-    """Eqs. 9-11 in place on ``w`` for the state features ``f`` and action ``cell``:
-    returns (Q(s, a) before the update, the TD error)."""
-    g = coding.active_at_cell(action_masks, cell)
+    """Eqs. 9-11 in place on ``w`` for the active state features ``f`` and action
+    features ``g``: returns (Q(s, a) before the update, the TD error)."""
     q_tm1 = qfunction.value(w, f, g, norm)
     error = sarsa_td(q_tm1, r_t, discount_t, q_t) if sarsa else q_learning_td(q_tm1, r_t, discount_t, q_t)
     qfunction.update(w, f, g, qfunction.eta(alpha, error, norm, literal), complement)
@@ -319,27 +327,33 @@ def _learn(w: np.ndarray, f: np.ndarray, cell: np.ndarray, action_masks: np.ndar
 
 
 @numba.njit(cache=True)
-def _decide(x: np.ndarray, low: np.ndarray, high: np.ndarray, state_masks: np.ndarray,
-            state_cells: np.ndarray, w: np.ndarray, norm: float, masks: np.ndarray,
-            sensitive: np.ndarray, lo: np.ndarray, hi: np.ndarray, cells: np.ndarray,
-            action_low: np.ndarray, action_high: np.ndarray, uniforms: np.ndarray, flat: bool,
-            n_random: int, sweeps: int, temperature: float, floor: float, start: int,
-            cell: np.ndarray, action: np.ndarray, work: Work, learn: bool, learn_f: np.ndarray,
-            learn_cell: np.ndarray, r_t: float, discount_t: float, sarsa: bool, alpha: float,
-            literal: bool, complement: bool) -> tuple[np.ndarray, float, float, float, float]:
-    """One decision in state ``x``: its active features, then the selection into
-    ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it),
+def _decide(x: np.ndarray, f: np.ndarray, cell: np.ndarray, action: np.ndarray,
+            uniforms: np.ndarray, w: np.ndarray, temperature: float, start: int, learn: bool,
+            learn_f: np.ndarray, learn_cell: np.ndarray, r_t: float, discount_t: float,
+            low: np.ndarray, high: np.ndarray, state_masks: np.ndarray, state_cells: np.ndarray,
+            norm: float, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            cells: np.ndarray, action_low: np.ndarray, action_high: np.ndarray, flat: bool,
+            n_random: int, sweeps: int, floor: float, sarsa: bool, alpha: float, literal: bool,
+            complement: bool, floats: np.ndarray, words: np.ndarray,
+            ints: np.ndarray) -> tuple[int, float, float, float, float]:
+    """One decision in state ``x``: its active features into ``f``, then the selection
+    into ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it),
     then, if ``learn``, eqs. 9-11 for (``learn_f``, ``learn_cell``) with q_t the best
     Q met (Q-learning) or the chosen Q (SARSA), on the weights before this update.
-    Returns (features, Q chosen, best Q met, Q(s, a) before the update, TD error)."""
-    f = coding.active_at_point(state_masks, x, low, high, state_cells)
-    v = qfunction.action_weights(w, f)
-    q, best_q = selection.choose(v, norm, masks, sensitive, lo, hi, cells, uniforms, flat, n_random,
-                                 sweeps, temperature, floor, start, cell, work.best, work)
+    The arguments from ``low`` on are Agent._static. Returns (number of features,
+    Q chosen, best Q met, Q(s, a) before the update, TD error)."""
+    work = selection.work_views(floats, words, ints, masks.shape[2], cells.size, lo.shape[1],
+                                cells.max() + 1, n_random)
+    state_cell = coding.cell_of(x, low, high, state_cells)
+    count = coding.active_into(state_masks, state_cell, np.empty(state_masks.shape[2], dtype=np.uint64), f)
+    qfunction.action_weights_into(w, f[:count], work.v)
+    q, best_q = selection.choose(work.v, norm, masks, sensitive, lo, hi, cells, uniforms, flat,
+                                 n_random, sweeps, temperature, floor, start, cell, work.best, work)
     for n in range(cell.size):
         action[n] = action_low[n] + (cell[n] + 0.5) * (action_high[n] - action_low[n]) / cells[n]
     q_tm1, error = np.nan, np.nan
     if learn:
-        q_tm1, error = _learn(w, learn_f, learn_cell, masks, r_t, discount_t,
-                              best_q if not sarsa else q, sarsa, alpha, norm, literal, complement)
-    return f, q, best_q, q_tm1, error
+        g = work.g[:coding.active_into(masks, learn_cell, work.words, work.g)]
+        q_tm1, error = _learn(w, learn_f, g, r_t, discount_t, best_q if not sarsa else q, sarsa,
+                              alpha, norm, literal, complement)
+    return count, q, best_q, q_tm1, error

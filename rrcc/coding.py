@@ -16,16 +16,16 @@ mask per dimension. The Gibbs conditionals in rrcc.selection reuse the masks.
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import Literal, get_args
 
 import numba
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
+from rrcc import config
 from rrcc.config import AgentConfig
 from rrcc.spaces import GridBox
 
-Kind = Literal["random", "grid"]
 Side = Literal["state", "action"]
 
 
@@ -37,7 +37,8 @@ class Coding:
     ones); ``kind == "grid"`` has exclusive cells, exactly one active feature.
     """
 
-    kind: Kind
+    kind: config.Coding
+    """The coding (the agent setting 'coding'): "random" rectangles or a "grid"."""
     cells: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
@@ -57,8 +58,9 @@ class Coding:
         lo = np.array(self.lo, dtype=np.int64)
         hi = np.array(self.hi, dtype=np.int64)
         sensitive = np.array(self.sensitive, dtype=bool)
-        if self.kind not in ("random", "grid"):
-            raise ValueError(f"Coding: expected kind 'random' or 'grid', found {self.kind!r}")
+        if self.kind not in get_args(config.Coding):
+            raise ValueError(f"Coding: expected kind one of {list(get_args(config.Coding))}, "
+                             f"found {self.kind!r}")
         if lo.ndim != 2 or lo.shape != hi.shape or lo.shape != sensitive.shape or lo.shape[1] != cells.size:
             raise ValueError(f"Coding: expected lo, hi, sensitive of shape (T, {cells.size}), "
                              f"found {lo.shape}, {hi.shape}, {sensitive.shape}")
@@ -226,10 +228,15 @@ def active_words(masks: np.ndarray, cell: np.ndarray, words: np.ndarray) -> None
 @numba.njit(cache=True)
 def active_at_cell(masks: np.ndarray, cell: np.ndarray) -> np.ndarray:
     """Indices (int64, ascending) of the features whose rectangle holds ``cell``."""
-    words = np.empty(masks.shape[2], dtype=np.uint64)
+    out = np.empty(64 * masks.shape[2], dtype=np.int64)
+    return out[: active_into(masks, cell, np.empty(masks.shape[2], dtype=np.uint64), out)]
+
+
+@numba.njit(cache=True)
+def active_into(masks: np.ndarray, cell: np.ndarray, words: np.ndarray, out: np.ndarray) -> int:
+    """``active_at_cell`` written into ``out`` (``words``: work space); returns the count."""
     active_words(masks, cell, words)
-    out = np.empty(64 * words.size, dtype=np.int64)
-    return out[: gather_bits(words, out)]
+    return gather_bits(words, out)
 
 
 @numba.njit(cache=True)

@@ -110,20 +110,27 @@ def value(w: np.ndarray, f: np.ndarray, g: np.ndarray, norm: float) -> float:
 def action_weights(w: np.ndarray, f: np.ndarray) -> np.ndarray:
     """u, of size T_a + 1, such that norm·Q(s, a) = u[T_a] + Σ_{k active in a} u[k]
     for the state with active features ``f`` (the action side of f̃ᵀ Ŵ g̃)."""
+    u = np.empty(w.shape[1] - 1)
+    action_weights_into(w, f, u)
+    return u
+
+
+@numba.njit(cache=True)
+def action_weights_into(w: np.ndarray, f: np.ndarray, u: np.ndarray) -> None:
+    """``action_weights`` written into ``u`` (size T_a + 1)."""
     t_s, t_a = w.shape[0] - 2, w.shape[1] - 2
-    v = w[t_s].copy()
-    ones = w[t_s + 1]
-    for k in range(t_a + 2):
-        v[k] -= f.size * ones[k]
+    bias, ones = w[t_s], w[t_s + 1]
+    for k in range(t_a + 1):
+        u[k] = bias[k] - f.size * ones[k]
+    ones_column = bias[t_a + 1] - f.size * ones[t_a + 1]
     for j in f:
         row = w[j]
-        for k in range(t_a + 2):
-            v[k] += row[k]
-    # g̃'s -|g| on the ones column becomes -v[ones] on each active feature.
-    u = v[: t_a + 1].copy()
+        for k in range(t_a + 1):
+            u[k] += row[k]
+        ones_column += row[t_a + 1]
+    # g̃'s -|g| on the ones column becomes -(its weight) on each active feature.
     for k in range(t_a):
-        u[k] -= v[t_a + 1]
-    return u
+        u[k] -= ones_column
 
 
 @numba.njit(cache=True)
