@@ -182,7 +182,7 @@ def reference_decision(x, low, high, w, s_masks, s_cells, a_masks, a_sensitive, 
     base += 2 * t_a
     out, diff, ratio = fw[base:base + size], fw[base + size:base + 2 * size], fw[base + 2 * size:base + 3 * size]
     f_new, cell, best_cell, g = iw[:t_s], iw[t_s:t_s + ndim], iw[t_s + ndim:t_s + 2 * ndim], iw[t_s + 2 * ndim:]
-    words, before, others = uw[:n_words], uw[n_words:2 * n_words], uw[2 * n_words:3 * n_words]
+    words, before = uw[:n_words], uw[n_words:2 * n_words]
     after = uw[3 * n_words:].reshape(ndim + 1, n_words)
     # Features of x.
     s_cell = cell

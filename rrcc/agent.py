@@ -27,7 +27,7 @@ import numpy as np
 
 from rrcc import coding, qfunction, selection
 from rrcc.config import AgentConfig, from_mapping
-from rrcc.selection import Choice, Work
+from rrcc.selection import Choice
 from rrcc.spaces import GridBox
 from rrcc.td import q_learning_td, sarsa_td
 
