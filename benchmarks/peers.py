@@ -39,6 +39,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -101,6 +102,8 @@ class _PolicyActor:
 def greedy_path(actor, spec: taskfile.TaskSpec, *, seed: int, rollouts: int, cap: int) -> float | None:
     """The median greedy path length (decisions) over ``rollouts`` rollouts of
     ``rrcc.train.evaluate``; None unless at least half reach the goal."""
+    # train.evaluate steps on past a truncation (into the environment's reset): cap it there.
+    cap = min(cap, spec.max_decisions) if spec.max_decisions else cap
     paths = [train.evaluate(actor, spec, temperature=0.0, cap=cap, seed=seed) for _ in range(rollouts)]
     return train._median_length(paths)  # rrcc train's rule for its greedy_path_length
 
@@ -236,10 +239,13 @@ def run(settings: Settings) -> list[dict[str, Any]]:
             for seed in settings.seeds:
                 label = f"{name} {algo} seed {seed}"
                 print(label, file=sys.stderr, flush=True)
+                load_before = os.getloadavg()[0]
                 if algo == "rrcc":
                     record = train_rrcc(task, seed, settings, label)
                 else:
                     record = train_sb3(algo, task, seed, settings, label)
+                # The machine is shared: the 1-minute load average says how much it was.
+                record["load_average"] = [load_before, os.getloadavg()[0]]
                 records.append({"task": name, "task_argument": task, "algo": algo, "seed": seed, **record})
                 if settings.json:
                     _write(settings, records)
@@ -254,7 +260,6 @@ def _write(settings: Settings, records: list[dict[str, Any]]) -> None:
 
 
 def _machine() -> dict[str, Any]:
-    import os
     from importlib import metadata
 
     versions = {}
