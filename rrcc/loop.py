@@ -155,7 +155,7 @@ def evaluate(agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int =
     """One episode of the agent's policy at ``temperature`` from the initial state, without
     learning: ``{"reached", "length", "path"}``, the path listing each decision's targets,
     outcome and tip position. A greedy (T = 0) rollout that revisits a state stops there:
-    it would loop."""
+    it would loop; every rollout stops at the episode's time limit (``max_decisions``)."""
     env = DecisionEnvironment(spec, seed=seed)
     timestep = env.reset()
     path, seen = [], {env.physics.data.qpos.tobytes()}
@@ -170,6 +170,8 @@ def evaluate(agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int =
                                 q=float(choice.q), td=None, greedy=True)
         if decision.outcome == "goal":
             return {"reached": True, "length": i + 1, "path": path}
+        if timestep.last():  # truncated: the episode's time limit came before the cap
+            break
         key = env.physics.data.qpos.tobytes()
         if temperature == 0.0 and key in seen:
             break
