@@ -6,14 +6,15 @@ import argparse
 import dataclasses
 import json
 import sys
+import warnings
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-import rrcc
-from rrcc import config, mjcf, pathplot, plots, recording, resources, runs, settings, train
+from rrcc import check, config, mjcf, pathplot, plots, recording, resources, runs, settings, taskfile, train
+from rrcc.decisions import DecisionEnvironment
 from rrcc.loop import DecisionCollector, evaluate
 from rrcc.recording import Recorder
 from rrcc.runs import RunOptions
@@ -27,13 +28,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _note  # rrcc's own warnings read as notes, not as Python's source lines
+            return int(args.run(args) or 0)
     except (ValueError, FileNotFoundError) as err:
         print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # outside training's own handling (which checkpoints first)
         print(f"rrcc {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _note(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"rrcc: note: {message}", file=file or sys.stderr)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -54,7 +61,11 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("task", help="a bundled task name or a task file path")
     demo.add_argument("--decisions", type=int, default=20)
     demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--motion", choices=settings.choices(config.Motion, "mode"),
+                      help="override the task file's [motion] mode")
     demo.set_defaults(run=_demo)
+
+    _add_check(commands)
 
     _add_train(commands)
     _add_eval(commands)
@@ -83,6 +94,31 @@ def _parser() -> argparse.ArgumentParser:
     review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
     review.set_defaults(run=_review)
     return parser
+
+
+def _add_check(commands) -> None:
+    chk = commands.add_parser("check", help="check a task before training it: start, contacts, servos, "
+                                            "reachability, random decisions (exit 1 if it cannot work)")
+    chk.add_argument("task", help="a bundled task name or a task file path")
+    chk.add_argument("--samples", type=int, default=2000, help="random poses for the reachability sample")
+    chk.add_argument("--decisions", type=int, default=200, help="random decisions from the start")
+    chk.add_argument("--seed", type=int, default=0)
+    chk.add_argument("--motion", choices=settings.choices(config.Motion, "mode"),
+                     help="override the task file's [motion] mode")
+    chk.set_defaults(run=_check)
+
+
+def _check(args: argparse.Namespace) -> int:
+    for name in ("samples", "decisions"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"option --{name}: expected an integer >= 1, found {getattr(args, name)}")
+    spec = taskfile.load(args.task)
+    if args.motion:
+        spec = spec.with_motion(mode=args.motion)
+    found = check.run(spec, DecisionEnvironment(spec, seed=args.seed), samples=args.samples,
+                      decisions=args.decisions, seed=args.seed)
+    print(check.report(spec, found))
+    return 1 if any(f.level == "error" for f in found) else 0
 
 
 def _add_train(commands) -> None:
@@ -253,8 +289,11 @@ def _tasks(args: argparse.Namespace) -> None:
 
 
 def _demo(args: argparse.Namespace) -> None:
-    env = rrcc.load(args.task, seed=args.seed)
-    spec = env.task_spec
+    spec = taskfile.load(args.task)
+    if args.motion:
+        spec = spec.with_motion(mode=args.motion)
+    check.refuse_bad_start(spec)
+    env = DecisionEnvironment(spec, seed=args.seed)
     rng = np.random.default_rng(args.seed)
     timestep = env.reset()
     print(f"{spec.name}: {spec.state.ndim}-D state, {spec.action.ndim}-D action, "
@@ -268,8 +307,10 @@ def _demo(args: argparse.Namespace) -> None:
             print(f"{i + 1:4d}  reset to the initial state")
             continue
         outcomes[decision.outcome] += 1
+        hits = check.contact_labels(spec.model, decision.contacts[:1], spec.robot_geoms)
+        hit = f", hit {hits[0]}" if hits else ""
         print(f"{i + 1:4d}  {decision.outcome:9s} after {decision.steps:4d} steps, "
-              f"tip {_xy(timestep.observation['tip'])}, reward {timestep.reward:g}")
+              f"tip {_xy(timestep.observation['tip'])}, reward {timestep.reward:g}{hit}")
     print("outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items())))
 
 

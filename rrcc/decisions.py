@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
-from rrcc import taskfile
+from rrcc import check, taskfile
 from rrcc.physics import Physics
 from rrcc.spaces import as_slice
 from rrcc.task import OUTCOMES, Outcome, Reach
@@ -286,5 +286,8 @@ class DecisionEnvironment(dm_env.Environment):
 
 
 def load(name_or_path, *, seed=None) -> DecisionEnvironment:
-    """The decision-level environment of a bundled task name or a task file path."""
-    return DecisionEnvironment(taskfile.load(name_or_path), seed=seed)
+    """The decision-level environment of a bundled task name or a task file path; a task
+    whose initial state is in collision or in the goal is refused (``TaskFileError``)."""
+    spec = taskfile.load(name_or_path)
+    check.refuse_bad_start(spec)
+    return DecisionEnvironment(spec, seed=seed)

@@ -24,7 +24,7 @@ from typing import Any
 import dm_env
 import numpy as np
 
-from rrcc import config, resources, settings, taskfile
+from rrcc import check, config, resources, settings, taskfile
 from rrcc.agent import Agent
 from rrcc.decisions import DecisionEnvironment
 from rrcc.loop import LoopState
@@ -121,6 +121,7 @@ def task_argument(name_or_path: str) -> str:
 def load_spec(options: RunOptions) -> taskfile.TaskSpec:
     """The task of a run, with the run's motion override applied."""
     spec = taskfile.load(options.task)
+    check.refuse_bad_start(spec)
     return spec if options.motion is None else spec.with_motion(mode=options.motion)
 
 

@@ -12,6 +12,7 @@ The README documents the format field by field.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import fnmatch
 import math
 import sys
@@ -25,6 +26,7 @@ import numpy as np
 
 from rrcc import config as config_lib
 from rrcc import resources, settings
+from rrcc import servos as servo_lib
 from rrcc.spaces import GridBox
 
 POINT_KINDS = ("site", "body", "geom")
@@ -87,13 +89,16 @@ class _Table:
             raise TaskFileError(f"{path}: [{name}]: expected a table, found {data!r}"
                                 if data is not None else f"{path}: missing table [{name}]")
         self.path, self.name, self.data = path, name, dict(data)
+        self.asked: list[str] = []  # every key looked for: the valid keys, for "did you mean"
 
     def error(self, key: str, expected: str, found: Any) -> TaskFileError:
         return TaskFileError(f"{self.path}: [{self.name}] {key}: expected {expected}, found {found!r}")
 
     def take(self, key: str, kind: type | tuple[type, ...], default: Any = ..., *, expected: str = "") -> Any:
+        self.asked.append(key)
         if key not in self.data:
             if default is ...:
+                self._refuse_typo([key])  # `grids = 10` is a typo of `grid`, not a missing `grid`
                 raise TaskFileError(f"{self.path}: [{self.name}] is missing the key {key!r}")
             return default
         value = self.data.pop(key)
@@ -128,9 +133,24 @@ class _Table:
         return float(value)
 
     def finish(self) -> None:
+        """Refuse the keys no one asked for, naming the nearest valid key."""
+        self._refuse_typo(self.asked)
         if self.data:
             key = next(iter(self.data))
             raise TaskFileError(f"{self.path}: [{self.name}]: unknown key {key!r} (value {self.data[key]!r})")
+
+    def _refuse_typo(self, valid: list[str]) -> None:
+        for key, value in self.data.items():
+            near = _nearest(key, valid)
+            if near is not None and key not in valid:
+                raise TaskFileError(f"{self.path}: [{self.name}]: unknown key {key!r} (value {value!r}); "
+                                    f"did you mean {near!r}?")
+
+
+def _nearest(word: str, valid) -> str | None:
+    """The valid word closest to a typo'd one, if any is close."""
+    found = difflib.get_close_matches(word, list(valid), n=1, cutoff=0.6)
+    return found[0] if found else None
 
 
 def _kind_name(kind: type | tuple[type, ...]) -> str:
@@ -152,8 +172,10 @@ def load(name_or_path: str | Path) -> TaskSpec:
     known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
     for key in data:
         if key not in known:
+            near = _nearest(key, known)
             raise TaskFileError(f"{path}: unknown table or key {key!r} (value {data[key]!r}); "
-                                f"expected the tables {', '.join(sorted(known))}")
+                                + (f"did you mean [{near}]? " if near else "")
+                                + f"expected the tables {', '.join(sorted(known))}")
 
     task = _Table(path, "task", data.get("task"))
     model_name = task.take("model", str)
@@ -161,8 +183,13 @@ def load(name_or_path: str | Path) -> TaskSpec:
     max_decisions = task.take("max_decisions", int, 0)
     if max_decisions < 0:
         raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
-    servo_kp = task.number("servo_kp", 10.0, check=lambda v: v > 0, expected="a positive number")
-    servo_kv = task.number("servo_kv", 1.0, check=lambda v: v >= 0, expected="a number >= 0")
+    servo_kp = task.number("servo_kp", check=lambda v: v > 0, expected="a positive number") \
+        if "servo_kp" in task.data else None  # neither: derived from the model
+    servo_kv = task.number("servo_kv", check=lambda v: v >= 0, expected="a number >= 0") \
+        if "servo_kv" in task.data else None
+    if (servo_kp is None) != (servo_kv is None):
+        raise task.error("servo_kp/servo_kv", "both or neither (neither: derived from the model)",
+                         [servo_kp, servo_kv])
     task.finish()
     del description
 
@@ -175,7 +202,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     state_names = _joint_names(state_t, "joints", spec_joints)
     action_names = _joint_names(action_t, "joints", spec_joints)
 
-    added = _add_servos(mj_spec, action_names, servo_kp, servo_kv)
+    added = _add_servos(mj_spec, action_names, servo_kp or 1.0, servo_kv or 0.0)
     model = _compile(mj_spec, model_path, path)
     state = _grid_box(state_t, state_names, model, "grid")
     action = _grid_box(action_t, action_names, model, "cells")
@@ -190,16 +217,18 @@ def load(name_or_path: str | Path) -> TaskSpec:
 
     jid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec_joints}
     servos = np.array([_servo_of(model, jid[n]) for n in action_names], dtype=np.int64)
+    action_dof = np.array([model.jnt_dofadr[jid[n]] for n in action_names])
     if added:
-        warnings.warn(f"{path}: added position servos for {', '.join(action_names[i] for i in added)} "
-                      f"(kp={servo_kp}, kv={servo_kv}): the model had no position actuator on them",
-                      stacklevel=_outside_rrcc())
+        note = _servo_gains(model, servos[added], action_dof[added], initial_qpos, (servo_kp, servo_kv),
+                            [action_names[i] for i in added], f"{path}: [task]")
+        if motion.mode == "dynamic":  # kinematic motions never run the servos
+            warnings.warn(f"{path}: {note}", stacklevel=_outside_rrcc())
     return TaskSpec(
         name=path.stem, path=path, model_path=model_path, model=model, state=state, action=action,
         state_qpos=np.array([model.jnt_qposadr[jid[n]] for n in state_names]),
         state_dof=np.array([model.jnt_dofadr[jid[n]] for n in state_names]),
         action_qpos=np.array([model.jnt_qposadr[jid[n]] for n in action_names]),
-        action_dof=np.array([model.jnt_dofadr[jid[n]] for n in action_names]),
+        action_dof=action_dof,
         servos=servos, point_kind=point_kind, point_name=point_name, point_id=point_id,
         goal_low=goal_low, goal_high=goal_high, initial_qpos=initial_qpos, jitter=jitter,
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
@@ -219,7 +248,9 @@ def _outside_rrcc() -> int:
 def _agent(table: _Table) -> config_lib.AgentConfig:
     for key, value in table.data.items():
         if key not in config_lib.FIELD_NAMES:
-            raise TaskFileError(f"{table.path}: [agent]: unknown key {key!r} (value {value!r}); the agent's "
+            near = _nearest(key, config_lib.FIELD_NAMES)
+            hint = f"did you mean {near!r}? " if near else ""
+            raise TaskFileError(f"{table.path}: [agent]: unknown key {key!r} (value {value!r}); {hint}the agent's "
                                 f"settings are {', '.join(config_lib.FIELD_NAMES)}")
     try:
         return config_lib.from_mapping(table.data, source=f"{table.path}: [agent]")
@@ -442,6 +473,34 @@ def _add_servos(mj_spec: mujoco.MjSpec, joints: list[str], kp: float, kv: float)
             servo.set_to_position(kp=kp, kv=kv)
             added.append(i)
     return added
+
+
+def _servo_gains(model: mujoco.MjModel, actuators: np.ndarray, dofs: np.ndarray, qpos: np.ndarray,
+                 given: tuple[float | None, float | None], joints: list[str], where: str) -> str:
+    """Set the gains of the servos rrcc added: the task file's, checked for stability, or derived
+    from the joint-space inertia at the initial pose (``rrcc.servos``). What was chosen, in words."""
+    kp, kv = given
+    if kp is None:
+        gains = servo_lib.derive(model, qpos, dofs)
+        servo_lib.set_gains(model, actuators, gains.kp, gains.kv)
+        return (f"added position servos for {', '.join(joints)} (the model had no position actuator on them), "
+                f"gains from the joint-space inertia at the initial pose for {gains.omega[0]:.3g} rad/s "
+                f"({servo_lib.NATURAL_FREQUENCY_STEPS:g}/timestep), damping ratio {servo_lib.DAMPING_RATIO:g}: "
+                f"kp=[{_numbers(gains.kp)}], kv=[{_numbers(gains.kv)}]")
+    gains = servo_lib.assess(model, qpos, dofs, kp, kv)
+    if not gains.stable:
+        worst = int(np.argmax(gains.omega))
+        raise TaskFileError(
+            f"{where} servo_kp/servo_kv: expected gains stable at the timestep {model.opt.timestep:g} s, found "
+            f"kp={kp:g}, kv={kv:g}: unstable servo (one step grows by {gains.radius:.3g}; {joints[worst]!r} at "
+            f"{gains.omega[worst]:.3g} rad/s, omega*timestep {gains.omega[worst] * model.opt.timestep:.2g}); "
+            "leave both out to derive them from the model")
+    return (f"added position servos for {', '.join(joints)} (kp={kp}, kv={kv}): "
+            "the model had no position actuator on them")
+
+
+def _numbers(values: np.ndarray) -> str:
+    return ", ".join(f"{v:.3g}" for v in values)
 
 
 _SERVO_FIELDS = ("gear", "ctrllimited", "ctrlrange", "forcelimited", "forcerange", "actlimited", "actrange",
