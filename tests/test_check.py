@@ -1,0 +1,284 @@
+"""`rrcc check` and the checks run at load, each on a small inline MJCF robot made to fail it."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import rrcc
+from rrcc import check, cli, servos, taskfile
+from rrcc.decisions import DecisionEnvironment
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reacher3d" / "task.toml"
+
+# A planar two-link arm about z: links of 0.3 m along x at zero, the tip site at x = 0.6.
+ROBOT = """
+<mujoco>
+  <compiler angle="radian"/>
+  <option timestep="{timestep}" gravity="0 0 0"/>
+  <worldbody>
+    <geom name="wall" type="box" pos="{wall}" size="0.05 0.1 0.05" contype="{wall_contype}"
+          conaffinity="{wall_contype}"/>
+    <body name="upper">
+      <joint name="j1" type="hinge" axis="0 0 1" range="-3 3" armature="{armature}"/>
+      <geom name="link_1" type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="0.3"
+            contype="{link_contype}" conaffinity="{link_contype}"/>
+      <body name="fore" pos="0.3 0 0">
+        <joint name="j2" type="hinge" axis="0 0 1" range="-3 3" armature="{armature}"/>
+        <inertial pos="0.15 0 0" mass="0.3" diaginertia="0.0001 0.002 0.002"/>
+        <geom name="link_2" type="capsule" fromto="0 0 0 0.3 0 0" size="0.02"/>
+        <geom type="sphere" pos="0.3 0 0" size="0.01"/>
+        <site name="tip" pos="0.3 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  {actuators}
+</mujoco>
+"""
+TASK = """
+[task]
+model = "robot.xml"
+{gains}
+[state]
+joints = ["j1", "j2"]
+grid = 10
+[action]
+joints = ["j1", "j2"]
+cells = 10
+[goal]
+site = "tip"
+low = {goal_low}
+high = {goal_high}
+[initial]
+qpos = {{ j1 = {j1}, j2 = 0.0 }}
+[obstacles]
+geoms = ["wall"]
+[motion]
+mode = "{mode}"
+speed = 3.0
+max_steps = 1000
+"""
+FAR = "-0.45 -0.3 0"  # the wall, out of the way of the start and of the goal
+DEFAULTS = dict(timestep=0.002, wall=FAR, wall_contype=1, link_contype=1, armature=0.01, actuators="",
+                gains="", goal_low="[-0.1, 0.45]", goal_high="[0.1, 0.65]", j1=0.0, mode="kinematic")
+
+
+def write(tmp_path: Path, **changes) -> Path:
+    """The two-link robot and its task file with ``changes``; the task file's path."""
+    values = {**DEFAULTS, **changes}
+    (tmp_path / "robot.xml").write_text(ROBOT.format(**values))
+    path = tmp_path / "task.toml"
+    path.write_text(TASK.format(**values))
+    return path
+
+
+def load(path: Path) -> taskfile.TaskSpec:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return taskfile.load(path)
+
+
+def findings(spec, **kwargs) -> list[check.Finding]:
+    return check.run(spec, DecisionEnvironment(spec, seed=0), samples=kwargs.pop("samples", 500),
+                     decisions=kwargs.pop("decisions", 30), **kwargs)
+
+
+def messages(found, level) -> str:
+    return "\n".join(f.message for f in found if f.level == level)
+
+
+def test_a_good_task_passes_every_check(tmp_path):
+    spec = load(write(tmp_path))
+    found = findings(spec)
+    assert [f.level for f in found] == ["ok"] * 5, check.report(spec, found)
+    assert [f.topic for f in found] == ["start", "contacts", "servos", "reach", "decisions"]
+
+
+def test_a_start_in_collision_is_refused_at_load_naming_the_pair_and_depth(tmp_path):
+    # The wall's top face at y = +0.008 and link_2's underside at y = -0.02: 2.8 cm deep.
+    path = write(tmp_path, wall="0.45 -0.092 0")
+    with pytest.raises(rrcc.TaskFileError, match=r"task.toml: \[initial\]: the initial state is in collision: "
+                                                  r"link_2 touches wall, 2\.8 cm deep"):
+        rrcc.load(path)
+    spec = load(path)  # the task file itself is fine; using it is not
+    found = check.start_findings(spec)
+    assert [f.level for f in found] == ["error"]
+
+
+def test_a_start_inside_the_goal_is_refused(tmp_path):
+    path = write(tmp_path, j1=math.pi / 2)  # tip at (0, 0.6): inside the goal box
+    with pytest.raises(rrcc.TaskFileError, match=r"the reaching point site 'tip' starts at \(0\.000, 0\.600, "
+                                                  r"0\.000\), inside the goal box"):
+        rrcc.load(path)
+
+
+def test_training_refuses_a_start_in_collision_before_writing_anything(tmp_path, capsys):
+    path = write(tmp_path, wall="0.45 -0.092 0")
+    out = tmp_path / "run"
+    assert cli.main(["train", str(path), "--seeds", "1", "--decisions", "10", "--out", str(out)]) == 2
+    assert "link_2 touches wall" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("link_contype", [0, 1])
+def test_a_link_that_can_touch_nothing_is_named(tmp_path, link_contype):
+    # The wall across link_1's sweep to j1 = pi/2 (x -0.05..0.05, y 0.05..0.25), clear of link_2's.
+    spec = load(write(tmp_path, link_contype=link_contype, wall="0 0.15 0"))
+    found = check.contact_findings(spec)
+    env = DecisionEnvironment(spec, seed=0)
+    env.reset()
+    env.step([math.pi / 2, 0.0])
+    if link_contype:
+        assert [f.level for f in found] == ["ok"]
+        assert env.last_decision.outcome == "collision"
+        assert check.contact_labels(spec.model, env.last_decision.contacts, spec.robot_geoms) == ["link_1 - wall"]
+    else:
+        assert messages(found, "warn") == ("robot geom link_1 can touch nothing (contype 0, conaffinity 0): "
+                                           "it passes through every obstacle")
+        assert env.last_decision.outcome == "goal"  # and it did: straight through the wall
+
+
+def test_an_obstacle_nothing_can_touch_is_named(tmp_path):
+    spec = load(write(tmp_path, wall_contype=0))
+    found = messages(check.contact_findings(spec), "warn").splitlines()
+    assert "obstacle wall can be touched by no robot geom (contype 0, conaffinity 0, exclusions, parent-child)" in found
+    # and the links, adjacent to each other, now have nothing to touch either
+    assert sum(line.startswith("robot geom link_") for line in found) == 2
+
+
+def test_an_unreachable_goal_is_an_error_with_the_nearest_approach(tmp_path):
+    spec = load(write(tmp_path, goal_low="[1.0, 1.0]", goal_high="[1.2, 1.2]"))
+    found = findings(spec)
+    reach = [f for f in found if f.topic == "reach"]
+    assert reach[0].level == "error"
+    assert reach[0].message.startswith("0 of 500 random poses in the action box put site 'tip' in the goal box: "
+                                       "the goal looks unreachable; the nearest came to ")
+    # the arm reaches 0.6 m at most: the box's nearest corner is sqrt(2) m away
+    nearest = float(reach[0].message.split("came to ")[1].split(" m")[0])
+    assert math.sqrt(2) - 0.6 <= nearest < math.sqrt(2) - 0.6 + 0.05
+    assert "decisions" not in [f.topic for f in found]  # not worth running
+
+
+def test_a_3d_goal_off_the_plane_of_a_planar_arm_is_unreachable(tmp_path):
+    spec = load(write(tmp_path, goal_low="[-0.1, 0.45, 0.2]", goal_high="[0.1, 0.65, 0.3]"))
+    assert check.reach_findings(spec, 300, np.random.default_rng(0))[0].level == "error"
+
+
+UNSTABLE = '<actuator><position joint="j1" kp="{kp}" kv="0"/><position joint="j2" kp="{kp}" kv="0"/></actuator>'
+
+
+def test_an_unstable_servo_of_the_model_is_an_error_in_dynamic_mode(tmp_path):
+    spec = load(write(tmp_path, actuators=UNSTABLE.format(kp=1e5), mode="dynamic", armature=0.0))
+    found = check.servo_findings(spec)
+    assert found[0].level == "error"
+    assert found[0].message.startswith("unstable servo at timestep 0.002 s: one step grows errors by ")
+    kinematic = check.servo_findings(spec.with_motion(mode="kinematic"))
+    assert kinematic[0].level == "warn" and "(unused in kinematic motion)" in kinematic[0].message
+
+
+def test_unstable_gains_in_the_task_file_are_refused(tmp_path):
+    path = write(tmp_path, gains="servo_kp = 100000\nservo_kv = 0", mode="dynamic", armature=0.0)
+    with pytest.raises(rrcc.TaskFileError, match=r"\[task\] servo_kp/servo_kv: expected gains stable at the "
+                                                  r"timestep 0.002 s, found kp=100000, kv=0: unstable servo"):
+        taskfile.load(path)
+
+
+@pytest.mark.parametrize("integrator", ["Euler", "implicitfast"])
+def test_the_stability_estimate_matches_what_mujoco_does(integrator):
+    """Just below the kp where the estimate crosses 1 MuJoCo settles; just above it blows up."""
+    def model(kp):
+        return mujoco.MjModel.from_xml_string(f"""
+<mujoco><option timestep="0.01" gravity="0 0 0" integrator="{integrator}"/><worldbody><body>
+<joint name="j" type="hinge" axis="0 0 1" damping="0.001" armature="0.0005"/>
+<geom type="capsule" fromto="0 0 0 0.1 0 0" size="0.01" mass="0.05"/></body></worldbody>
+<actuator><position joint="j" kp="{kp}" kv="0.02"/></actuator></mujoco>""")
+
+    def radius(kp):
+        m = model(kp)
+        return servos.assess(m, m.qpos0, np.array([0]), *servos.gains_of(m, np.array([0]))).radius
+
+    lo, hi = 1.0, 1e4  # bisect for radius = 1
+    for _ in range(60):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if radius(mid) < 1 else (lo, mid)
+    for kp, blows_up in ((0.95 * lo, False), (1.05 * lo, True)):
+        m = model(kp)
+        data = mujoco.MjData(m)
+        data.qpos[0] = 0.1
+        for _ in range(3000):
+            mujoco.mj_step(m, data)
+        assert (data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0) == blows_up, kp
+
+
+def test_derived_gains_follow_the_inertia_and_say_so_once_in_dynamic_mode(tmp_path):
+    path = write(tmp_path, mode="dynamic")
+    with pytest.warns(UserWarning, match=r"gains from the joint-space inertia at the initial pose for 50 rad/s "
+                                         r"\(0.1/timestep\), damping ratio 1") as record:
+        spec = taskfile.load(path)
+    assert len(record) == 1
+    # j2 alone: its body's inertia about z, 0.3 kg at 0.15 m (parallel axes), and the armature
+    inertia_j2 = 0.002 + 0.3 * 0.15**2 + 0.01
+    kp, kv = servos.gains_of(spec.model, spec.servos)
+    assert kp[1] == pytest.approx(inertia_j2 * 50.0**2, rel=1e-9)
+    assert kv[1] == pytest.approx(2 * inertia_j2 * 50.0, rel=1e-9)
+    env = DecisionEnvironment(spec, seed=0)
+    env.reset()
+    env.step([0.5, -0.5])
+    assert env.last_decision.outcome == "arrived"
+    np.testing.assert_allclose(env.physics.data.qpos, [0.5, -0.5], atol=0.01)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # kinematic: the servos are never used, nothing to say
+        taskfile.load(write(tmp_path, mode="kinematic"))
+
+
+def test_a_typo_is_an_unknown_key_with_the_nearest_valid_one(tmp_path):
+    path = write(tmp_path)
+    path.write_text(path.read_text().replace("grid = 10", "grids = 10"))
+    with pytest.raises(rrcc.TaskFileError, match=r"\[state\]: unknown key 'grids' \(value 10\); did you mean 'grid'\?"):
+        taskfile.load(path)
+    path.write_text(path.read_text().replace("grids = 10", "grid = 10").replace("max_steps", "max_step"))
+    with pytest.raises(rrcc.TaskFileError, match=r"\[motion\]: unknown key 'max_step' .*did you mean 'max_steps'"):
+        taskfile.load(path)
+
+
+def test_contacts_mujoco_makes_are_ones_can_touch_allows():
+    spec = load(EXAMPLE)
+    model = spec.model
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(400):
+        data.qpos[spec.action_qpos] = rng.uniform(spec.action.low, spec.action.high)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        seen |= {(int(c.geom[0]), int(c.geom[1])) for c in data.contact[: data.ncon]}
+    assert len(seen) > 5
+    assert all(check.can_touch(model, a, b) for a, b in seen)
+    assert not check.can_touch(model, model.geom("palm").id, model.geom("fingertip").id)  # one body
+
+
+def test_unnamed_geoms_are_labelled_by_body_and_index(tmp_path):
+    spec = load(write(tmp_path))
+    labels = [check.geom_label(spec.model, g) for g in range(spec.model.ngeom)]
+    assert labels == ["wall", "link_1", "link_2", "fore/geom#1"]
+
+
+def test_the_command_exits_0_on_a_good_task_and_1_on_a_bad_one(tmp_path, capsys):
+    good = write(tmp_path)
+    assert cli.main(["check", str(good), "--samples", "300", "--decisions", "20"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1] == "0 errors, 0 warnings: ready to train"
+    bad = write(tmp_path, goal_low="[1.0, 1.0]", goal_high="[1.2, 1.2]")
+    assert cli.main(["check", str(bad), "--samples", "300"]) == 1
+    assert "the goal looks unreachable" in capsys.readouterr().out
+
+
+def test_no_goal_in_the_random_decisions_is_a_loud_warning():
+    spec = taskfile.load("arm3")
+    found = check.decision_findings(DecisionEnvironment(spec, seed=0), 40, np.random.default_rng(0))
+    assert found[0].level == "warn" and "NONE REACHED THE GOAL" in found[0].message
