@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
@@ -36,3 +37,22 @@ def task_path(name_or_path: str | Path) -> Path:
         return bundled
     raise FileNotFoundError(f"unknown task {str(name_or_path)!r}: not a file, and not one of the "
                             f"bundled tasks {', '.join(bundled_tasks())}")
+
+
+def package_file(reference: str) -> Path:
+    """The file that ``"PACKAGE:PATH"`` names: PATH inside the installed Python package
+    PACKAGE (``"dm_control:third_party/kinova/jaco_arm.xml"``), used where it is installed.
+    ``FileNotFoundError`` (saying which part is missing) if the package or the file is not there."""
+    package, _, inner = reference.partition(":")
+    try:
+        found = importlib.util.find_spec(package)
+    except (ImportError, ValueError):
+        found = None
+    if found is None or not found.submodule_search_locations:
+        raise FileNotFoundError(f"{reference!r}: no Python package {package!r} is installed")
+    for folder in found.submodule_search_locations:
+        candidate = Path(folder) / inner
+        if candidate.is_file():
+            return candidate.resolve()
+    raise FileNotFoundError(f"{reference!r}: the installed package {package!r} ({found.submodule_search_locations[0]})"
+                            f" has no file {inner!r}")

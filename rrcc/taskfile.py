@@ -180,6 +180,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     task = _Table(path, "task", data.get("task"))
     model_name = task.take("model", str)
     description = task.take("description", str, "")
+    scene_name = task.take("scene", str, None)
     max_decisions = task.take("max_decisions", int, 0)
     if max_decisions < 0:
         raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
@@ -195,6 +196,8 @@ def load(name_or_path: str | Path) -> TaskSpec:
 
     model_path = _model_path(path, model_name, task)
     mj_spec = _read_model(model_path, path)
+    if scene_name is not None:
+        _add_scene(mj_spec, _model_path(path, scene_name, task, "scene"), path)
     spec_joints = [j.name for j in mj_spec.joints if j.name]  # an unnamed joint cannot be named
 
     state_t = _Table(path, "state", data.get("state"))
@@ -258,12 +261,31 @@ def _agent(table: _Table) -> config_lib.AgentConfig:
         raise TaskFileError(str(err)) from None
 
 
-def _model_path(path: Path, model_name: str, table: _Table) -> Path:
+def _model_path(path: Path, model_name: str, table: _Table, key: str = "model") -> Path:
+    """An MJCF file: relative to the task file, a bundled model, or ``PACKAGE:PATH`` inside an
+    installed Python package (loaded where it is: its includes and meshes resolve there)."""
+    if ":" in model_name and not Path(model_name).is_absolute() and not (path.parent / model_name).exists():
+        try:
+            return resources.package_file(model_name)
+        except FileNotFoundError as err:
+            raise TaskFileError(f"{path}: [task] {key}: expected an MJCF file inside an installed package "
+                                f"('PACKAGE:PATH'), found {model_name!r}: {err}") from None
     for candidate in (path.parent / model_name, resources.bundled_dir("models") / model_name):
         if candidate.is_file():
             return candidate.resolve()
-    raise table.error("model", "an MJCF file, relative to the task file or one of the bundled models",
-                      model_name)
+    raise table.error(key, "an MJCF file, relative to the task file, one of the bundled models or "
+                      "'PACKAGE:PATH' inside an installed package", model_name)
+
+
+SCENE_PREFIX = "scene/"
+"""What the names of a task's ``scene`` begin with once it is added to the model."""
+
+
+def _add_scene(mj_spec: mujoco.MjSpec, scene_path: Path, path: Path) -> None:
+    """Add the world of the MJCF at ``scene_path`` (obstacles, floor, lights) to the model's world,
+    at the origin; its names get the prefix SCENE_PREFIX, so they cannot clash with the robot's."""
+    scene = _read_model(scene_path, path)
+    mj_spec.attach(scene, prefix=SCENE_PREFIX, frame=mj_spec.worldbody.add_frame())
 
 
 def _read_model(model_path: Path, path: Path) -> mujoco.MjSpec:
