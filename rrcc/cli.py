@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rrcc import check, config, mjcf, pathplot, plots, recording, resources, runs, settings, taskfile, train
+from rrcc import (check, config, mjcf, pathplot, plots, recording, render, resources, runs, settings, taskfile,
+                  train)
 from rrcc.decisions import DecisionEnvironment
 from rrcc.loop import DecisionCollector, evaluate
 from rrcc.recording import Recorder
@@ -67,6 +68,11 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_check(commands)
 
+    render_parser = commands.add_parser("render", help="draw a task's scene at its initial pose (no display needed)")
+    render_parser.add_argument("task", help="a bundled task name or a task file path")
+    render_parser.add_argument("--out", default="scene.png", help="the PNG to write")
+    render_parser.set_defaults(run=_render)
+
     _add_train(commands)
     _add_eval(commands)
 
@@ -119,6 +125,12 @@ def _check(args: argparse.Namespace) -> int:
                       decisions=args.decisions, seed=args.seed)
     print(check.report(spec, found))
     return 1 if any(f.level == "error" for f in found) else 0
+
+
+def _render(args: argparse.Namespace) -> None:
+    spec = taskfile.load(args.task)
+    views = render.render(spec, args.out)
+    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")
 
 
 def _add_train(commands) -> None:
