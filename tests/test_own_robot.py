@@ -182,3 +182,47 @@ def test_a_body_can_be_the_reaching_point(tmp_path):
     timestep = env.step(AT_GOAL)
     assert env.last_decision.outcome == "goal" and timestep.reward == 1.0
     assert np.all(np.abs(timestep.observation["tip"] - hand) <= 0.03)
+
+
+# --- a real robot: dm_control's Kinova Jaco, loaded where dm_control is installed ------------
+
+def test_the_jaco_task_loads_the_arm_in_place_with_our_scene_added():
+    import dm_control
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        spec = taskfile.load("jaco")
+    installed = Path(dm_control.__file__).resolve().parent / "third_party" / "kinova" / "jaco_arm.xml"
+    assert spec.model_path == installed  # nothing copied: the file dm_control ships
+    model = spec.model
+    assert model.njnt == 6 and spec.added_servos == ("joint_1", "joint_2", "joint_3")
+    assert names(model, spec.obstacle_geoms) == {"scene/floor", "scene/wall"}
+    assert model.nmesh == 5  # the arm's meshes, found beside its file
+    assert model.nexclude == 1  # and its own <exclude>, kept
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
+def test_the_jaco_reaches_its_goal_behind_the_wall(mode):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        spec = taskfile.load("jaco")
+    env = env_in(spec, mode)
+    env.reset()
+    # elbow up and over the wall, the wrist down behind it (found by `rrcc check`'s reach sample)
+    timestep = env.step([0.0, 4.2, 1.6])
+    assert env.last_decision.outcome == "goal", env.last_decision.outcome
+    tip = timestep.observation["tip"]
+    assert np.all(tip >= spec.goal_low) and np.all(tip <= spec.goal_high)
+    assert tip[0] < -0.26 and tip[2] < 0.35  # behind the wall and below its top
+
+
+def test_a_model_in_a_missing_package_is_a_clear_error(tmp_path):
+    path = tmp_path / "t.toml"
+    text = (Path(__file__).resolve().parents[1] / "tasks" / "jaco.toml").read_text()
+    path.write_text(text.replace("dm_control:third_party", "no_such_package_xyz:third_party"))
+    with pytest.raises(taskfile.TaskFileError, match=r"\[task\] model: expected an MJCF file inside an installed "
+                                                      r"package .*no Python package 'no_such_package_xyz'"):
+        taskfile.load(path)
+    path.write_text(text.replace("jaco_arm.xml", "jaco_leg.xml"))
+    with pytest.raises(taskfile.TaskFileError, match=r"has no file 'third_party/kinova/jaco_leg.xml'"):
+        taskfile.load(path)
