@@ -189,8 +189,9 @@ def test_unstable_gains_in_the_task_file_are_refused(tmp_path):
 
 
 @pytest.mark.parametrize("integrator", ["Euler", "implicitfast"])
-def test_the_stability_estimate_matches_what_mujoco_does(integrator):
+def test_the_stability_estimate_matches_what_mujoco_does(integrator, tmp_path, monkeypatch):
     """Just below the kp where the estimate crosses 1 MuJoCo settles; just above it blows up."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working folder
     def model(kp):
         return mujoco.MjModel.from_xml_string(f"""
 <mujoco><option timestep="0.01" gravity="0 0 0" integrator="{integrator}"/><worldbody><body>

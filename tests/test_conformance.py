@@ -17,11 +17,11 @@ from rrcc import resources, taskfile
 from rrcc.decisions import OUTCOMES, DecisionEnvironment
 from rrcc.task import control_environment
 
-TASKS = resources.bundled_tasks()
+TASKS = ["arm3", "arm4", "arm8", "rod_maze"]  # the paper's planar tasks; jaco has tests/test_own_robot.py
 
 
-def test_the_four_tasks_are_bundled():
-    assert TASKS == ["arm3", "arm4", "arm8", "rod_maze"]
+def test_the_bundled_tasks():
+    assert resources.bundled_tasks() == ["arm3", "arm4", "arm8", "jaco", "rod_maze"]
 
 
 def _joint_limits(spec: taskfile.TaskSpec) -> tuple[np.ndarray, np.ndarray]:

@@ -149,7 +149,7 @@ def test_initial_state_is_contact_free(name):
         assert planar.chain_clearance(points, planar.ARM_OBSTACLES) > 0.005
         assert planar.self_clearance(points) > 0.005
         assert not planar.in_box(points[-1], planar.ARM_GOAL)
-    else:
+    elif name == "rod_maze":
         points = planar.rod_points(*q)
         assert planar.chain_clearance(points, planar.ROD_OBSTACLES) > 0.005
         assert not planar.in_box(q[:2], planar.ROD_GOAL)
