@@ -184,13 +184,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     max_decisions = task.take("max_decisions", int, 0)
     if max_decisions < 0:
         raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
-    servo_kp = task.number("servo_kp", check=lambda v: v > 0, expected="a positive number") \
-        if "servo_kp" in task.data else None  # neither: derived from the model
-    servo_kv = task.number("servo_kv", check=lambda v: v >= 0, expected="a number >= 0") \
-        if "servo_kv" in task.data else None
-    if (servo_kp is None) != (servo_kv is None):
-        raise task.error("servo_kp/servo_kv", "both or neither (neither: derived from the model)",
-                         [servo_kp, servo_kv])
+    servo_kp, servo_kv = _given_gains(task)
     task.finish()
     del description
 
@@ -237,6 +231,18 @@ def load(name_or_path: str | Path) -> TaskSpec:
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
         added_servos=tuple(action_names[i] for i in added), settings=data)
+
+
+def _given_gains(task: _Table) -> tuple[float | None, float | None]:
+    """[task] servo_kp and servo_kv: both, or neither (None, None: derive them from the model)."""
+    servo_kp = task.number("servo_kp", check=lambda v: v > 0, expected="a positive number") \
+        if "servo_kp" in task.data else None
+    servo_kv = task.number("servo_kv", check=lambda v: v >= 0, expected="a number >= 0") \
+        if "servo_kv" in task.data else None
+    if (servo_kp is None) != (servo_kv is None):
+        raise task.error("servo_kp/servo_kv", "both or neither (neither: derived from the model)",
+                         [servo_kp, servo_kv])
+    return servo_kp, servo_kv
 
 
 def _outside_rrcc() -> int:
