@@ -17,11 +17,11 @@ from rrcc import resources, taskfile
 from rrcc.decisions import OUTCOMES, DecisionEnvironment
 from rrcc.task import control_environment
 
-TASKS = resources.bundled_tasks()
+TASKS = ["arm3", "arm4", "arm8", "arm16", "arm32", "rod_maze"]  # the planar tasks; jaco has tests/test_own_robot.py
 
 
-def test_the_paper_tasks_and_the_long_arms_are_bundled():
-    assert {"arm3", "arm4", "arm8", "rod_maze", "arm16", "arm32"} <= set(TASKS)
+def test_the_bundled_tasks():
+    assert resources.bundled_tasks() == ["arm16", "arm3", "arm32", "arm4", "arm8", "jaco", "rod_maze"]
 
 
 def _joint_limits(spec: taskfile.TaskSpec) -> tuple[np.ndarray, np.ndarray]:
