@@ -5,26 +5,35 @@ A run is a folder::
 
     settings.json          the options asked for and the settings they resolved to
     task.toml              the task file as it was read
+    .rrcc.lock             held by the process writing the run (rrcc.storage)
+    seed_<n>/checkpoint.npz  the latest checkpoint: agent, environment and loop state, one file
+    seed_<n>/episodes.csv  each episode's end, length and how it ended (appended at each checkpoint)
     seed_<n>/curve.csv     reward summed over each window of ``window`` decisions
-    seed_<n>/episodes.csv  each episode's end, length and how it ended
-    seed_<n>/checkpoint.npz, seed_<n>/loop.npz   the latest checkpoint (agent; environment and loop)
     seed_<n>/result.json   the seed's figures once it has finished
+    seed_<n>/NAME.rrd, NAME.1.rrd, ...  with --rerun: the recording, one file per resumed segment
     summary.json, curve.png
+
+Every file is replaced whole or appended and committed by a checkpoint
+(``rrcc.storage``): a kill at any moment leaves a run that ``--resume`` continues
+exactly, or refuses with a named ``CheckpointError``.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
+import io
 import json
-import os
+import uuid
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import dm_env
 import numpy as np
 
-from rrcc import config, resources, settings, taskfile
+from rrcc import config, resources, settings, storage, taskfile
 from rrcc.agent import Agent
 from rrcc.decisions import DecisionEnvironment
 from rrcc.loop import LoopState
@@ -34,6 +43,12 @@ SUMMARY = "summary.json"
 TASK_COPY = "task.toml"
 
 
+MAX_SEEDS = 10_000
+"""Seeds one run may train (a count beyond it is a typo, not a plan)."""
+SEED_LIMIT = 2**32
+"""Seeds are integers in [0, 2^32): the task's random state takes no other."""
+
+
 def parse_seeds(text: str) -> tuple[int, ...]:
     """``--seeds``: a count N (seeds 0..N-1) or a comma-separated list like 0,3,7."""
     try:
@@ -41,8 +56,8 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     except ValueError:
         raise ValueError(f"expected a count or a comma-separated list of integers, found {text!r}") from None
     if len(parts) == 1 and "," not in text:
-        if parts[0] < 1:
-            raise ValueError(f"expected a count >= 1, found {text!r}")
+        if not 1 <= parts[0] <= MAX_SEEDS:
+            raise ValueError(f"expected a count from 1 to {MAX_SEEDS:,}, found {text!r}")
         return tuple(range(parts[0]))
     return tuple(parts)
 
@@ -87,13 +102,21 @@ class RunOptions:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"option {settings.flag(name)}: expected an integer >= {low}, found {value!r}")
-        if not self.seeds or len(set(self.seeds)) != len(self.seeds):
-            raise ValueError(f"option --seeds: expected distinct seeds, found {list(self.seeds)}")
+        if not self.seeds or len(set(self.seeds)) != len(self.seeds) or len(self.seeds) > MAX_SEEDS:
+            raise ValueError(f"option --seeds: expected 1 to {MAX_SEEDS:,} distinct seeds, found "
+                             f"{_short(list(self.seeds))}")
+        for seed in self.seeds:
+            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
+                raise ValueError(f"option --seeds: expected integers from 0 to 2^32 - 1, found {seed!r}")
+        if self.window > self.decisions:
+            raise ValueError(f"option --window: expected at most --decisions ({self.decisions}) decisions per "
+                             f"curve point, found {self.window}: the curve would be empty")
         modes = settings.choices(RunOptions, "motion")
         if self.motion not in (None, *modes):
             raise ValueError(f"option --motion: expected one of {list(modes)}, found {self.motion!r}")
-        if not self.eval_temperature >= 0:
-            raise ValueError(f"option --eval-temperature: expected a number >= 0, found {self.eval_temperature!r}")
+        if not (isinstance(self.eval_temperature, (int, float)) and 0 <= self.eval_temperature < float("inf")):
+            raise ValueError(f"option --eval-temperature: expected a finite number >= 0, "
+                             f"found {self.eval_temperature!r}")
 
     @property
     def folder(self) -> Path:
@@ -105,6 +128,15 @@ class RunOptions:
 
     def to_dict(self) -> dict[str, Any]:
         return settings.to_dict(self)
+
+    def recording(self, seed: int, segment: int = 0) -> Path | None:
+        """Seed ``seed``'s recording file of ``segment`` (0: NAME.rrd, k: NAME.k.rrd), or None
+        without --rerun."""
+        if not self.rerun:
+            return None
+        name = Path(self.rerun)
+        file = name.name if segment == 0 else f"{name.stem}.{segment}{name.suffix or '.rrd'}"
+        return self.folder / f"seed_{seed}" / file
 
     @classmethod
     def from_dict(cls, values: dict[str, Any], *, source: str) -> RunOptions:
@@ -129,36 +161,72 @@ def agent_config(spec: taskfile.TaskSpec, options: RunOptions) -> config.AgentCo
     return spec.agent.replace(**options.agent)
 
 
+def _short(values: list) -> str:
+    return str(values) if len(values) <= 8 else f"[{', '.join(map(str, values[:8]))}, ... ({len(values)} in all)]"
+
+
+def read_settings(out: str | Path) -> dict[str, Any]:
+    """The record in a run folder's settings.json; FileNotFoundError or ValueError naming it."""
+    path = Path(out) / SETTINGS
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist: {out} is not a run folder (or the run never started)")
+    record = read_json(path)
+    if not isinstance(record, dict) or not isinstance(record.get("options"), dict):
+        found = f"keys {sorted(record)}" if isinstance(record, dict) else type(record).__name__
+        raise ValueError(f"{path}: expected a run's settings with its \"options\" table, found {found}")
+    return record
+
+
 def saved_options(out: str | Path) -> RunOptions:
     """The options a run in ``out`` was started with."""
-    path = Path(out) / SETTINGS
-    if not path.exists():
-        raise FileNotFoundError(f"{path} does not exist: {out} is not a run folder (or the run never started)")
-    saved = json.loads(path.read_text())["options"]
-    return RunOptions.from_dict(saved, source=str(path))
+    return RunOptions.from_dict(read_settings(out)["options"], source=str(Path(out) / SETTINGS))
 
 
 def check_resume(options: RunOptions, spec: taskfile.TaskSpec) -> None:
-    """Refuse to resume a run with other options (but ``decisions``) or a changed task file."""
+    """Refuse to resume a run with other options (but a larger ``decisions``) or a changed task file."""
     out = options.folder
-    saved = saved_options(out).to_dict()
+    saved = saved_options(out)
     for key, value in options.to_dict().items():
-        if key not in ("decisions", "out") and saved[key] != value:
-            raise ValueError(f"--resume: option {settings.flag(key)} was {saved[key]!r} in {out / SETTINGS}, "
-                             f"found {value!r}")
-    if (out / TASK_COPY).read_bytes() != spec.path.read_bytes():
+        if key not in ("decisions", "out") and saved.to_dict()[key] != value:
+            raise ValueError(f"--resume: option {settings.flag(key)} was {saved.to_dict()[key]!r} in "
+                             f"{out / SETTINGS}, found {value!r}")
+    if options.decisions < saved.decisions:
+        raise ValueError(f"--resume: option --decisions {options.decisions} is less than the run's "
+                         f"{saved.decisions} ({out / SETTINGS}): a run is extended, never cut short")
+    copy = out / TASK_COPY
+    if not copy.is_file() or copy.read_bytes() != spec.path.read_bytes():
         raise ValueError(f"--resume: {spec.path} has changed since the run in {out} started "
-                         f"(its copy: {out / TASK_COPY})")
+                         f"(its copy: {copy})")
+
+
+def check_folder(options: RunOptions, resume: bool) -> None:
+    """Refuse an --out that is a file, or a new run in a folder that holds something."""
+    out = options.folder
+    for parent in (out, *out.parents):
+        if parent.exists() and not parent.is_dir():
+            raise ValueError(f"option --out: {parent} is a file, expected a folder for the run ({out})")
+    if not resume and out.is_dir() and any(p.name != storage.LOCK for p in out.iterdir()):
+        raise ValueError(f"output folder {out} is not empty: pass --resume to continue that run, "
+                         "or choose another --out")
 
 
 def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
-    """Create the run folder with its ``settings.json`` and the task file's copy."""
+    """The run folder's ``settings.json`` and the task file's copy (a resumed run keeps
+    its run id, which names its recordings)."""
     out = options.folder
-    out.mkdir(parents=True, exist_ok=True)
+    previous = read_settings(out) if (out / SETTINGS).is_file() else {}
     record = {"options": options.to_dict(), "task": spec.name, "task_path": str(spec.path),
-              "motion": spec.motion.mode, "agent": agent_config(spec, options).to_dict()}
+              "motion": spec.motion.mode, "agent": agent_config(spec, options).to_dict(),
+              "run_id": previous.get("run_id") or str(uuid.uuid4())}
     write_json(out / SETTINGS, record)
-    (out / TASK_COPY).write_bytes(spec.path.read_bytes())
+    storage.replace_bytes(out / TASK_COPY, spec.path.read_bytes())
+
+
+def recording_id(options: RunOptions, seed: int) -> str | None:
+    """The rerun recording id of a seed, the same for each of its segments (so that the
+    viewer shows them as one recording); None for a run folder without a run id."""
+    run_id = read_settings(options.folder).get("run_id")
+    return str(uuid.uuid5(uuid.UUID(run_id), f"seed_{seed}")) if run_id else None
 
 
 def seed_dir(options: RunOptions, seed: int) -> Path:
@@ -169,12 +237,12 @@ def checkpoint_of(source: str | Path) -> Path:
     """The checkpoint a run folder (its first seed), a seed folder or a file names."""
     path = Path(source)
     if path.is_dir() and (path / SETTINGS).exists():
-        seeds = sorted(path.glob("seed_*/checkpoint.npz"))
+        seeds = sorted(path.glob(f"seed_*/{CHECKPOINT}"))
         if not seeds:
-            raise FileNotFoundError(f"{path}: no seed_*/checkpoint.npz in this run folder")
+            raise FileNotFoundError(f"{path}: no seed_*/{CHECKPOINT} in this run folder")
         path = seeds[0]
     elif path.is_dir():
-        path = path / "checkpoint.npz"
+        path = path / CHECKPOINT
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
     return path
@@ -186,67 +254,191 @@ def run_of_checkpoint(path: Path) -> Path:
 
 
 # --- checkpoints ----------------------------------------------------------------
+#
+# A checkpoint is one file, seed_<n>/checkpoint.npz: the agent's own arrays (what
+# ``Agent.load`` reads, so ``rrcc eval`` and ``plot-q`` open it as an agent file) and
+# the environment and loop state under ``loop_`` names, with a record of the seed,
+# the task, the decision count and the length of episodes.csv it commits. It is
+# replaced whole (``rrcc.storage``): agent and loop state cannot come from two moments.
 
-def save_checkpoint(folder: Path, agent: Agent, env: DecisionEnvironment, state: LoopState,
-                    timestep: dm_env.TimeStep) -> None:
-    """Write agent, environment and loop state; each file replaced whole, never half-written."""
-    agent_tmp = folder / "checkpoint.tmp.npz"
-    agent.save(agent_tmp)
-    loop_state = {f"env_{k}": v for k, v in env.snapshot().items()}
-    loop_state.update({f"obs_{k}": np.asarray(v) for k, v in timestep.observation.items()})
-    loop_state["timestep"] = np.array([int(timestep.step_type), timestep.reward or 0.0,
-                                       1.0 if timestep.discount is None else timestep.discount])
-    loop_state["loop"] = np.array(json.dumps(dataclasses.asdict(state)))
-    loop_tmp = folder / "loop.tmp.npz"
-    with open(loop_tmp, "wb") as fh:
-        np.savez(fh, **loop_state)
-    os.replace(agent_tmp, folder / "checkpoint.npz")
-    os.replace(loop_tmp, folder / "loop.npz")
+CHECKPOINT = "checkpoint.npz"
+EPISODES = "episodes.csv"
+EPISODES_HEADER = ["end_decision", "length", "outcome"]
+CHECKPOINT_FORMAT = "rrcc-checkpoint-2"
+_LOOP = "loop_"  # no name of the agent's own starts so
 
 
-def has_checkpoint(folder: Path) -> bool:
-    return (folder / "loop.npz").exists()
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used: unreadable, or not this run's, seed's or task's."""
 
 
-def load_checkpoint(folder: Path, env: DecisionEnvironment) -> tuple[Agent, LoopState, dm_env.TimeStep]:
-    """The agent, loop state and pending TimeStep of ``save_checkpoint``; ``env`` restored."""
-    agent = Agent.load(folder / "checkpoint.npz", env)
-    with np.load(folder / "loop.npz") as data:
-        env.restore({k[4:]: data[k] for k in data.files if k.startswith("env_")})
-        observation = {k[4:]: data[k].copy() for k in data.files if k.startswith("obs_")}
-        step_type, reward, discount = data["timestep"].tolist()
-        fields = json.loads(str(data["loop"]))
-    state = LoopState(**{**fields, "episodes": [tuple(e) for e in fields["episodes"]]})
-    timestep = dm_env.TimeStep(dm_env.StepType(int(step_type)), reward if step_type else None,
-                               discount if step_type else None, observation)
-    return agent, state, timestep
+def task_digest(spec: taskfile.TaskSpec) -> str:
+    """The SHA-256 of the task file a run trains (its copy in the run folder is the same bytes)."""
+    return hashlib.sha256(spec.path.read_bytes()).hexdigest()
+
+
+def _csv_bytes(rows) -> bytes:
+    text = io.StringIO(newline="")
+    csv.writer(text).writerows(rows)
+    return text.getvalue().encode()
+
+
+class Checkpoints:
+    """The checkpoints of one seed's folder, and the episodes.csv they commit."""
+
+    def __init__(self, folder: Path, *, seed: int, spec: taskfile.TaskSpec, agent: config.AgentConfig):
+        self.folder, self.seed, self.spec, self.agent_config = Path(folder), seed, spec, agent
+        self.path = self.folder / CHECKPOINT
+        self.digest = task_digest(spec)
+        self._episodes = 0  # episodes written to episodes.csv and committed
+        self._bytes = 0  # its committed length
+
+    def exists(self) -> bool:
+        return self.path.exists()
+
+    def start(self) -> None:
+        """A seed started from nothing: episodes.csv with its header alone; a killed
+        writer's temporaries removed."""
+        storage.remove_temporaries(self.folder)
+        header = _csv_bytes([EPISODES_HEADER])
+        storage.replace_bytes(self.folder / EPISODES, header)
+        self._episodes, self._bytes = 0, len(header)
+
+    def save(self, agent: Agent, env: DecisionEnvironment, state: LoopState, timestep: dm_env.TimeStep) -> None:
+        """Append the episodes finished since the last checkpoint, then replace the
+        checkpoint whole. Refuses (RunError) an agent whose weights are not finite."""
+        if not np.all(np.isfinite(agent.weights)):
+            bad = int(np.size(agent.weights) - np.count_nonzero(np.isfinite(agent.weights)))
+            raise storage.RunError(f"seed {self.seed}: {bad} Q weights are not finite at decision {state.done}: "
+                                   f"learning diverged; no checkpoint written, {self.path} is the last good one")
+        new = state.episodes[self._episodes:]
+        length = storage.append(self.folder / EPISODES, self._bytes, _csv_bytes(new)) if new else self._bytes
+        meta = {"format": CHECKPOINT_FORMAT, "seed": self.seed, "task": self.spec.name, "task_sha256": self.digest,
+                "motion": self.spec.motion.mode, "done": state.done, "episodes": len(state.episodes),
+                "episodes_bytes": length}
+        fields = dataclasses.asdict(state)
+        del fields["episodes"]
+        arrays = {f"{_LOOP}env_{k}": v for k, v in env.snapshot().items()}
+        arrays.update({f"{_LOOP}obs_{k}": np.asarray(v) for k, v in timestep.observation.items()})
+        arrays[f"{_LOOP}timestep"] = np.array([int(timestep.step_type), timestep.reward or 0.0,
+                                               1.0 if timestep.discount is None else timestep.discount])
+        arrays[f"{_LOOP}state"] = np.array(json.dumps(fields))
+        arrays[f"{_LOOP}meta"] = np.array(json.dumps(meta))
+
+        def write(tmp: Path) -> None:
+            agent.save(tmp)
+            with zipfile.ZipFile(tmp, "a") as archive:  # an .npz is a zip of .npy members
+                for name, array in arrays.items():
+                    with archive.open(name + ".npy", "w", force_zip64=True) as member:
+                        np.lib.format.write_array(member, np.asarray(array), allow_pickle=False)
+
+        storage.replace(self.path, write)
+        self._episodes, self._bytes = len(state.episodes), length
+
+    def load(self, env: DecisionEnvironment) -> tuple[Agent, LoopState, dm_env.TimeStep]:
+        """The agent, loop state and pending TimeStep of the last ``save``, checked to be
+        this seed's, task's and run's; ``env`` restored; episodes.csv cut to what it commits."""
+        storage.remove_temporaries(self.folder)
+        agent, members = self._read(env)
+        meta = json.loads(str(members[f"{_LOOP}meta"]))
+        fields = json.loads(str(members[f"{_LOOP}state"]))
+        self._check(meta, agent, fields)
+        episodes = self._committed_episodes(meta)
+        try:
+            env.restore({k[len(_LOOP) + 4:]: v for k, v in members.items() if k.startswith(f"{_LOOP}env_")})
+        except (KeyError, ValueError, IndexError) as err:
+            raise CheckpointError(f"{self.path}: its environment state does not fit {self.spec.name}: {err}") from None
+        observation = {k[len(_LOOP) + 4:]: v.copy() for k, v in members.items() if k.startswith(f"{_LOOP}obs_")}
+        step_type, reward, discount = members[f"{_LOOP}timestep"].tolist()
+        state = LoopState(**{**fields, "episodes": episodes})
+        timestep = dm_env.TimeStep(dm_env.StepType(int(step_type)), reward if step_type else None,
+                                   discount if step_type else None, observation)
+        return agent, state, timestep
+
+    def _read(self, env: DecisionEnvironment) -> tuple[Agent, dict[str, np.ndarray]]:
+        path = self.path
+        try:
+            agent = Agent.load(path, env)
+            with np.load(path, allow_pickle=False) as data:
+                members = {k: data[k] for k in data.files if k.startswith(_LOOP)}
+        except CheckpointError:
+            raise
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as err:
+            raise CheckpointError(f"{path}: not a readable checkpoint ({type(err).__name__}: {err}); move it "
+                                  f"away to train seed {self.seed} again from the start") from None
+        if f"{_LOOP}meta" not in members:
+            older = " (beside a loop.npz: written by an older rrcc, which kept the loop apart)" \
+                if (self.folder / "loop.npz").exists() else ""
+            raise CheckpointError(f"{path}: an agent file without the loop state of a training checkpoint{older}; "
+                                  f"--resume cannot continue it: move it away to train seed {self.seed} again")
+        return agent, members
+
+    def _check(self, meta: dict, agent: Agent, fields: dict) -> None:
+        expected = {"format": CHECKPOINT_FORMAT, "seed": self.seed, "task_sha256": self.digest,
+                    "motion": self.spec.motion.mode}
+        for key, value in expected.items():
+            if meta.get(key) != value:
+                raise CheckpointError(f"{self.path}: a checkpoint of another run, seed or task: {key} is "
+                                      f"{meta.get(key)!r}, expected {value!r} for seed {self.seed} of this run")
+        if not meta["done"] == fields["done"] == agent.decisions:
+            raise CheckpointError(f"{self.path}: its agent has learned from {agent.decisions} decisions but its "
+                                  f"loop state is at {fields['done']} (record: {meta['done']}): not one checkpoint")
+        if agent.config != self.agent_config:
+            raise CheckpointError(f"{self.path}: its agent settings differ from the run's "
+                                  f"({self.folder.parent / SETTINGS})")
+
+    def _committed_episodes(self, meta: dict) -> list[tuple[int, int, str]]:
+        path, length, count = self.folder / EPISODES, meta["episodes_bytes"], meta["episodes"]
+        size = path.stat().st_size if path.exists() else 0
+        if size < length:
+            raise CheckpointError(f"{path}: {size} bytes, but its checkpoint {self.path} committed {length}: "
+                                  "the episode list was cut short")
+        storage.cut(path, length)
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+        if not rows or rows[0] != EPISODES_HEADER or len(rows) - 1 != count:
+            raise CheckpointError(f"{path}: expected the header and {count} episodes that {self.path} commits, "
+                                  f"found {len(rows) - 1 if rows else 0} rows")
+        try:
+            episodes = [(int(end), int(n), outcome) for end, n, outcome in rows[1:]]
+        except ValueError as err:
+            raise CheckpointError(f"{path}: not an episode list ({err})") from None
+        self._episodes, self._bytes = count, length
+        return episodes
 
 
 # --- files written whole --------------------------------------------------------
 
 def write_csv(path: Path, header: list[str], rows) -> None:
-    tmp = path.with_suffix(".tmp")
-    with open(tmp, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        writer.writerows(rows)
-    os.replace(tmp, path)
+    storage.replace_bytes(path, _csv_bytes([header, *rows]))
 
 
 def write_json(path: Path, value: Any) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(value, indent=1) + "\n")
-    os.replace(tmp, path)
+    storage.replace_bytes(path, (json.dumps(value, indent=1) + "\n").encode())
 
 
 def read_json(path: Path) -> Any:
-    return json.loads(path.read_text())
+    """A JSON file rrcc wrote; ValueError naming the file if it is not JSON."""
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: not valid JSON ({err})") from None
+
+
 
 
 def open_checkpoint(source: str | Path) -> tuple[taskfile.TaskSpec, Agent, RunOptions]:
     """The task (as the run trained it), the agent and the options of a checkpoint given
     as a run folder, a seed folder or a checkpoint file."""
     path = checkpoint_of(source)
-    options = saved_options(run_of_checkpoint(path))
+    run = run_of_checkpoint(path)
+    if not (run / SETTINGS).is_file():
+        raise FileNotFoundError(f"{path}: no {SETTINGS} in {run}: expected a checkpoint inside a run folder "
+                                f"(RUN/seed_N/{CHECKPOINT}), whose settings say how it was trained")
+    options = saved_options(run)
     spec = load_spec(options)
-    return spec, Agent.load(path, DecisionEnvironment(spec)), options
+    try:
+        agent = Agent.load(path, DecisionEnvironment(spec))
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as err:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(err).__name__}: {err})") from None
+    return spec, agent, options

@@ -49,7 +49,7 @@ def test_tiny_run_writes_consistent_outputs(tmp_path, capsys):
         episodes = _csv(seed_dir / "episodes.csv")[1:]
         assert sum(1 for e in episodes if e[2] == "goal") == record["goals"]
         assert all(int(e[1]) >= 1 for e in episodes)
-        assert (seed_dir / "checkpoint.npz").is_file() and (seed_dir / "loop.npz").is_file()
+        assert (seed_dir / "checkpoint.npz").is_file() and not list(seed_dir.glob("*.tmp"))
         assert record["decisions_per_second"] > 0 and 0 < record["agent_share"] < 1
         curves.append(curve)
     assert np.allclose(summary["mean_curve"], np.mean(curves, axis=0))
@@ -67,7 +67,13 @@ def test_same_seed_same_result(tmp_path):
             np.load(tmp_path / "b" / "seed_0" / "checkpoint.npz") as wb:
         assert wa.files == wb.files
         for name in wa.files:
-            assert np.array_equal(wa[name], wb[name]), name
+            if name == "loop_state":  # the same but for the time it took
+                a, b = (json.loads(str(w[name])) for w in (wa, wb))
+                for timing in ("seconds", "agent_seconds"):
+                    del a[timing], b[timing]
+                assert a == b
+            else:
+                assert np.array_equal(wa[name], wb[name]), name
 
 
 def test_resume_equals_uninterrupted(tmp_path):
@@ -78,7 +84,9 @@ def test_resume_equals_uninterrupted(tmp_path):
     args = ["train", "arm3", "--out", str(part), *TINY]
     options = runs.RunOptions(task="arm3", out=str(part), decisions=300, window=50, eval_episodes=2,
                               eval_cap=10, checkpoint_every=100, agent={"sweeps": 5, "width_samples": 20})
-    train._prepare(options, resume=False)
+    spec = train._check(options, resume=False)
+    part.mkdir()
+    runs.write_settings(options, spec)
 
     def interrupt(report):
         if report["done"] == 100:
@@ -110,8 +118,8 @@ def test_ctrl_c_checkpoints_and_resume_matches(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "--resume" in err
-    with np.load(part / "seed_0" / "loop.npz") as data:
-        done = json.loads(str(data["loop"]))["done"]
+    with np.load(part / "seed_0" / "checkpoint.npz") as data:
+        done = json.loads(str(data["loop_meta"]))["done"]
     assert 0 < done < 20000
     assert cli.main(["train", "arm3", "--out", str(part), *common, "--resume"]) == 0
     a = json.loads((whole / "seed_0" / "result.json").read_text())
