@@ -17,6 +17,7 @@ from rrcc import config, mjcf, pathplot, plots, recording, resources, runs, sett
 from rrcc.loop import DecisionCollector, evaluate
 from rrcc.recording import Recorder
 from rrcc.runs import RunOptions
+from rrcc.storage import RunError
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -28,9 +29,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.run(args) or 0)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, FileNotFoundError) as err:  # bad input: a task file, a flag, a run folder
         print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except RunError as err:  # a run that could not go on: what happened and what was kept
+        print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:  # the machine: a folder that cannot be written, a device error
+        print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # outside training's own handling (which checkpoints first)
         print(f"rrcc {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -175,7 +182,22 @@ def _add_eval(commands) -> None:
     ev.set_defaults(run=_eval)
 
 
+def _check_args(args: argparse.Namespace) -> None:
+    """The plain flags of eval, demo and plot-path, checked like a run's options."""
+    for name in ("cap", "decisions"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise ValueError(f"option --{name}: expected an integer >= 1, found {value}")
+    seed = getattr(args, "seed", None)
+    if seed is not None and not 0 <= seed < runs.SEED_LIMIT:
+        raise ValueError(f"option --seed: expected an integer from 0 to 2^32 - 1, found {seed}")
+    temperature = getattr(args, "temperature", None)
+    if temperature is not None and not 0 <= temperature < float("inf"):
+        raise ValueError(f"option --temperature: expected a finite number >= 0, found {temperature}")
+
+
 def _eval(args: argparse.Namespace) -> int:
+    _check_args(args)
     spec, agent, options = runs.open_checkpoint(args.checkpoint)
     recorder = None
     if args.rerun or args.rerun_spawn:
@@ -225,9 +247,11 @@ def _plot_q(args: argparse.Namespace) -> None:
 
 
 def _plot_path(args: argparse.Namespace) -> None:
+    _check_args(args)
     source = Path(args.source)
     if source.suffix == ".rrd":
-        pathplot.plot_recording(source, args.out)
+        # a resumed run's final greedy path is in its last segment
+        pathplot.plot_recording(_segments(source)[-1], args.out)
     else:
         spec, agent, options = runs.open_checkpoint(args.source)
         collector = DecisionCollector()
@@ -240,7 +264,18 @@ def _plot_path(args: argparse.Namespace) -> None:
 
 
 def _review(args: argparse.Namespace) -> None:
-    recording.review(args.paths, spawn=not args.wait)
+    recording.review([s for p in args.paths for s in _segments(Path(p))], spawn=not args.wait)
+
+
+def _segments(path: Path) -> list[Path]:
+    """A recording and the segments a resumed run added beside it (NAME.rrd, NAME.1.rrd,
+    ...); a run folder or anything else as it is."""
+    if path.suffix != ".rrd" or not path.is_file():
+        return [path]
+    found = [path]
+    while (segment := path.with_name(f"{path.stem}.{len(found)}.rrd")).is_file():
+        found.append(segment)
+    return found
 
 
 def _make_arm(args: argparse.Namespace) -> None:
@@ -253,6 +288,7 @@ def _tasks(args: argparse.Namespace) -> None:
 
 
 def _demo(args: argparse.Namespace) -> None:
+    _check_args(args)
     env = rrcc.load(args.task, seed=args.seed)
     spec = env.task_spec
     rng = np.random.default_rng(args.seed)

@@ -11,9 +11,22 @@ none is a constant buried in code.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Literal
 
 from rrcc import settings
+
+MAX_CELLS = 10_000
+"""Cells per dimension of a grid (a task's state and action grids, a grid coding): more
+would take memory to no end (a coding's masks hold one entry per cell)."""
+MAX_FEATURES = 1_000_000
+"""Random rectangles per side (the weights are bounded further by rrcc.qfunction)."""
+MAX_ALPHA = 2.0
+"""The largest step size of the normalised update."""
+MAX_SWEEPS = 10_000
+MAX_WIDTH_SAMPLES = 100_000
+MAX_STEPS = 1_000_000
+"""Physics steps one motion may take (a motion's trajectory is held in memory)."""
 
 Coding = Literal["random", "grid"]
 Selection = Literal["gibbs", "flat"]
@@ -71,25 +84,31 @@ class AgentConfig:
         for name in ("coding", "selection", "rule", "update", "chain_start"):
             options = settings.choices(AgentConfig, name)
             _check(getattr(self, name) in options, name, f"one of {list(options)}", getattr(self, name))
-        _check(self.state_features >= 1, "state_features", "a positive integer", self.state_features)
-        _check(self.action_features >= 1, "action_features", "a positive integer", self.action_features)
+        for name in ("state_features", "action_features"):
+            _check(1 <= getattr(self, name) <= MAX_FEATURES, name, f"an integer from 1 to {MAX_FEATURES:,}",
+                   getattr(self, name))
         _check(0.0 < self.sensitivity <= 1.0, "sensitivity", "a probability in (0, 1]", self.sensitivity)
-        _check(self.alpha > 0.0, "alpha", "a positive number", self.alpha)
+        if self.update == "normalised":
+            _check(0.0 < self.alpha <= MAX_ALPHA, "alpha", f"a number in (0, {MAX_ALPHA:g}] (one update moves Q "
+                   f"by alpha x td: beyond {MAX_ALPHA:g}, repeating it makes the error grow)", self.alpha)
+        else:
+            _check(0.0 < self.alpha < math.inf, "alpha", "a finite positive number", self.alpha)
         _check(0.0 <= self.gamma <= 1.0, "gamma", "a number in [0, 1]", self.gamma)
-        _check(self.temperature >= 0.0, "temperature", "a number >= 0", self.temperature)
-        _check(self.temperature_end is None or self.temperature_end >= 0.0,
-               "temperature_end", "a number >= 0 or none", self.temperature_end)
+        _check(0.0 <= self.temperature < math.inf, "temperature", "a finite number >= 0", self.temperature)
+        _check(self.temperature_end is None or 0.0 <= self.temperature_end < math.inf,
+               "temperature_end", "a finite number >= 0 or none", self.temperature_end)
         _check(self.anneal_decisions >= 0, "anneal_decisions", "an integer >= 0", self.anneal_decisions)
         _check(self.temperature_end is None or self.anneal_decisions > 0, "anneal_decisions",
                "a positive number of decisions when temperature_end is set", self.anneal_decisions)
-        _check(self.sweeps >= 0, "sweeps", "an integer >= 0", self.sweeps)
-        _check(self.width_floor >= 0.0, "width_floor", "a number >= 0", self.width_floor)
-        _check(self.width_samples >= 2, "width_samples", "an integer >= 2", self.width_samples)
+        _check(0 <= self.sweeps <= MAX_SWEEPS, "sweeps", f"an integer from 0 to {MAX_SWEEPS:,}", self.sweeps)
+        _check(0.0 <= self.width_floor < math.inf, "width_floor", "a finite number >= 0", self.width_floor)
+        _check(2 <= self.width_samples <= MAX_WIDTH_SAMPLES, "width_samples",
+               f"an integer from 2 to {MAX_WIDTH_SAMPLES:,}", self.width_samples)
         _check(self.flat_limit >= 1, "flat_limit", "a positive integer", self.flat_limit)
         for name in ("grid_state_cells", "grid_action_cells"):
             cells = getattr(self, name)
-            _check(len(cells) >= 1 and all(int(c) >= 1 for c in cells), name,
-                   "positive integers", cells)
+            _check(len(cells) >= 1 and all(1 <= int(c) <= MAX_CELLS for c in cells), name,
+                   f"integers from 1 to {MAX_CELLS:,}", cells)
 
     def temperature_at(self, decision: int) -> float:
         """The temperature T in force at the given decision index (0-based)."""
@@ -155,12 +174,15 @@ class Motion:
             options = settings.choices(Motion, name)
             settings.check(getattr(self, name) in options, "motion setting", name, f"one of {list(options)}",
                            getattr(self, name))
-        settings.check(len(speed) >= 1 and all(v > 0 for v in speed), "motion setting", "speed",
-                       "positive speeds (rad/s or m/s)", list(speed))
+        settings.check(len(speed) >= 1 and all(0 < v < math.inf for v in speed), "motion setting", "speed",
+                       "finite positive speeds (rad/s or m/s)", list(speed))
         for name in ("tolerance", "settle_velocity"):
-            settings.check(getattr(self, name) > 0, "motion setting", name, "a positive number", getattr(self, name))
-        settings.check(self.max_steps >= 1, "motion setting", "max_steps", "a positive integer", self.max_steps)
-        settings.check(self.backoff >= 0, "motion setting", "backoff", "a number >= 0 (rad or m)", self.backoff)
+            settings.check(0 < getattr(self, name) < math.inf, "motion setting", name, "a finite positive number",
+                           getattr(self, name))
+        settings.check(isinstance(self.max_steps, int) and 1 <= self.max_steps <= MAX_STEPS, "motion setting",
+                       "max_steps", f"an integer from 1 to {MAX_STEPS:,}", self.max_steps)
+        settings.check(0 <= self.backoff < math.inf, "motion setting", "backoff", "a finite number >= 0 (rad or m)",
+                       self.backoff)
 
     def replace(self, **changes: Any) -> "Motion":
         return dataclasses.replace(self, **changes)

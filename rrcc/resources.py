@@ -24,10 +24,18 @@ def bundled_tasks() -> list[str]:
     return sorted(p.stem for p in bundled_dir("tasks").glob("*.toml"))
 
 
+def is_task_file(name_or_path: str | Path) -> bool:
+    """Whether a task argument names a file (a ``.toml`` path, or any existing file) rather
+    than a bundled task. A folder is never a task file: a run folder named like a bundled
+    task (``rrcc train arm8 --out arm8``) must not shadow it."""
+    path = Path(name_or_path)
+    return path.suffix == ".toml" or path.is_file()
+
+
 def task_path(name_or_path: str | Path) -> Path:
     """Resolve a bundled task name or a path to a task file."""
     path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
+    if is_task_file(path):
         if not path.is_file():
             raise FileNotFoundError(f"task file {str(path)!r} does not exist")
         return path.resolve()

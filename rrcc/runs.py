@@ -146,8 +146,7 @@ class RunOptions:
 def task_argument(name_or_path: str) -> str:
     """A task as a run records it: a bundled name as it is, a task file as its absolute
     path (so that ``eval`` and ``--resume`` find it from any folder)."""
-    path = Path(name_or_path)
-    return str(resources.task_path(name_or_path)) if path.suffix == ".toml" or path.exists() else name_or_path
+    return str(resources.task_path(name_or_path)) if resources.is_task_file(name_or_path) else name_or_path
 
 
 def load_spec(options: RunOptions) -> taskfile.TaskSpec:

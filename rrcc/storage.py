@@ -46,15 +46,15 @@ class RunError(Exception):
 class DiskFull(RunError):
     """No space left on the device while writing ``path``."""
 
-    def __init__(self, path: Path, err: OSError):
+    def __init__(self, path: Path, err: OSError, kept: str = "that file was not changed and its temporary "
+                                                             "was removed"):
         self.path = Path(path)
         try:
             free = f"{shutil.disk_usage(self.path.parent).free:,} bytes free there"
         except OSError:
             free = "free space unknown"
         super().__init__(f"no space left on the device writing {self.path} ({os.strerror(err.errno)}; {free}): "
-                         "that file was not changed and its temporary was removed; free some space and "
-                         "continue with --resume")
+                         f"{kept}; free some space and continue with --resume")
 
 
 _operations = 0
@@ -81,14 +81,19 @@ def operations() -> int:
     return _operations
 
 
+def is_full(err: OSError) -> bool:
+    return err.errno in _FULL
+
+
 @contextlib.contextmanager
-def writing(path: Path) -> Iterator[None]:
-    """Turn a full disk while writing ``path`` into a ``DiskFull`` naming it."""
+def writing(path: Path, kept: str | None = None) -> Iterator[None]:
+    """Turn a full disk while writing ``path`` into a ``DiskFull`` naming it (and ``kept``,
+    what is kept of it)."""
     try:
         yield
     except OSError as err:
         if err.errno in _FULL:
-            raise DiskFull(path, err) from None
+            raise (DiskFull(path, err) if kept is None else DiskFull(path, err, kept)) from None
         raise
 
 
@@ -121,7 +126,7 @@ def replace_bytes(path: Path, data: bytes) -> None:
 def append(path: Path, committed: int, data: bytes) -> int:
     """Cut ``path`` to its ``committed`` length (what a checkpoint recorded), append
     ``data``, flush to disk; the new length."""
-    with writing(path):
+    with writing(path, "what was appended since the last checkpoint is dropped on --resume"):
         fault_point(path)
         with open(path, "r+b" if path.exists() else "w+b") as fh:
             fh.truncate(committed)

@@ -112,7 +112,7 @@ class _Table:
             return None
         values = value if isinstance(value, list) else [value] * (n or 1)
         if (any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values)
-                or (n is not None and len(values) != n) or not all(math.isfinite(v) for v in values)):
+                or (n is not None and len(values) != n) or not all(_finite(v) for v in values)):
             what = f"{n} finite numbers" if n is not None else "finite numbers"
             raise self.error(key, f"a number or a list of {what}", value)
         array = np.asarray(values, dtype=np.float64)
@@ -123,7 +123,7 @@ class _Table:
     def number(self, key: str, default: Any = ..., *, check=None, expected: str = "a number") -> float:
         """One finite number (an integer is one too); ``check`` says which are allowed."""
         value = self.take(key, (int, float), default, expected=expected)
-        if not math.isfinite(value) or (check is not None and not check(value)):
+        if not _finite(value) or (check is not None and not check(value)):
             raise self.error(key, expected, value)
         return float(value)
 
@@ -131,6 +131,14 @@ class _Table:
         if self.data:
             key = next(iter(self.data))
             raise TaskFileError(f"{self.path}: [{self.name}]: unknown key {key!r} (value {self.data[key]!r})")
+
+
+def _finite(value: int | float) -> bool:
+    """Whether a number is finite as a float (a TOML integer may be too large for one)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def _kind_name(kind: type | tuple[type, ...]) -> str:
@@ -149,6 +157,8 @@ def load(name_or_path: str | Path) -> TaskSpec:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise TaskFileError(f"{path}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise TaskFileError(f"{path}: not UTF-8 text, as a TOML file must be ({err})") from None
     known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
     for key in data:
         if key not in known:
@@ -177,6 +187,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
 
     added = _add_servos(mj_spec, action_names, servo_kp, servo_kv)
     model = _compile(mj_spec, model_path, path)
+    _check_timestep(model, model_path, path)
     state = _grid_box(state_t, state_names, model, "grid")
     action = _grid_box(action_t, action_names, model, "cells")
     state_t.finish()
@@ -186,6 +197,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     initial_qpos, jitter = _initial(_Table(path, "initial", data.get("initial"), required=False), model, state)
     robot, obstacles, pairs = _collisions(_Table(path, "obstacles", data.get("obstacles")), model, action_names)
     motion = _motion(_Table(path, "motion", data.get("motion")), len(action_names))
+    _check_span(motion, action, model, path)
     agent = _agent(_Table(path, "agent", data.get("agent"), required=False))
 
     jid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec_joints}
@@ -249,10 +261,32 @@ def _compile(mj_spec: mujoco.MjSpec, model_path: Path, path: Path) -> mujoco.MjM
         raise TaskFileError(f"{path}: [task] model {str(model_path)!r} does not compile: {err}") from None
 
 
+def _check_timestep(model: mujoco.MjModel, model_path: Path, path: Path) -> None:
+    timestep = float(model.opt.timestep)
+    if not 0 < timestep < math.inf:
+        raise TaskFileError(f"{path}: [task] model {str(model_path)!r}: <option timestep>: expected a positive "
+                            f"number of seconds, found {timestep!r}")
+
+
+def _check_span(motion: config_lib.Motion, action: GridBox, model: mujoco.MjModel, path: Path) -> None:
+    """Refuse speeds so low that crossing an action joint's range takes more than
+    ``MAX_STEPS`` physics steps (a motion's reference path is held in memory)."""
+    speed = np.broadcast_to(np.asarray(motion.speed), (action.ndim,))
+    least = (action.high - action.low) / (config_lib.MAX_STEPS * model.opt.timestep)
+    slow = np.flatnonzero(speed < least)
+    if slow.size:
+        i = int(slow[0])
+        raise TaskFileError(f"{path}: [motion] speed: expected speeds at which a motion across each action joint's "
+                            f"range takes at most {config_lib.MAX_STEPS:,} physics steps of {model.opt.timestep:g} s "
+                            f"(at least {least[i]:.6g} for {action.names[i]!r}), found {list(motion.speed)}")
+
+
 def _joint_names(table: _Table, key: str, known: list[str]) -> list[str]:
     """Joint names from names or fnmatch patterns, each pattern in model order."""
     raw = table.take(key, (str, list))
     patterns = [raw] if isinstance(raw, str) else raw
+    if not patterns:
+        raise table.error(key, "at least one joint name or name pattern", raw)
     names: list[str] = []
     for pattern in patterns:
         if not isinstance(pattern, str):
@@ -269,8 +303,8 @@ def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key:
     n = len(names)
     low = table.numbers("low", n, None)
     high = table.numbers("high", n, None)
-    cells = table.numbers(cells_key, n, check=lambda c: (c >= 1) & (c == np.round(c)),
-                          expected="positive integers (cells per dimension)")
+    cells = table.numbers(cells_key, n, check=lambda c: (c >= 1) & (c == np.round(c)) & (c <= config_lib.MAX_CELLS),
+                          expected=f"integers from 1 to {config_lib.MAX_CELLS:,} (cells per dimension)")
     lo_out, hi_out = np.empty(n), np.empty(n)
     for i, name in enumerate(names):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
@@ -326,7 +360,7 @@ def _initial(table: _Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.n
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
             raise table.error(f"qpos.{name}", "the name of a joint of the model", name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
             raise table.error(f"qpos.{name}", "a finite number", value)
         if int(model.jnt_type[jid]) not in _SCALAR_JOINTS:
             raise table.error(f"qpos.{name}", "a hinge or slide joint", name)
@@ -413,8 +447,8 @@ def _motion(table: _Table, n: int) -> config_lib.Motion:
     backoff = table.number("backoff", default["backoff"], check=lambda v: v >= 0,
                            expected="a number >= 0 (rad or m)")
     table.finish()
-    if max_steps < 1:
-        raise table.error("max_steps", "a positive integer", max_steps)
+    if not 1 <= max_steps <= config_lib.MAX_STEPS:
+        raise table.error("max_steps", f"an integer from 1 to {config_lib.MAX_STEPS:,}", max_steps)
     if collision not in rules:
         raise table.error("collision", f"one of {list(rules)}", collision)
     return config_lib.Motion(speed=tuple(speed.tolist()), mode=mode, tolerance=tolerance, settle_velocity=settle,

@@ -15,6 +15,7 @@ it is written (``rrcc.storage.lock``).
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import errno
 import math
@@ -43,6 +44,7 @@ from rrcc.taskfile import TaskFileError, TaskSpec
 Progress = Callable[[dict], None]
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_RECORDING_KEPT = "the recording stops there, and holds what was written before"
 _FULL_BELOW = 1 << 20  # bytes free under which a failed write is taken for a full disk
 
 
@@ -105,11 +107,17 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False, progress
         else:
             _run_with_checkpoints(loop, options, checkpoints, seed, progress, stop)
         if loop.state.done < options.decisions:
-            return {"seed": seed, "interrupted": True, "decisions": loop.state.done}
-        return _finish(options, spec, seed, agent, loop.state, folder, recorder)
-    finally:
-        if recorder is not None:
-            _close(recorder)
+            result = {"seed": seed, "interrupted": True, "decisions": loop.state.done}
+        else:
+            result = _finish(options, spec, seed, agent, loop.state, folder, recorder)
+    except BaseException:
+        if recorder is not None:  # the error that stopped the seed is the one to report
+            with contextlib.suppress(Exception):
+                recorder.close()
+        raise
+    if recorder is not None:
+        _close(recorder)
+    return result
 
 
 def _run_with_checkpoints(loop: EnvironmentLoop, options: RunOptions, checkpoints: runs.Checkpoints, seed: int,
@@ -162,8 +170,8 @@ def _recorder(options: RunOptions, spec: TaskSpec, seed: int, *, resumed: bool) 
         return Recorder(spec, path, spawn=options.rerun_spawn, episodes_every=options.rerun_every,
                         recording_name=f"{spec.name} seed {seed}", recording_id=runs.recording_id(options, seed))
     except OSError as err:
-        if err.errno in (errno.ENOSPC, errno.EDQUOT):
-            raise storage.DiskFull(path, err) from None
+        if storage.is_full(err):
+            raise storage.DiskFull(path, err, _RECORDING_KEPT) from None
         raise
 
 
@@ -184,7 +192,7 @@ def _close(recorder: Recorder) -> None:
         if recorder.path is None:
             raise
         if shutil.disk_usage(recorder.path.parent).free < _FULL_BELOW:
-            raise storage.DiskFull(recorder.path, OSError(errno.ENOSPC, str(err))) from None
+            raise storage.DiskFull(recorder.path, OSError(errno.ENOSPC, str(err)), _RECORDING_KEPT) from None
         raise RunError(f"recording {recorder.path}: rerun's file writer failed ({err})") from None
 
 def _finish(options: RunOptions, spec: TaskSpec, seed: int, agent: Agent, state: LoopState, folder: Path,
