@@ -74,9 +74,12 @@ def coerce(cls: type, name: str, value: Any, *, source: str, what: str) -> Any:
         raise ValueError(f"{source}: unknown {what} {name!r}; known: {', '.join(fields)}")
     parse = fields[name].metadata.get("parse")
     kind, nullable = _optional(_hints(cls)[name])
-    try:
-        if parse is not None and isinstance(value, str):
+    if parse is not None and isinstance(value, str):
+        try:
             return parse(value)
+        except ValueError as err:  # the parser says what it expected
+            raise ValueError(f"{source}: {what} {name!r}: {err}") from None
+    try:
         return _convert(kind, nullable, value)
     except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{source}: {what} {name!r}: expected {_expected(kind, nullable)}, "

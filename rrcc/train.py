@@ -136,6 +136,8 @@ def _run_with_checkpoints(loop: EnvironmentLoop, options: RunOptions, checkpoint
                            f"saved since the checkpoint {checkpoints.path}")
         checkpoint = state.done % options.checkpoint_every == 0
         if checkpoint:
+            if isinstance(loop.logger, Recorder):
+                _flush_recording(loop.logger)
             checkpoints.save(agent, loop.env, state, loop.timestep)
         now = time.perf_counter()
         if progress is not None and (checkpoint or now - last_report > 1.0 or state.done == options.decisions):
@@ -181,6 +183,19 @@ def recording_segments(options: RunOptions, seed: int) -> list[Path]:
     while (path := options.recording(seed, len(found))) is not None and path.exists():
         found.append(path)
     return found
+
+
+def _flush_recording(recorder: Recorder) -> None:
+    """Send what the recorder holds back to its file: a kill after the checkpoint that
+    follows loses none of it (a resumed seed records from that checkpoint on)."""
+    flush = getattr(recorder, "flush", None)
+    if callable(flush):
+        flush()
+        return
+    # rrcc.recording has no public flush yet; this is what its close() does to every track.
+    for track in recorder._tracks.values():
+        recorder._flush(track)
+    recorder._rec.flush()
 
 
 def _close(recorder: Recorder) -> None:
