@@ -170,6 +170,8 @@ def evaluate(agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int =
                                 q=float(choice.q), td=None, greedy=True)
         if decision.outcome == "goal":
             return {"reached": True, "length": i + 1, "path": path}
+        if timestep.last():  # the task's max_decisions: the episode ends without the goal
+            break
         key = env.physics.data.qpos.tobytes()
         if temperature == 0.0 and key in seen:
             break

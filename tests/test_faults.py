@@ -269,8 +269,11 @@ def test_a_corrupted_checkpoint_is_refused_by_name(tmp_path, interrupted, capsys
     path = out / "seed_0" / "checkpoint.npz"
     CORRUPTIONS[name](path)
     _refused(out, capsys, str(path), "checkpoint")
-    assert cli.main(["eval", str(path)]) == 2
-    assert str(path) in capsys.readouterr().err
+    if name == "no loop state":  # still an agent: eval and plot-q read it
+        assert cli.main(["eval", str(path), "--cap", "2"]) == 0
+    else:
+        assert cli.main(["eval", str(path)]) == 2
+        assert str(path) in capsys.readouterr().err
 
 
 def test_a_checkpoint_of_another_seed_is_refused(tmp_path, interrupted, capsys):
@@ -415,6 +418,7 @@ def test_sigterm_to_the_main_process_stops_its_workers_with_checkpoints(tmp_path
 
 # --- recordings -------------------------------------------------------------------
 
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")  # the segment that was killed
 def test_a_resumed_recording_keeps_what_was_recorded_before(tmp_path, reference):
     """Killed after its second checkpoint, a run recorded to rerun resumes into path.1.rrd;
     the two segments hold every decision that the uninterrupted recording holds."""
