@@ -143,3 +143,58 @@ def test_action_at_the_joint_limit_is_accepted(arm3):
     limit = 0.75 * np.pi
     arm3.step([-limit, 0.0, limit])
     assert arm3.last_decision is not None
+
+
+# --- numbers that used to escape as tracebacks (OverflowError, MemoryError, ZeroDivisionError) ---
+
+HOSTILE_NUMBERS = [
+    ("speed too small to ever arrive", "speed = 15.707963267948966", "speed = 1e-320", "[motion] speed",
+     "[1e-320, 1e-320, 1e-320]"),
+    ("a billion state cells", "grid = 10 ", "grid = 1000000000 ", "[state] grid", "1000000000"),
+    ("a billion action cells", "cells = 10 ", "cells = 1000000000 ", "[action] cells", "1000000000"),
+    ("cells beyond int64", "grid = 10 ", "grid = 1e30 ", "[state] grid", "1e+30"),
+    ("a trillion steps per motion", "max_steps = 2000", "max_steps = 1000000000000", "[motion] max_steps",
+     "1000000000000"),
+    ("no state joints", 'joints = "joint_*"             # theta_1', "joints = []   #", "[state] joints", "[]"),
+    ("an integer too large for a float", "tolerance = 0.01 ", "tolerance = 1" + "0" * 400 + " ",
+     "[motion] tolerance", None),
+    ("infinite agent temperature", "temperature = 0.4 ", "temperature = inf ", "[agent]: agent setting 'temperature'",
+     "inf"),
+    ("a diverging step size", "alpha = 0.2", "alpha = 1e300", "[agent]: agent setting 'alpha'", "1e+300"),
+]
+
+
+@pytest.mark.parametrize("case, old, new, key, value", HOSTILE_NUMBERS, ids=[c[0] for c in HOSTILE_NUMBERS])
+def test_hostile_numbers_are_named(tmp_path, case, old, new, key, value):
+    test_bad_task_file_is_rejected_naming_file_key_and_value(tmp_path, case, old, new, key, value)
+
+
+@pytest.mark.parametrize("timestep", ["0", "-0.002"])
+def test_a_model_timestep_that_is_not_positive_is_named(tmp_path, timestep):
+    model = (resources.bundled_dir("models") / "arm3.xml").read_text()
+    (tmp_path / "arm3.xml").write_text(model.replace('timestep="0.002"', f'timestep="{timestep}"'))
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE)
+    with pytest.raises(TaskFileError, match=re.escape(f"{path}: [task] model") + ".*<option timestep>: expected a "
+                                             "positive number of seconds, found " + re.escape(str(float(timestep)))):
+        taskfile.load(path)
+
+
+def test_a_task_file_that_is_not_utf8_is_named(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(b"\xff\xfe" + BASE.encode())
+    with pytest.raises(TaskFileError, match=re.escape(f"{path}: not UTF-8 text")):
+        taskfile.load(path)
+
+
+def test_a_jittered_start_in_collision_is_refused_before_a_run_starts(tmp_path, capsys):
+    from rrcc import cli
+
+    path = tmp_path / "stuck.toml"
+    path.write_text(BASE.replace("qpos = { joint_1 = -2.356194490192345 }",
+                                 "qpos = { joint_1 = -2.35, joint_2 = -2.0258620689655173 }\njitter = 1e-6"))
+    out = tmp_path / "run"
+    assert cli.main(["train", str(path), "--out", str(out), "--decisions", "10", "--window", "5"]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: [initial] jitter" in err and "Traceback" not in err
+    assert not out.exists()

@@ -3,6 +3,8 @@
 import csv
 import json
 import os
+import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -11,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rrcc import cli, plots, runs, train
+from rrcc import cli, plots, resources, runs, train
 
 TINY = ["--decisions", "300", "--window", "50", "--eval-episodes", "2", "--eval-cap", "10",
         "--checkpoint-every", "100", "--workers", "1", "--sweeps", "5", "--width-samples", "20"]
@@ -245,3 +247,92 @@ def test_a_task_file_given_by_relative_path_is_found_from_elsewhere(tmp_path, mo
     monkeypatch.chdir(elsewhere)
     assert cli.main(["eval", str(tmp_path / "run"), "--cap", "3"]) == 0
     assert "path length:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--seeds", "99999999999"], "option --seeds: option 'seeds': expected a count from 1 to 10,000"),
+    (["--seeds=-1,2"], "option --seeds: expected integers from 0 to 2^32 - 1, found -1"),
+    (["--seeds", "4294967296,"], "option --seeds: expected integers from 0 to 2^32 - 1, found 4294967296"),
+    (["--window", "500"], "option --window: expected at most --decisions (300)"),
+    (["--alpha", "inf"], "agent setting 'alpha': expected a number in (0, 2]"),
+    (["--temperature", "inf"], "agent setting 'temperature': expected a finite number >= 0, found inf"),
+    (["--eval-temperature", "inf"], "option --eval-temperature: expected a finite number >= 0, found inf"),
+    (["--width-floor", "inf"], "agent setting 'width_floor': expected a finite number >= 0, found inf"),
+])
+def test_hostile_option_values_are_named(tmp_path, capsys, args, message):
+    assert cli.main(["train", "arm3", "--out", str(tmp_path / "x"), *TINY, *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err, err
+    assert not (tmp_path / "x").exists()
+
+
+def test_an_out_that_is_a_file_is_named(tmp_path, capsys):
+    file = tmp_path / "notes.txt"
+    file.write_text("mine")
+    assert cli.main(["train", "arm3", "--out", str(file), *TINY]) == 2
+    assert f"option --out: {file} is a file" in capsys.readouterr().err
+    assert cli.main(["train", "arm3", "--out", str(file / "run"), *TINY]) == 2
+    assert f"option --out: {file} is a file" in capsys.readouterr().err
+    assert file.read_text() == "mine"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["demo", "arm3", "--decisions", "-1"], "option --decisions: expected an integer >= 1, found -1"),
+    (["eval", "RUN", "--cap", "0"], "option --cap: expected an integer >= 1, found 0"),
+    (["eval", "RUN", "--temperature", "inf"], "option --temperature: expected a finite number >= 0"),
+    (["plot-path", "RUN", "--cap", "0"], "option --cap: expected an integer >= 1, found 0"),
+])
+def test_bad_flags_of_other_commands_are_named(tmp_path, capsys, argv, message):
+    argv = [str(tmp_path) if a == "RUN" else a for a in argv]
+    assert cli.main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_eval_of_a_checkpoint_outside_a_run_folder_says_so(tmp_path, capsys):
+    out = _train(tmp_path, "run")
+    loose = tmp_path / "loose" / "checkpoint.npz"
+    loose.parent.mkdir()
+    loose.write_bytes((out / "seed_0" / "checkpoint.npz").read_bytes())
+    assert cli.main(["eval", str(loose)]) == 2
+    err = capsys.readouterr().err
+    assert f"{loose}: no settings.json in {tmp_path}: expected a checkpoint inside a run folder" in err
+    assert "--resume" not in err
+
+
+def test_a_run_folder_named_like_a_bundled_task_does_not_shadow_it(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["train", "arm3", "--out", "arm3", *TINY]) == 0
+    assert cli.main(["train", "arm3", "--out", "arm3", *TINY, "--resume", "--decisions", "400"]) == 0
+    assert json.loads((tmp_path / "arm3" / "seed_0" / "result.json").read_text())["decisions"] == 400
+    assert cli.main(["eval", "arm3", "--cap", "2"]) == 0
+
+
+def test_resume_writes_the_folder_given_and_never_shrinks_a_run(tmp_path, capsys):
+    a = _train(tmp_path, "a")
+    b = tmp_path / "b"
+    shutil.copytree(a, b)
+    before = {p: p.read_bytes() for p in a.rglob("*") if p.is_file()}
+    assert cli.main(["train", "arm3", "--out", str(b), "--resume", "--decisions", "400", "--workers", "1"]) == 0
+    assert f"written to {b}/" in capsys.readouterr().out
+    assert {p: p.read_bytes() for p in a.rglob("*") if p.is_file()} == before  # the copied-from run untouched
+    assert json.loads((b / "seed_0" / "result.json").read_text())["decisions"] == 400
+    assert json.loads((b / "settings.json").read_text())["options"]["out"] == str(b)
+    assert cli.main(["train", "arm3", "--out", str(b), "--resume", "--decisions", "200", "--workers", "1"]) == 2
+    assert "option --decisions 200 is less than the run's 400" in capsys.readouterr().err
+    assert json.loads((b / "summary.json").read_text())["decisions"] == 400
+
+
+def test_a_diverging_q_is_an_error_naming_the_decision_and_never_a_checkpoint(tmp_path, capsys):
+    """A goal box over the whole upper half plane gives rewards at once; a literal update
+    with alpha 1e300 then overflows Q within a few decisions."""
+    task = tmp_path / "easy.toml"
+    text = (resources.bundled_dir("tasks") / "arm3.toml").read_text()
+    task.write_text(text.replace("low = [0.3, 0.8]\nhigh = [0.5, 0.9]", "low = [-2.0, 0.0]\nhigh = [2.0, 2.0]"))
+    out = tmp_path / "run"
+    code = cli.main(["train", str(task), "--out", str(out), *TINY, "--update", "literal", "--alpha", "1e300"])
+    err = capsys.readouterr().err
+    assert code == 1, err
+    match = re.search(r"seed 0: Q is not finite at decision (\d+)", err)
+    assert match and "Traceback" not in err, err
+    assert int(match.group(1)) < 100  # before the first checkpoint
+    assert not (out / "seed_0" / "checkpoint.npz").exists()
