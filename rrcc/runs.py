@@ -204,9 +204,16 @@ def check_folder(options: RunOptions, resume: bool) -> None:
     for parent in (out, *out.parents):
         if parent.exists() and not parent.is_dir():
             raise ValueError(f"option --out: {parent} is a file, expected a folder for the run ({out})")
-    if not resume and out.is_dir() and any(p.name != storage.LOCK for p in out.iterdir()):
+    if not resume and out.is_dir() and any(not _unstarted(p) for p in out.iterdir()):
         raise ValueError(f"output folder {out} is not empty: pass --resume to continue that run, "
                          "or choose another --out")
+
+
+def _unstarted(path: Path) -> bool:
+    """Whether a run folder's entry is what a start killed before its settings.json was
+    written leaves: the lock, a temporary, the task file's copy (settings.json comes last)."""
+    return path.name == storage.LOCK or path.name.endswith(storage.TEMPORARY) or (
+        path.name == TASK_COPY and not (path.parent / SETTINGS).exists())
 
 
 def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
@@ -217,8 +224,8 @@ def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
     record = {"options": options.to_dict(), "task": spec.name, "task_path": str(spec.path),
               "motion": spec.motion.mode, "agent": agent_config(spec, options).to_dict(),
               "run_id": previous.get("run_id") or str(uuid.uuid4())}
-    write_json(out / SETTINGS, record)
     storage.replace_bytes(out / TASK_COPY, spec.path.read_bytes())
+    write_json(out / SETTINGS, record)  # last: a folder with settings.json is a started run
 
 
 def recording_id(options: RunOptions, seed: int) -> str | None:

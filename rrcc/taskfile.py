@@ -29,6 +29,7 @@ from rrcc.spaces import GridBox
 
 POINT_KINDS = ("site", "body", "geom")
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+MAX_CELLS = config_lib.MAX_CELLS
 
 
 class TaskFileError(ValueError):
@@ -152,19 +153,7 @@ def _kind_name(kind: type | tuple[type, ...]) -> str:
 def load(name_or_path: str | Path) -> TaskSpec:
     """Read, check and resolve a task file (a bundled task name or a path)."""
     path = resources.task_path(name_or_path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
-        raise TaskFileError(f"{path}: not valid TOML: {err}") from None
-    except UnicodeDecodeError as err:
-        raise TaskFileError(f"{path}: not UTF-8 text, as a TOML file must be ({err})") from None
-    known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
-    for key in data:
-        if key not in known:
-            raise TaskFileError(f"{path}: unknown table or key {key!r} (value {data[key]!r}); "
-                                f"expected the tables {', '.join(sorted(known))}")
-
+    data = _read_toml(path)
     task = _Table(path, "task", data.get("task"))
     model_name = task.take("model", str)
     description = task.take("description", str, "")
@@ -217,6 +206,23 @@ def load(name_or_path: str | Path) -> TaskSpec:
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
         added_servos=tuple(action_names[i] for i in added), settings=data)
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    """The task file's tables, every one of them known."""
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as err:
+        raise TaskFileError(f"{path}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise TaskFileError(f"{path}: not UTF-8 text, as a TOML file must be ({err})") from None
+    known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
+    for key in data:
+        if key not in known:
+            raise TaskFileError(f"{path}: unknown table or key {key!r} (value {data[key]!r}); "
+                                f"expected the tables {', '.join(sorted(known))}")
+    return data
 
 
 def _outside_rrcc() -> int:
@@ -303,8 +309,8 @@ def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key:
     n = len(names)
     low = table.numbers("low", n, None)
     high = table.numbers("high", n, None)
-    cells = table.numbers(cells_key, n, check=lambda c: (c >= 1) & (c == np.round(c)) & (c <= config_lib.MAX_CELLS),
-                          expected=f"integers from 1 to {config_lib.MAX_CELLS:,} (cells per dimension)")
+    cells = table.numbers(cells_key, n, check=lambda c: (c >= 1) & (c == np.round(c)) & (c <= MAX_CELLS),
+                          expected=f"integers from 1 to {MAX_CELLS:,} (cells per dimension)")
     lo_out, hi_out = np.empty(n), np.empty(n)
     for i, name in enumerate(names):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rrcc
-from rrcc import TaskFileError, resources, taskfile
+from rrcc import TaskFileError, cli, resources, taskfile
 
 BASE = (resources.bundled_dir("tasks") / "arm3.toml").read_text()
 
@@ -188,8 +188,6 @@ def test_a_task_file_that_is_not_utf8_is_named(tmp_path):
 
 
 def test_a_jittered_start_in_collision_is_refused_before_a_run_starts(tmp_path, capsys):
-    from rrcc import cli
-
     path = tmp_path / "stuck.toml"
     path.write_text(BASE.replace("qpos = { joint_1 = -2.356194490192345 }",
                                  "qpos = { joint_1 = -2.35, joint_2 = -2.0258620689655173 }\njitter = 1e-6"))

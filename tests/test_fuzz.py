@@ -64,8 +64,9 @@ def test_the_serialiser_round_trips_the_base_task():
 SCALARS = st.one_of(
     st.integers(min_value=-(2**63), max_value=2**63 - 1), st.floats(allow_nan=True, allow_infinity=True),
     st.sampled_from([0, 1, -1, 2, 10, 10_000, 10_001, 10**9, 10**12, 0.0, 1e-320, 1e-3, 0.5, 1e30, 1e300]),
-    st.text(st.characters(blacklist_categories=("Cs",)), max_size=6), st.sampled_from(["joint_*", "joint_1", "tip", "wall_*", "kinematic", "dynamic", "stop",
-                                          "random", "grid", "q", "sarsa", "literal", "flat", "none", ""]),
+    st.text(st.characters(blacklist_categories=("Cs",)), max_size=6),
+    st.sampled_from(["joint_*", "joint_1", "tip", "wall_*", "kinematic", "dynamic", "stop", "random", "grid", "q",
+                     "sarsa", "literal", "flat", "none", ""]),
     st.booleans())
 VALUES = st.one_of(SCALARS, st.lists(SCALARS, max_size=4),
                    st.dictionaries(st.sampled_from(["joint_1", "joint_2", "nothing"]), SCALARS, max_size=2))
@@ -131,10 +132,8 @@ def test_a_fuzzed_task_file_is_a_task_or_a_named_error(edits, timestep):
         shutil.rmtree(folder)
 
 
-TaskFileErrorTypes = (taskfile.TaskFileError,)
-
-
-AGENT_FIELDS = [f for f in config.FIELD_NAMES]
+TaskFileErrorTypes = (taskfile.TaskFileError,)  # one error type for every kind of bad task file
+AGENT_FIELDS = list(config.FIELD_NAMES)
 
 
 @FUZZ
