@@ -177,6 +177,13 @@ FLAGS = ["--alpha", "--temperature", "--temperature-end", "--width-floor", "--ga
          "--grid-state-cells", "--anneal-decisions", "--checkpoint-every"]
 
 
+def _number(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
 @pytest.fixture(scope="module")
 def fuzz_folder(tmp_path_factory):
     return tmp_path_factory.mktemp("cli")
@@ -193,8 +200,8 @@ def test_a_fuzzed_command_line_exits_without_a_traceback(fuzz_folder, capsys, fl
             "--width-samples", "20", "--sweeps", "2"]
     for flag, value in flags:
         if flag in ("--state-features", "--width-samples", "--sweeps", "--seeds", "--grid-state-cells",
-                    "--eval-cap", "--checkpoint-every") and value.lstrip("-").replace("e", "").isdigit():
-            value = value if abs(float(value)) <= 50 else "99999999999"  # large: only as a refused value
+                    "--eval-cap", "--checkpoint-every") and _number(value) is not None:
+            value = value if abs(_number(value)) <= 50 else "99999999999"  # large: only as a refused value
         argv += [f"{flag}={value}"]
     try:
         code = cli.main(argv)
