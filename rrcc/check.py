@@ -87,16 +87,19 @@ def start_findings(spec: TaskSpec, physics: Physics | None = None) -> list[Findi
     physics.contact_free(spec.initial_qpos)
     found = []
     hits = physics.collisions()
+    # With jitter, episodes start at contact-free draws around the initial state (the run
+    # refuses a jitter that finds none), so a centre in collision is only worth a warning.
+    level = "warning" if spec.jitter > 0 else "error"
     for a, b in {(int(a), int(b)) for a, b in hits}:
         depth = max(-float(c.dist) for c in data.contact[: data.ncon] if {int(c.geom[0]), int(c.geom[1])} == {a, b})
-        found.append(Finding("error", "start", f"[initial]: the initial state is in collision: "
+        found.append(Finding(level, "start", f"[initial]: the initial state is in collision: "
                                                f"{geom_label(model, a)} touches {geom_label(model, b)}, "
                                                f"{100 * depth:.2g} cm deep"))
     point = physics.point_position()
     if physics.in_goal():
         found.append(Finding("error", "start", f"[initial]: the reaching point {_point(spec)} starts at "
                                                f"({_xyz(point)}), inside the goal box {_box(spec)}"))
-    if not found:
+    if not [f for f in found if f.level == "error"] and not hits.size:
         found.append(Finding("ok", "start", f"contact-free; {_point(spec)} at ({_xyz(point)}), "
                                             f"{_distance_to_goal(spec, point):.3g} m from the goal box"))
     return found

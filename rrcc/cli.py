@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-import rrcc
 from rrcc import (check, config, mjcf, pathplot, plots, recording, render, resources, runs, settings, taskfile,
                   train)
 from rrcc.decisions import DecisionEnvironment
 from rrcc.loop import DecisionCollector, evaluate
 from rrcc.recording import Recorder
 from rrcc.runs import RunOptions
+from rrcc.storage import RunError
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -33,9 +33,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.showwarning = _note  # rrcc's own warnings read as notes, not as Python's source lines
             return int(args.run(args) or 0)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, FileNotFoundError) as err:  # bad input: a task file, a flag, a run folder
         print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except RunError as err:  # a run that could not go on: what happened and what was kept
+        print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:  # the machine: a folder that cannot be written, a device error
+        print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # outside training's own handling (which checkpoints first)
         print(f"rrcc {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -224,7 +230,22 @@ def _add_eval(commands) -> None:
     ev.set_defaults(run=_eval)
 
 
+def _check_args(args: argparse.Namespace) -> None:
+    """The plain flags of eval, demo and plot-path, checked like a run's options."""
+    for name in ("cap", "decisions"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            raise ValueError(f"option --{name}: expected an integer >= 1, found {value}")
+    seed = getattr(args, "seed", None)
+    if seed is not None and not 0 <= seed < runs.SEED_LIMIT:
+        raise ValueError(f"option --seed: expected an integer from 0 to 2^32 - 1, found {seed}")
+    temperature = getattr(args, "temperature", None)
+    if temperature is not None and not 0 <= temperature < float("inf"):
+        raise ValueError(f"option --temperature: expected a finite number >= 0, found {temperature}")
+
+
 def _eval(args: argparse.Namespace) -> int:
+    _check_args(args)
     spec, agent, options = runs.open_checkpoint(args.checkpoint)
     recorder = None
     if args.rerun or args.rerun_spawn:
@@ -274,9 +295,10 @@ def _plot_q(args: argparse.Namespace) -> None:
 
 
 def _plot_path(args: argparse.Namespace) -> None:
+    _check_args(args)
     source = Path(args.source)
     if source.suffix == ".rrd":
-        path = recording.read_recording(source).episode_path()
+        path = recording.read_recording(_segments(source)[-1]).episode_path()  # a resumed run's last segment
         spec = taskfile.load(path.task_file if Path(path.task_file).is_file() else path.task)
         qpos, marks = path.qpos, path.decision_rows
         title = f"{spec.name} seed {path.seed}, {path.track} episode: {len(marks) - 1} decisions ({path.outcome})"
@@ -292,7 +314,18 @@ def _plot_path(args: argparse.Namespace) -> None:
 
 
 def _review(args: argparse.Namespace) -> None:
-    recording.review(args.paths, spawn=not args.wait)
+    recording.review([s for p in args.paths for s in _segments(Path(p))], spawn=not args.wait)
+
+
+def _segments(path: Path) -> list[Path]:
+    """A recording and the segments a resumed run added beside it (NAME.rrd, NAME.1.rrd,
+    ...); a run folder or anything else as it is."""
+    if path.suffix != ".rrd" or not path.is_file():
+        return [path]
+    found = [path]
+    while (segment := path.with_name(f"{path.stem}.{len(found)}.rrd")).is_file():
+        found.append(segment)
+    return found
 
 
 def _make_arm(args: argparse.Namespace) -> None:
@@ -305,6 +338,7 @@ def _tasks(args: argparse.Namespace) -> None:
 
 
 def _demo(args: argparse.Namespace) -> None:
+    _check_args(args)
     spec = taskfile.load(args.task)
     if args.motion:
         spec = spec.with_motion(mode=args.motion)

@@ -120,7 +120,7 @@ def test_a_start_inside_the_goal_is_refused(tmp_path):
 def test_training_refuses_a_start_in_collision_before_writing_anything(tmp_path, capsys):
     path = write(tmp_path, wall="0.45 -0.092 0")
     out = tmp_path / "run"
-    assert cli.main(["train", str(path), "--seeds", "1", "--decisions", "10", "--out", str(out)]) == 2
+    assert cli.main(["train", str(path), "--seeds", "1", "--decisions", "10", "--window", "10", "--out", str(out)]) == 2
     assert "link_2 touches wall" in capsys.readouterr().err
     assert not out.exists()
 
