@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
@@ -13,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 import rrcc
-from rrcc import config, mjcf, pathplot, plots, recording, resources, runs, settings, train
+from rrcc import config, executors, mjcf, pathplot, plots, recording, resources, runs, settings, train
+from rrcc import sweep as sweeps
 from rrcc.loop import DecisionCollector, evaluate
 from rrcc.recording import Recorder
 from rrcc.runs import RunOptions
@@ -58,6 +60,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_train(commands)
     _add_eval(commands)
+    _add_sweep(commands)
 
     compare = commands.add_parser("compare", help="overlay the learning curves of several runs")
     compare.add_argument("runs", nargs="+", help="run folders (each with a summary.json)")
@@ -275,6 +278,70 @@ def _demo(args: argparse.Namespace) -> None:
 
 def _xy(p: np.ndarray) -> str:
     return "(" + ", ".join(f"{v:.3f}" for v in p) + ")"
+
+
+# --- sweeps ----------------------------------------------------------------------
+
+def _add_sweep(commands) -> None:
+    sweep = commands.add_parser("sweep", help="train every cell of a sweep file over its seeds; run it again to resume")
+    sweep.add_argument("file", help="a sweep file (TOML; the README's Sweeps section lists its keys)")
+    sweep.add_argument("--out", help="the sweep's folder (default: runs/<the sweep file's name>)")
+    sweep.add_argument("--workers", type=int, help="local worker processes (default: the cores); "
+                                                   "with --ray local, the CPUs of the cluster it starts")
+    sweep.add_argument("--ray", metavar="ADDRESS", help="run the units as Ray tasks on the cluster at ADDRESS "
+                                                        "(HEAD:6379), or 'local' to start one in this process")
+    sweep.add_argument("--retries", type=int, default=3,
+                       help="with --ray: how often a unit whose worker died is run again (default: 3)")
+    sweep.set_defaults(run=_sweep)
+    plot = commands.add_parser("sweep-plot", help="a sweep's figure against one of its settings, over seeds")
+    plot.add_argument("folder", help="a sweep's folder (rrcc sweep --out)")
+    plot.add_argument("--x", required=True, help="the setting on the x axis (an axis or a setting the cells vary)")
+    plot.add_argument("--y", default="reward_100", choices=list(sweeps.METRICS),
+                      help="the per-seed figure (default: reward_100, the final reward per window)")
+    plot.add_argument("--out", help="the PNG to write (default: FOLDER/sweep_<y>_<x>.png)")
+    plot.set_defaults(run=_sweep_plot)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    sweep = sweeps.load(args.file)
+    out = Path(args.out) if args.out else Path("runs") / Path(args.file).stem
+    if args.ray:
+        executor = executors.RayCluster(args.ray, retries=args.retries, cpus=args.workers)
+    else:
+        executor = executors.LocalPool(args.workers)
+    outcome = sweeps.run(sweep, out, executor, progress=_SweepProgress())
+    if outcome["interrupted"]:
+        print(f"interrupted: {len(outcome['interrupted'])} units stopped at their checkpoints. "
+              f"Continue with the same command: rrcc sweep {args.file} --out {out}", file=sys.stderr)
+        return 130
+    print((Path(outcome["out"]) / sweeps.RESULTS_MD).read_text(), end="")
+    print(f"{outcome['ran']} units trained, {outcome['skipped']} were already finished; "
+          f"written to {out}/ (results.csv, results.md, <cell>/seed_<n>/)")
+    return 0
+
+
+class _SweepProgress:
+    """The sweep's progress: a live line on a terminal; otherwise a line when a unit ends
+    and at most every 30 s."""
+
+    def __init__(self):
+        self._tty = sys.stderr.isatty()
+        self._last = 0.0
+
+    def __call__(self, report: dict, status: sweeps.Status) -> None:
+        if self._tty:
+            print("\r" + status.line()[:200].ljust(120), end="", file=sys.stderr, flush=True)
+            return
+        now = time.monotonic()
+        if report.get("event") == "end" or now - self._last > 30:
+            self._last = now
+            print(status.line(), file=sys.stderr, flush=True)
+
+
+def _sweep_plot(args: argparse.Namespace) -> None:
+    out = args.out or str(Path(args.folder) / f"sweep_{args.y}_{args.x}.png")
+    sweeps.plot(args.folder, args.x, args.y, out)
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

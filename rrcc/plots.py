@@ -68,6 +68,30 @@ def q_landscape(values: np.ndarray, centres: tuple[np.ndarray, np.ndarray], name
     return _save(plt, fig, ax, out, title)
 
 
+def sweep_lines(series: list[tuple[str, list[tuple[object, list[float]]]]], x: str, y: str, out: str | Path,
+                *, title: str = "") -> Path:
+    """A sweep's metric ``y`` against its setting ``x``: per line (label, [(x value, the
+    seeds' values)]) the mean over seeds with standard-deviation error bars; numeric x values
+    on a numeric axis, others as categories in order of first appearance; the PNG's path."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
+    values = [v for _, points in series for v, _ in points]
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    categories = list(dict.fromkeys(str(v) for v in values))
+    for label, points in series:
+        xs = [float(v) if numeric else categories.index(str(v)) for v, _ in points]
+        means = [float(np.mean(seeds)) for _, seeds in points]
+        sds = [float(np.std(seeds)) for _, seeds in points]
+        ax.errorbar(xs, means, yerr=sds, marker="o", capsize=3, label=label or y)
+    if not numeric:
+        ax.set_xticks(range(len(categories)), categories)
+    ax.set_xlabel(x)
+    ax.set_ylabel(f"{y} (mean ± sd over seeds)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    return _save(plt, fig, ax, out, title)
+
+
 def _save(plt, fig, ax, out: str | Path, title: str) -> Path:
     if title:
         ax.set_title(title)
