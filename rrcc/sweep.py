@@ -132,10 +132,13 @@ def _value(key: str, value: Any, path: Path, where: str) -> Any:
         return _task(value, path, where)
     if key == "seeds":
         return _seeds(value, path, where)
-    if key in AGENT_KEYS:
-        return settings.coerce(config.AgentConfig, key, value, source=source, what="agent setting")
-    if key in RUN_KEYS:
-        return settings.coerce(RunOptions, key, value, source=source, what="run option")
+    kind = config.AgentConfig if key in AGENT_KEYS else RunOptions if key in RUN_KEYS else None
+    if kind is not None:
+        try:
+            return settings.coerce(kind, key, value, source=source,
+                                   what="agent setting" if kind is config.AgentConfig else "run option")
+        except ValueError as err:
+            raise SweepFileError(str(err)) from None
     raise SweepFileError(f"{source}: unknown key {key!r} (value {value!r}); expected task, seeds, an agent "
                          f"setting ({', '.join(AGENT_KEYS)}) or a run option ({', '.join(RUN_KEYS)})")
 
@@ -227,7 +230,7 @@ def _check_cells(sweep: Sweep) -> None:
         except taskfile.TaskFileError:
             raise
         except ValueError as err:
-            raise SweepFileError(f"{where}: {err}") from None
+            raise SweepFileError(f"{where}: {str(err).removeprefix('overrides: ')}") from None
 
 
 @functools.lru_cache(maxsize=64)
