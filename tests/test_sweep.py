@@ -294,3 +294,30 @@ def test_a_ray_worker_killed_mid_unit_is_retried_from_its_checkpoint(ray_cluster
     assert outcome["ran"] == 1 and outcome["interrupted"] == []
     local = {k: v for k, v in _unit_files(local_sweep[0]).items() if k.startswith("coding=random/seed_0/")}
     assert len(local) == 4 and _unit_files(out) == local
+
+
+def test_a_unit_is_the_seed_rrcc_train_trains(local_sweep, tmp_path, capsys):
+    """`rrcc train` with the cell's settings gives each seed the unit's curve and weights."""
+    out = tmp_path / "train"
+    flags = ["--decisions", "1000", "--window", "100", "--checkpoint-every", "200", "--eval-episodes", "2",
+             "--eval-cap", "10", "--sweeps", "5", "--width-samples", "20", "--state-features", "50",
+             "--action-features", "50", "--coding", "random", "--seeds", "2", "--workers", "1"]
+    assert cli.main(["train", "rod_maze", "--out", str(out), *flags]) == 0
+    capsys.readouterr()
+    units = _unit_files(local_sweep[0])
+    for seed in (0, 1):
+        record = json.loads((out / f"seed_{seed}" / "result.json").read_text())
+        unit = f"coding=random/seed_{seed}/seed_{seed}"
+        assert {k: v for k, v in record.items() if k not in TIMING} == units[unit + "/result"]
+        assert (out / f"seed_{seed}" / "curve.csv").read_bytes() == units[unit + "/curve.csv"]
+
+
+def test_the_docs_sweep_files_load_and_the_readme_shows_one(tmp_path):
+    root = Path(__file__).resolve().parents[1]
+    loaded = {p.stem: sweeps.load(p) for p in sorted((root / "docs" / "experiments").glob("*.toml"))
+              if p.stem != "arm8_paper"}
+    assert len(loaded["paper"].units(tmp_path)) == 80 and len(loaded["ablations"].cells) == 8
+    readme = (root / "README.md").read_text()
+    shown = readme.split("`docs/experiments/temperature.toml`:\n\n```toml\n", 1)[1].split("```", 1)[0]
+    file = (root / "docs" / "experiments" / "temperature.toml").read_text()
+    assert shown in file
