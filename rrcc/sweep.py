@@ -453,7 +453,7 @@ def _csv(value: Any) -> Any:
 def markdown(header: list[str], rows: list[dict], sweep: Sweep) -> str:
     """The results as a Markdown table, in docs/results.md's form."""
     names = [*header[:header.index("seeds")], "greedy reaches goal", "median greedy path", "longest",
-             "greedy reach rate", "T=eval reach rate", "reward/100 at end", "first goal (median)",
+             "greedy reach rate", "sampled reach rate", "reward/100 at end", "first goal (median)",
              "decisions per seed", "wall per seed", "decisions/s"]
     lines = [f"# {sweep.path.name}" + (f": {sweep.description}" if sweep.description else ""), "",
              "| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
@@ -488,7 +488,7 @@ def plot(out: str | Path, x: str, y: str, png: str | Path) -> Path:
     if not (out / LAYOUT).exists():
         raise FileNotFoundError(f"{out}: no {LAYOUT}: not a sweep folder (run `rrcc sweep FILE --out {out}`)")
     layout = runs.read_json(out / LAYOUT)
-    varied = [k for k in layout["varied"]]
+    varied = layout["varied"]
     if x not in varied:
         raise ValueError(f"option --x: expected one of the sweep's varied settings {varied}, found {x!r}")
     if y not in METRICS:
@@ -507,7 +507,7 @@ def plot(out: str | Path, x: str, y: str, png: str | Path) -> Path:
               if points]
     if not series:
         raise ValueError(f"{out}: no finished unit has a value of {y!r} yet")
-    return plots.sweep_lines(series, x, y, png, title=layout["sweep"] and Path(layout["sweep"]).name)
+    return plots.sweep_lines(series, x, y, png, title=Path(layout["sweep"]).name)
 
 
 def _key(value: Any) -> Any:

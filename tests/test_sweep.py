@@ -194,7 +194,8 @@ def test_running_a_finished_sweep_again_does_no_work(local_sweep, tmp_path):
     out, _, _ = local_sweep
     before = {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.rglob("*") if p.is_file()}
     reports = []
-    outcome = sweeps.run(sweeps.load(out.parent / "sweep.toml"), out, _Refuse(), progress=lambda r, s: reports.append(r))
+    outcome = sweeps.run(sweeps.load(out.parent / "sweep.toml"), out, _Refuse(),
+                         progress=lambda r, s: reports.append(r))
     assert outcome["ran"] == 0 and outcome["skipped"] == 4 and reports == []
     after = {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.rglob("*") if p.is_file()}
     changed = {p.name for p in after if after[p] != before.get(p)}
@@ -321,3 +322,21 @@ def test_the_docs_sweep_files_load_and_the_readme_shows_one(tmp_path):
     shown = readme.split("`docs/experiments/temperature.toml`:\n\n```toml\n", 1)[1].split("```", 1)[0]
     file = (root / "docs" / "experiments" / "temperature.toml").read_text()
     assert shown in file
+
+
+@pytest.mark.slow
+def test_sigterm_under_ray_cancels_to_checkpoints_and_the_rerun_matches(ray_cluster, local_sweep, tmp_path):
+    """A real SIGTERM to this process once a unit has checkpointed: the Ray tasks are cancelled
+    (each running one checkpoints and returns); running the sweep again finishes it, same bytes."""
+    out = tmp_path / "out"
+    sweep = sweeps.load(_file(tmp_path, TINY))
+
+    def stop_at_first_checkpoint(report: dict, status) -> None:
+        if report["event"] == "progress" and report["done"] >= 200 and report["done"] < report["total"]:
+            signal.raise_signal(signal.SIGTERM)
+
+    first = sweeps.run(sweep, out, executors.RayCluster("local"), progress=stop_at_first_checkpoint)
+    assert first["interrupted"] and first["ran"] < 4
+    second = sweeps.run(sweep, out, executors.RayCluster("local"))
+    assert second["interrupted"] == [] and second["ran"] + second["skipped"] == 4
+    assert _unit_files(out) == _unit_files(local_sweep[0])
