@@ -221,6 +221,7 @@ def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
     """The run folder's ``settings.json`` and the task file's copy (a resumed run keeps
     its run id, which names its recordings)."""
     out = options.folder
+    out.mkdir(parents=True, exist_ok=True)
     previous = read_settings(out) if (out / SETTINGS).is_file() else {}
     record = {"options": options.to_dict(), "task": spec.name, "task_path": str(spec.path),
               "motion": spec.motion.mode, "agent": agent_config(spec, options).to_dict(),
