@@ -22,6 +22,12 @@ its path and, by default, backed off ``backoff`` further along the motion's
 line (measured on the joint that moved most; past the motion's start when the
 motion was shorter; not if that state is in contact), at rest: stopping right
 at the contact pins an 8-link arm against whatever it touched.
+
+Both motions run compiled where ``rrcc.mjkernels`` can (one call per decision,
+the same MuJoCo calls in the same order, so the very same decisions); the Python
+loops here are the reference they are tested against and the fallback. A
+dynamic motion that diverges (MuJoCo's bad-state warnings, a non-finite state or
+joints far beyond their limits: ``Physics.divergence``) raises ``UnstablePhysics``.
 """
 
 from __future__ import annotations
@@ -34,16 +40,23 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
-from rrcc import taskfile
+from rrcc import mjkernels, taskfile
 from rrcc.physics import Physics
 from rrcc.spaces import as_slice
 from rrcc.task import OUTCOMES, Outcome, Reach
 from rrcc.taskfile import TaskSpec
 
-__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "load"]
+__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "UnstablePhysics", "load"]
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
 _NO_CONTACTS.setflags(write=False)
 _STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
+
+
+class UnstablePhysics(ValueError):
+    """A dynamic motion diverged: the model's numbers (its timestep, its servos' gains)
+    do not simulate stably. A ValueError, like any other unfit input: no decision is
+    returned, so nothing learns from the broken state, and ``rrcc`` reports it as an
+    error naming the task file."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +81,9 @@ class Decision:
 class DecisionEnvironment(dm_env.Environment):
     """A dm_env environment whose actions are joint targets and whose steps are decisions."""
 
-    def __init__(self, spec: TaskSpec, *, seed=None):
+    def __init__(self, spec: TaskSpec, *, seed=None, compiled: bool = True):
+        """``compiled=False`` runs the motions' Python loops (the reference) even where
+        ``rrcc.mjkernels`` is available."""
         self._spec = spec
         self._physics = Physics.for_task(spec)
         self._task = Reach(spec, random=seed)
@@ -83,6 +98,11 @@ class DecisionEnvironment(dm_env.Environment):
         self._dof = as_slice(spec.action_dof)
         self._servos = as_slice(spec.servos)
         self._qpos = self._data.qpos  # a view: MuJoCo never reallocates MjData's arrays
+        self._mj = mjkernels.handles(self._model, self._data) if compiled and mjkernels.available() else None
+        self._queries = self._physics.compiled_queries()
+        # Index arrays for the kernels (int64, writeable: numba dispatches them fastest).
+        self._indices = tuple(np.array(spec_indices, dtype=np.int64)
+                              for spec_indices in (spec.action_qpos, spec.action_dof, spec.servos))
         self._decisions = 0
         self._reset_next = True
         self.last_decision: Decision | None = None
@@ -128,6 +148,11 @@ class DecisionEnvironment(dm_env.Environment):
     @property
     def task_spec(self) -> TaskSpec:
         return self._spec
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the motions run as compiled kernels (else the Python reference)."""
+        return self._mj is not None
 
     @property
     def decisions(self) -> int:
@@ -191,36 +216,44 @@ class DecisionEnvironment(dm_env.Environment):
         return int(math.ceil(steps - 1e-9))
 
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
-        model, data, qpos, adr, motion = self._model, self._data, self._qpos, self._adr, self._spec.motion
-        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
+        qpos, adr, motion, data = self._qpos, self._adr, self._spec.motion, self._data
         start = qpos.copy()
         delta = targets - start[adr]
         n = self._steps_for(delta)
         steps = min(n, motion.max_steps)
         traj = np.repeat(start[None], steps + 1, axis=0)
         traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
+        k, how = self._run_kinematic(traj)
+        if how == mjkernels.COLLIDED:
+            return self._collided(traj[:k + 1], k, delta, targets, self._physics.collisions())
         outcome: Outcome = "arrived" if steps == n else "timeout"
-        # The hot loop: whole rows of qpos, contacts looked at only when there are any.
-        physics = self._physics
-        for k, row in enumerate(traj[1:], start=1):
-            qpos[:] = row
-            kinematics(model, data)
-            collision(model, data)
-            if data.ncon:
-                hits = physics.collisions()
-                if len(hits):
-                    return self._collided(traj[:k + 1], k, delta, targets, hits)
-            if physics.in_goal():
-                outcome, traj = "goal", traj[:k + 1]
-                break
+        if how == mjkernels.GOAL:
+            outcome, traj = "goal", traj[:k + 1]
         data.qvel[:] = 0.0
         data.ctrl[self._servos] = qpos[adr]
         return Decision(outcome, len(traj) - 1, traj, targets, _NO_CONTACTS)
 
+    def _run_kinematic(self, traj: np.ndarray) -> tuple[int, int]:
+        """Put the robot at rows 1, 2, ... of ``traj`` (kinematics and contacts at each)
+        until a collision or the goal: (the last row put, how it ended), as
+        ``mjkernels.kinematic_motion`` returns them."""
+        if self._mj is not None:
+            point, goal, pairs = self._queries
+            return self._checked(mjkernels.kinematic_motion(self._mj, traj, self._qpos, pairs, point, goal))
+        model, data, qpos, physics = self._model, self._data, self._qpos, self._physics
+        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
+        for k in range(1, len(traj)):  # the reference loop: whole rows, contacts only when any
+            qpos[:] = traj[k]
+            kinematics(model, data)
+            collision(model, data)
+            if data.ncon and len(physics.collisions()):
+                return k, mjkernels.COLLIDED
+            if physics.in_goal():
+                return k, mjkernels.GOAL
+        return len(traj) - 1, mjkernels.RAN_OUT
+
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
-        model, data, qpos, adr, motion = self._model, self._data, self._qpos, self._adr, self._spec.motion
-        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        ctrl, servos, qvel, dof = data.ctrl, self._servos, data.qvel, self._dof
+        qpos, adr, motion = self._qpos, self._adr, self._spec.motion
         start = qpos[adr].copy()
         delta = targets - start
         n = max(self._steps_for(delta), 1)
@@ -228,28 +261,54 @@ class DecisionEnvironment(dm_env.Environment):
         reference = start + delta * (np.arange(1, n + 1)[:, None] / n)
         traj = np.empty((motion.max_steps + 1, qpos.size))
         traj[0] = qpos
-        outcome: Outcome = "timeout"
-        physics = self._physics
-        for k in range(motion.max_steps + 1):
+        k, how = self._run_dynamic(traj, reference, targets)
+        reason = self._physics.divergence(traj[:k + 1])
+        if reason is not None:
+            raise UnstablePhysics(f"{self._spec.path}: the dynamic motion of decision {self._decisions + 1} "
+                                  f"diverged by physics step {k}: {reason}; the model's timestep is "
+                                  f"{self._model.opt.timestep:g} s (a smaller timestep or gentler servos keep "
+                                  "it stable)")
+        if how == mjkernels.COLLIDED:
+            return self._collided(traj[:k + 1].copy(), k, delta, targets, self._physics.collisions())
+        outcome: Outcome = {mjkernels.GOAL: "goal", mjkernels.ARRIVED: "arrived"}.get(how, "timeout")
+        return Decision(outcome, k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
+
+    def _run_dynamic(self, traj: np.ndarray, reference: np.ndarray, targets: np.ndarray) -> tuple[int, int]:
+        """Physics steps with the servos tracking ``reference`` (one row per step), then
+        holding ``targets``, until a collision, the goal, arrival or the step cap;
+        ``traj[k]`` written after step k: (the last step, how it ended), as
+        ``mjkernels.dynamic_motion`` returns them."""
+        motion, qpos, qvel, ctrl = self._spec.motion, self._qpos, self._data.qvel, self._data.ctrl
+        if self._mj is not None:
+            point, goal, pairs = self._queries
+            return self._checked(mjkernels.dynamic_motion(
+                self._mj, traj, qpos, qvel, ctrl, *self._indices, reference, targets, pairs, point, goal,
+                motion.settle_velocity, motion.tolerance))
+        model, data, adr, dof, servos, physics = self._model, self._data, self._adr, self._dof, self._servos, \
+            self._physics
+        step1, step2, n = mujoco.mj_step1, mujoco.mj_step2, len(reference)
+        for k in range(motion.max_steps + 1):  # the reference loop
             step1(model, data)  # kinematics and contacts of the state reached by step k
             if k > 0:
-                if data.ncon:
-                    hits = physics.collisions()
-                    if len(hits):
-                        return self._collided(traj[:k + 1].copy(), k, delta, targets, hits)
+                if data.ncon and len(physics.collisions()):
+                    return k, mjkernels.COLLIDED
                 if physics.in_goal():
-                    outcome = "goal"
-                    break
+                    return k, mjkernels.GOAL
                 if (k >= n and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
                         and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance):
-                    outcome = "arrived"
-                    break
+                    return k, mjkernels.ARRIVED
             if k == motion.max_steps:
                 break
             ctrl[servos] = reference[k] if k < n else targets
             step2(model, data)
             traj[k + 1] = qpos
-        return Decision(outcome, k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
+        return motion.max_steps, mjkernels.RAN_OUT
+
+    def _checked(self, result: tuple[int, int]) -> tuple[int, int]:
+        k, how = result
+        if how == mjkernels.UNREADABLE:  # mjkernels.available() checked the layout: a bug
+            raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {k}")
+        return k, how
 
     def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray,
                   hits: np.ndarray) -> Decision:

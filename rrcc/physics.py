@@ -21,6 +21,12 @@ from rrcc.taskfile import TaskSpec
 
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
 _NO_CONTACTS.setflags(write=False)
+# MuJoCo's warnings that mean the state went bad (mj_checkPos/Vel/Acc; after a bad qacc
+# MuJoCo resets the state to qpos0 and goes on, so the warning is the only trace).
+_BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+_LIMIT_SLACK = 0.5
+"""A limited joint this far beyond a limit, in widths of its range, has diverged: a
+stable simulation's limit constraint lets it in by a fraction of a degree."""
 
 
 class Physics(dm_mujoco.Physics):
@@ -43,6 +49,9 @@ class Physics(dm_mujoco.Physics):
         high = [*spec.goal_high.tolist(), math.inf][:3]
         self._goal = (low[0], high[0], low[1], high[1], low[2], high[2])
         self._pairs = spec.collision_pairs
+        model = self.model.ptr
+        limited = np.flatnonzero(model.jnt_limited.astype(bool) & (model.jnt_type >= int(mujoco.mjtJoint.mjJNT_SLIDE)))
+        self._limited = (model.jnt_qposadr[limited], model.jnt_range[limited], limited)
 
     def point_position(self) -> np.ndarray:
         """World position (x, y, z) of the task's reaching point, in metres (a copy)."""
@@ -64,6 +73,38 @@ class Physics(dm_mujoco.Physics):
             return _NO_CONTACTS
         geom = data.contact.geom[: data.ncon]
         return geom[self._pairs[geom[:, 0], geom[:, 1]]]
+
+    def compiled_queries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``in_goal`` and ``collisions`` as arrays, for the compiled motions of
+        ``rrcc.mjkernels``: the reaching point (a view into MjData), the goal bounds
+        (x0, x1, y0, y1, z0, z1) and the geom-pair table (ngeom x ngeom bool). The same
+        rule as the methods, read by code that cannot call them."""
+        # Writeable copies: numba dispatches read-only arrays slowly.
+        return self._point, np.array(self._goal), np.array(self._pairs, dtype=np.bool_)
+
+    def divergence(self, qpos_rows: np.ndarray) -> str | None:
+        """Why the simulation has diverged, or None if it has not: MuJoCo warned of a
+        bad qpos, qvel or qacc since the last reset, or a row of ``qpos_rows`` (full
+        qpos) or the current qvel is not finite, or a row puts a limited hinge or
+        slide joint more than half its range's width beyond a limit."""
+        data = self.data.ptr
+        for kind in _BAD_STATE:
+            if data.warning[kind].number:
+                return (f"MuJoCo warned {data.warning[kind].number} time(s) of {kind.name[7:].lower()} "
+                        "(a bad number; it resets such a state to qpos0)")
+        if not (np.isfinite(qpos_rows).all() and np.isfinite(data.qvel).all()):
+            return "qpos or qvel is not finite"
+        adr, ranges, joints = self._limited
+        if adr.size:
+            q = qpos_rows[:, adr]
+            slack = _LIMIT_SLACK * (ranges[:, 1] - ranges[:, 0])
+            out = (q < ranges[:, 0] - slack) | (q > ranges[:, 1] + slack)
+            if out.any():
+                row, i = (int(v[0]) for v in np.nonzero(out))
+                name = self.model.ptr.joint(int(joints[i])).name
+                return (f"joint {name!r} at {float(q[row, i]):.6g}, outside its range "
+                        f"[{float(ranges[i, 0]):.6g}, {float(ranges[i, 1]):.6g}]")
+        return None
 
     def contact_free(self, qpos: np.ndarray) -> bool:
         """Put the robot at ``qpos`` (kinematics and contacts only); whether no contact

@@ -297,3 +297,30 @@ def test_backoff_stops_at_the_joint_limits():
     expected[0] = low
     np.testing.assert_allclose(state(backoff), expected, atol=1e-12)
     assert backoff.physics.data.ncon == 0
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("name", resources.bundled_tasks())
+def test_compiled_motions_give_the_reference_loops_decisions(name, mode):
+    spec = _spec(name)
+    spec = dataclasses.replace(spec, motion=dataclasses.replace(spec.motion, mode=mode))
+    compiled, reference = DecisionEnvironment(spec, seed=0), DecisionEnvironment(spec, seed=0, compiled=False)
+    assert compiled.compiled and not reference.compiled
+    rng = np.random.default_rng(1)
+    box = spec.action
+    outcomes = set()
+    compiled.reset(), reference.reset()
+    for _ in range(150):  # chained, as an agent takes them, through resets after the goal
+        targets = rng.uniform(box.low, box.high)
+        a, b = compiled.step(targets), reference.step(targets)
+        assert a.step_type == b.step_type and a.reward == b.reward
+        one, other = compiled.last_decision, reference.last_decision
+        assert (one is None) == (other is None)
+        if one is not None:
+            assert (one.outcome, one.steps) == (other.outcome, other.steps)
+            assert one.qpos.shape == other.qpos.shape and np.array_equal(one.qpos, other.qpos)
+            assert np.array_equal(one.contacts, other.contacts)
+            outcomes.add(one.outcome)
+        for field in ("qpos", "qvel", "ctrl", "qacc_warmstart"):
+            assert np.array_equal(getattr(compiled.physics.data, field), getattr(reference.physics.data, field))
+    assert "collision" in outcomes and len(outcomes) >= 2

@@ -1,0 +1,280 @@
+"""Compiled macro-motions: a whole decision's physics steps in one call from Python.
+
+The decision loop of ``rrcc.decisions`` spends most of its time in MuJoCo when the
+per-step work between MuJoCo's calls (setting a qpos row, filtering the contacts,
+the goal test) is compiled too. Here numba calls MuJoCo's C functions
+(``mj_kinematics``, ``mj_collision``, ``mj_step1``, ``mj_step2``) through their
+addresses in the ``libmujoco`` shared library that the mujoco wheel ships and its
+bindings have already loaded, so the model and data are the bindings' own.
+
+Two numbers that MuJoCo's Python bindings do not expose as arrays are read from
+mjData's memory: ``ncon`` and the ``contact`` pointer. Their byte offsets in
+mjData are not assumed from a header but found at start-up (``layout``): ``ncon``
+by writing distinctive values through the bindings and finding the one word that
+changes with them, the pointer as the word holding the address of the contacts'
+array as the bindings show it, and the per-contact stride and ``geom`` offset
+from the bindings' own numpy views. ``self_test`` then checks every reading
+against the bindings on states with and without contacts. Written against
+mujoco 4.1.0 (mjData as of that release); if any of it fails on another release,
+``available()`` is False and ``rrcc.decisions`` runs its pure-Python loop, which
+is also the reference these kernels are tested against, decision for decision.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import glob
+import os
+
+import mujoco
+import numba
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+# Slots of the handle array passed to every kernel (int64 addresses and sizes).
+KINEMATICS, COLLISION, STEP1, STEP2, MODEL, DATA, NCON, CONTACT, GEOM, STRIDE, MAXCON = range(11)
+# What a kernel's motion ended in (its second return value).
+RAN_OUT, GOAL, COLLIDED, ARRIVED, UNREADABLE = range(5)
+
+_PROBE = """<mujoco><worldbody>
+  <geom name="floor" type="plane" size="2 2 .1"/>
+  <body name="a" pos="0 0 .05"><freejoint/><geom name="ga" type="sphere" size=".1"/></body>
+  <body name="b" pos=".15 0 .05"><freejoint/><geom name="gb" type="sphere" size=".1"/></body>
+</worldbody></mujoco>"""
+
+
+@intrinsic
+def _call(typingctx, fn, model, data):
+    """fn(model, data) for a C function ``void fn(const mjModel*, mjData*)`` at address fn."""
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        address = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [address, address])
+        target = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(target, [builder.inttoptr(args[1], address), builder.inttoptr(args[2], address)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _int32_at(typingctx, address):
+    sig = types.int32(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], ir.IntType(32).as_pointer()))
+
+    return sig, codegen
+
+
+@intrinsic
+def _int64_at(typingctx, address):
+    sig = types.int64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
+
+    return sig, codegen
+
+
+@numba.njit(cache=True)
+def contact_count(mj: np.ndarray) -> int:
+    """mjData.ncon, as read from its memory."""
+    return _int32_at(mj[NCON])
+
+
+@numba.njit(cache=True)
+def contact_geom(mj: np.ndarray, i: int, side: int) -> int:
+    """mjData.contact[i].geom[side], as read from its memory."""
+    return _int32_at(_int64_at(mj[CONTACT]) + mj[GEOM] + i * mj[STRIDE] + 4 * side)
+
+
+@numba.njit(cache=True)
+def _collides(mj: np.ndarray, pairs: np.ndarray) -> int:
+    """1 if a current contact's geom pair is marked in ``pairs`` (Physics.collisions's
+    table), 0 if none is, UNREADABLE-style -1 if ncon is out of the arena's bounds."""
+    ncon = _int32_at(mj[NCON])
+    if ncon == 0:
+        return 0
+    if ncon < 0 or ncon > mj[MAXCON]:
+        return -1
+    base = _int64_at(mj[CONTACT]) + mj[GEOM]
+    for i in range(ncon):
+        at = base + i * mj[STRIDE]
+        if pairs[_int32_at(at), _int32_at(at + 4)]:
+            return 1
+    return 0
+
+
+@numba.njit(cache=True)
+def _inside(point: np.ndarray, goal: np.ndarray) -> bool:
+    """Physics.in_goal's test: goal = (x0, x1, y0, y1, z0, z1)."""
+    return (goal[0] <= point[0] <= goal[1] and goal[2] <= point[1] <= goal[3]
+            and goal[4] <= point[2] <= goal[5])
+
+
+@numba.njit(cache=True)
+def kinematic_motion(mj, traj, qpos, pairs, point, goal):
+    """Put the robot at traj[1], traj[2], ... (full qpos rows) with kinematics and
+    contacts at each, until a contact marked in ``pairs`` or the point in the goal.
+    Returns (k, how): the last row put, and RAN_OUT, COLLIDED or GOAL (UNREADABLE
+    if the contacts could not be read)."""
+    k = 0
+    for k in range(1, traj.shape[0]):
+        qpos[:] = traj[k]
+        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
+        _call(mj[COLLISION], mj[MODEL], mj[DATA])
+        hit = _collides(mj, pairs)
+        if hit != 0:
+            return k, COLLIDED if hit > 0 else UNREADABLE
+        if _inside(point, goal):
+            return k, GOAL
+    return k, RAN_OUT
+
+
+@numba.njit(cache=True)
+def dynamic_motion(mj, traj, qpos, qvel, ctrl, adr, dof, servos, reference, targets, pairs, point, goal,
+                   settle_velocity, tolerance):
+    """The servos track ``reference`` row by row, then hold ``targets``; each physics
+    step is mj_step1 (kinematics and contacts of the state reached), the tests, then
+    the control and mj_step2. traj[0] holds the start; traj[k] is written after step
+    k. Returns (k, how): how in COLLIDED, GOAL, ARRIVED, RAN_OUT (k = traj rows - 1)
+    or UNREADABLE, the tests in ``DecisionEnvironment._move_dynamic``'s order."""
+    n, max_steps = reference.shape[0], traj.shape[0] - 1
+    for k in range(max_steps + 1):
+        _call(mj[STEP1], mj[MODEL], mj[DATA])
+        if k > 0:
+            hit = _collides(mj, pairs)
+            if hit != 0:
+                return k, COLLIDED if hit > 0 else UNREADABLE
+            if _inside(point, goal):
+                return k, GOAL
+            if k >= n:
+                settled = True
+                for i in range(dof.size):
+                    settled = settled and abs(qvel[dof[i]]) <= settle_velocity
+                for i in range(adr.size):
+                    settled = settled and abs(qpos[adr[i]] - targets[i]) <= tolerance
+                if settled:
+                    return k, ARRIVED
+        if k == max_steps:
+            break
+        row = reference[k] if k < n else targets
+        for i in range(servos.size):
+            ctrl[servos[i]] = row[i]
+        _call(mj[STEP2], mj[MODEL], mj[DATA])
+        traj[k + 1] = qpos
+    return max_steps, RAN_OUT
+
+
+def _library() -> ctypes.CDLL | None:
+    """The libmujoco that the bindings loaded (dlopen of the same file shares it)."""
+    folder = os.path.dirname(mujoco.__file__)
+    found = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")) + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
+                   + glob.glob(os.path.join(folder, "mujoco.dll")))
+    if not found:
+        return None
+    lib = ctypes.CDLL(found[0])
+    lib.mj_version.restype = ctypes.c_int
+    return lib if lib.mj_version() == mujoco.mj_version() else None
+
+
+def _address(view: np.ndarray) -> int:
+    return view.__array_interface__["data"][0]
+
+
+def _ncon_offset(data: mujoco.MjData, span: int) -> int | None:
+    """The byte offset of ncon in mjData: the one int32 among the first ``span`` bytes
+    that follows values written through the bindings."""
+    words = np.ctypeslib.as_array((ctypes.c_int32 * (span // 4)).from_address(data._address))
+    saved, found = data.ncon, None
+    for value in (0x5A17C3, 0x31E4A9):
+        data.ncon = value
+        at = set(np.flatnonzero(words == value).tolist())
+        found = at if found is None else found & at
+    data.ncon = saved
+    return 4 * found.pop() if found is not None and len(found) == 1 else None
+
+
+@functools.cache
+def layout() -> dict[str, int] | None:
+    """Function addresses and the mjData offsets the kernels read, found on a probe
+    model; None if any of it cannot be found (another MuJoCo release)."""
+    lib = _library()
+    if lib is None:
+        return None
+    model = mujoco.MjModel.from_xml_string(_PROBE)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    if data.ncon < 2:
+        return None
+    geom, dist = _address(data.contact.geom), _address(data.contact.dist)
+    stride = data.contact.geom.strides[0]
+    span = _address(data.energy) - data._address  # ncon and the contact pointer lie near here
+    ncon = _ncon_offset(data, span)
+    words = np.ctypeslib.as_array((ctypes.c_uint64 * (span // 8 + 256)).from_address(data._address))
+    starts = [base for base in (dist, geom - (geom - dist) % stride) if base <= geom < base + stride]
+    pointer = np.flatnonzero(words == np.uint64(starts[0])) if starts else []
+    if ncon is None or len(pointer) == 0:
+        return None
+    functions = {name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+                 for name in ("mj_kinematics", "mj_collision", "mj_step1", "mj_step2")}
+    return {**functions, "ncon": ncon, "contact": 8 * int(pointer[0]), "geom": geom - starts[0], "stride": stride}
+
+
+def handles(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
+    """The int64 handle array of the kernels for this model and data (None: no layout)."""
+    found = layout()
+    if found is None:
+        return None
+    mj = np.zeros(11, dtype=np.int64)
+    mj[[KINEMATICS, COLLISION, STEP1, STEP2]] = [found["mj_kinematics"], found["mj_collision"], found["mj_step1"],
+                                                 found["mj_step2"]]
+    mj[MODEL], mj[DATA] = model._address, data._address
+    mj[NCON], mj[CONTACT] = data._address + found["ncon"], data._address + found["contact"]
+    mj[GEOM], mj[STRIDE], mj[MAXCON] = found["geom"], found["stride"], data.narena // found["stride"]
+    return mj
+
+
+def _agrees(model: mujoco.MjModel, data: mujoco.MjData) -> bool:
+    """Whether the kernels read ncon and every contact's geom pair as the bindings do."""
+    mj = handles(model, data)
+    if mj is None or contact_count(mj) != data.ncon:
+        return False
+    return all(contact_geom(mj, i, s) == data.contact.geom[i, s] for i in range(data.ncon) for s in (0, 1))
+
+
+@functools.cache
+def available() -> bool:
+    """Whether the compiled motions can run here: the layout was found and reads
+    right on probe states with 0, some and more contacts, after kinematics and
+    after full steps."""
+    if layout() is None:
+        return False
+    model = mujoco.MjModel.from_xml_string(_PROBE)
+    data = mujoco.MjData(model)
+    checks = []
+    mj = handles(model, data)
+    for height in (0.05, 0.5, 0.09):
+        data.qpos[[2, 9]] = height
+        _call_twice(mj, KINEMATICS, COLLISION)
+        checks.append(_agrees(model, data))
+        mujoco.mj_step(model, data)
+        mujoco.mj_step1(model, data)
+        checks.append(_agrees(model, data))
+    return all(checks) and data.ncon >= 0
+
+
+@numba.njit(cache=True)
+def _pair(mj, first, second):
+    _call(mj[first], mj[MODEL], mj[DATA])
+    _call(mj[second], mj[MODEL], mj[DATA])
+
+
+def _call_twice(mj: np.ndarray, first: int, second: int) -> None:
+    """Two MuJoCo calls through the kernels' own path (so the self-test uses it too)."""
+    _pair(mj, first, second)
