@@ -103,6 +103,10 @@ class DecisionEnvironment(dm_env.Environment):
         # Index arrays for the kernels (int64, writeable: numba dispatches them fastest).
         self._indices = tuple(np.array(spec_indices, dtype=np.int64)
                               for spec_indices in (spec.action_qpos, spec.action_dof, spec.servos))
+        self._box = (spec.action.low.copy(), spec.action.high.copy())
+        self._backoff = spec.motion.backoff if spec.motion.collision == "backoff" else 0.0
+        # The kernels' collisions: room for as many contacts as MjData's arena holds.
+        self._hits = np.empty((int(self._mj[mjkernels.MAXCON]) if self._mj is not None else 0, 2), dtype=np.int32)
         self._decisions = 0
         self._reset_next = True
         self.last_decision: Decision | None = None
@@ -217,51 +221,54 @@ class DecisionEnvironment(dm_env.Environment):
 
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
         qpos, adr, motion, data = self._qpos, self._adr, self._spec.motion, self._data
-        start = qpos.copy()
-        delta = targets - start[adr]
+        delta = targets - qpos[adr]
         n = self._steps_for(delta)
         steps = min(n, motion.max_steps)
+        if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
+            (low, high), point, goal, pairs = self._box, *self._queries
+            traj, k, how, found = self._checked(mjkernels.kinematic_motion(
+                self._mj, qpos, data.qvel, data.act, data.ctrl, self._indices[0], self._indices[2], delta,
+                max(n, 1), steps, low, high, self._backoff, pairs, point, goal, self._hits))
+            if how == mjkernels.COLLIDED:
+                return Decision("collision", k, traj[:k + 2], targets, found)
+        else:
+            traj, k, how, found = self._run_kinematic(delta, n, steps)
+            if how == mjkernels.COLLIDED:
+                return self._collided(traj, k, delta, targets, found)
+            data.qvel[:] = 0.0
+            data.ctrl[self._servos] = qpos[adr]
+        outcome: Outcome = "goal" if how == mjkernels.GOAL else "arrived" if steps == n else "timeout"
+        return Decision(outcome, k, traj[:k + 1], targets, _NO_CONTACTS)
+
+    def _run_kinematic(self, delta: np.ndarray, n: int, steps: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """The reference of ``mjkernels.kinematic_motion``: the same motion, in Python,
+        returning the trajectory, the last row put, how it ended and the collisions."""
+        model, data, qpos, adr, physics = self._model, self._data, self._qpos, self._adr, self._physics
+        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
+        start = qpos.copy()
         traj = np.repeat(start[None], steps + 1, axis=0)
         traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
-        k, how = self._run_kinematic(traj)
-        if how == mjkernels.COLLIDED:
-            return self._collided(traj[:k + 1], k, delta, targets, self._physics.collisions())
-        outcome: Outcome = "arrived" if steps == n else "timeout"
-        if how == mjkernels.GOAL:
-            outcome, traj = "goal", traj[:k + 1]
-        data.qvel[:] = 0.0
-        data.ctrl[self._servos] = qpos[adr]
-        return Decision(outcome, len(traj) - 1, traj, targets, _NO_CONTACTS)
-
-    def _run_kinematic(self, traj: np.ndarray) -> tuple[int, int]:
-        """Put the robot at rows 1, 2, ... of ``traj`` (kinematics and contacts at each)
-        until a collision or the goal: (the last row put, how it ended), as
-        ``mjkernels.kinematic_motion`` returns them."""
-        if self._mj is not None:
-            point, goal, pairs = self._queries
-            return self._checked(mjkernels.kinematic_motion(self._mj, traj, self._qpos, pairs, point, goal))
-        model, data, qpos, physics = self._model, self._data, self._qpos, self._physics
-        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
-        for k in range(1, len(traj)):  # the reference loop: whole rows, contacts only when any
+        for k in range(1, steps + 1):  # whole rows; contacts looked at only when there are any
             qpos[:] = traj[k]
             kinematics(model, data)
             collision(model, data)
-            if data.ncon and len(physics.collisions()):
-                return k, mjkernels.COLLIDED
+            if data.ncon and len(hits := physics.collisions()):
+                return traj, k, mjkernels.COLLIDED, hits
             if physics.in_goal():
-                return k, mjkernels.GOAL
-        return len(traj) - 1, mjkernels.RAN_OUT
+                return traj, k, mjkernels.GOAL, _NO_CONTACTS
+        return traj, steps, mjkernels.RAN_OUT, _NO_CONTACTS
 
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
-        qpos, adr, motion = self._qpos, self._adr, self._spec.motion
-        start = qpos[adr].copy()
-        delta = targets - start
+        qpos, adr, motion, data = self._qpos, self._adr, self._spec.motion, self._data
+        delta = targets - qpos[adr]
         n = max(self._steps_for(delta), 1)
-        # The servo reference at each physics step: the straight line, then the targets.
-        reference = start + delta * (np.arange(1, n + 1)[:, None] / n)
-        traj = np.empty((motion.max_steps + 1, qpos.size))
-        traj[0] = qpos
-        k, how = self._run_dynamic(traj, reference, targets)
+        if self._mj is not None:
+            point, goal, pairs = self._queries
+            traj, k, how, found = self._checked(mjkernels.dynamic_motion(
+                self._mj, qpos, data.qvel, data.ctrl, *self._indices, delta, targets, n, motion.max_steps,
+                pairs, point, goal, motion.settle_velocity, motion.tolerance, self._hits))
+        else:
+            traj, k, how, found = self._run_dynamic(delta, targets, n)
         reason = self._physics.divergence(traj[:k + 1])
         if reason is not None:
             raise UnstablePhysics(f"{self._spec.path}: the dynamic motion of decision {self._decisions + 1} "
@@ -269,61 +276,64 @@ class DecisionEnvironment(dm_env.Environment):
                                   f"{self._model.opt.timestep:g} s (a smaller timestep or gentler servos keep "
                                   "it stable)")
         if how == mjkernels.COLLIDED:
-            return self._collided(traj[:k + 1].copy(), k, delta, targets, self._physics.collisions())
+            return self._collided(traj, k, delta, targets, found)
         outcome: Outcome = {mjkernels.GOAL: "goal", mjkernels.ARRIVED: "arrived"}.get(how, "timeout")
         return Decision(outcome, k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
 
-    def _run_dynamic(self, traj: np.ndarray, reference: np.ndarray, targets: np.ndarray) -> tuple[int, int]:
-        """Physics steps with the servos tracking ``reference`` (one row per step), then
-        holding ``targets``, until a collision, the goal, arrival or the step cap;
-        ``traj[k]`` written after step k: (the last step, how it ended), as
-        ``mjkernels.dynamic_motion`` returns them."""
-        motion, qpos, qvel, ctrl = self._spec.motion, self._qpos, self._data.qvel, self._data.ctrl
-        if self._mj is not None:
-            point, goal, pairs = self._queries
-            return self._checked(mjkernels.dynamic_motion(
-                self._mj, traj, qpos, qvel, ctrl, *self._indices, reference, targets, pairs, point, goal,
-                motion.settle_velocity, motion.tolerance))
-        model, data, adr, dof, servos, physics = self._model, self._data, self._adr, self._dof, self._servos, \
-            self._physics
-        step1, step2, n = mujoco.mj_step1, mujoco.mj_step2, len(reference)
-        for k in range(motion.max_steps + 1):  # the reference loop
+    def _run_dynamic(self, delta: np.ndarray, targets: np.ndarray, n: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """The reference of ``mjkernels.dynamic_motion``: physics steps with the servos
+        tracking the straight line (n steps), then holding the targets, until a
+        collision, the goal, arrival or the step cap; traj[k] is the state after step k."""
+        model, data, qpos, adr, dof, servos, physics = (self._model, self._data, self._qpos, self._adr, self._dof,
+                                                        self._servos, self._physics)
+        motion, qvel, ctrl, step1, step2 = self._spec.motion, data.qvel, data.ctrl, mujoco.mj_step1, mujoco.mj_step2
+        start = qpos[adr].copy()
+        reference = start + delta * (np.arange(1, n + 1)[:, None] / n)  # the servos' reference per step
+        traj = np.empty((motion.max_steps + 1, qpos.size))
+        traj[0] = qpos
+        for k in range(motion.max_steps + 1):
             step1(model, data)  # kinematics and contacts of the state reached by step k
             if k > 0:
-                if data.ncon and len(physics.collisions()):
-                    return k, mjkernels.COLLIDED
+                if data.ncon and len(hits := physics.collisions()):
+                    return traj, k, mjkernels.COLLIDED, hits
                 if physics.in_goal():
-                    return k, mjkernels.GOAL
+                    return traj, k, mjkernels.GOAL, _NO_CONTACTS
                 if (k >= n and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
                         and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance):
-                    return k, mjkernels.ARRIVED
+                    return traj, k, mjkernels.ARRIVED, _NO_CONTACTS
             if k == motion.max_steps:
                 break
             ctrl[servos] = reference[k] if k < n else targets
             step2(model, data)
             traj[k + 1] = qpos
-        return motion.max_steps, mjkernels.RAN_OUT
+        return traj, motion.max_steps, mjkernels.RAN_OUT, _NO_CONTACTS
 
-    def _checked(self, result: tuple[int, int]) -> tuple[int, int]:
-        k, how = result
+    def _checked(self, result: tuple) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """A kernel's (traj, k, how, hits found) with the hits as an array."""
+        traj, k, how, found = result
         if how == mjkernels.UNREADABLE:  # mjkernels.available() checked the layout: a bug
             raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {k}")
-        return k, how
+        return traj, k, how, self._hits[:found].copy()
 
     def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray,
                   hits: np.ndarray) -> Decision:
         """Put the robot back after the collision found at step k; the Decision that says so."""
+        data = self._data
+        if self._mj is not None:  # traj has a spare row k + 1 for where it rests
+            qpos_adr, _, servos = self._indices
+            mjkernels.put_back(self._mj, traj, k, delta, qpos_adr, self._box[0], self._box[1], self._backoff, servos,
+                               self._queries[2], self._qpos, data.qvel, data.act, data.ctrl)
+            return Decision("collision", k, traj[:k + 2].copy(), targets, hits)
         free = traj[k - 1].copy()
         rest = self._backed_off(free, delta)
         if rest is not free and not self._physics.contact_free(rest):
             rest = free  # contact-free: the step before the contact, or the start
-        data = self._data
         data.qpos[:] = rest
         data.qvel[:] = 0.0
         data.act[:] = 0.0
         data.ctrl[self._servos] = rest[self._adr]
         mujoco.mj_forward(self._model, data)
-        return Decision("collision", k, np.vstack([traj, rest[None]]), targets, hits.copy())
+        return Decision("collision", k, np.vstack([traj[:k + 1], rest[None]]), targets, hits.copy())
 
     def _backed_off(self, free: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """``free`` moved ``backoff`` back along the motion's line, measured on the joint

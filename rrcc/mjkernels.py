@@ -35,7 +35,7 @@ from numba import types
 from numba.extending import intrinsic
 
 # Slots of the handle array passed to every kernel (int64 addresses and sizes).
-KINEMATICS, COLLISION, STEP1, STEP2, MODEL, DATA, NCON, CONTACT, GEOM, STRIDE, MAXCON = range(11)
+KINEMATICS, COLLISION, STEP1, STEP2, FORWARD, MODEL, DATA, NCON, CONTACT, GEOM, STRIDE, MAXCON = range(12)
 # What a kernel's motion ended in (its second return value).
 RAN_OUT, GOAL, COLLIDED, ARRIVED, UNREADABLE = range(5)
 
@@ -118,57 +118,141 @@ def _inside(point: np.ndarray, goal: np.ndarray) -> bool:
 
 
 @numba.njit(cache=True)
-def kinematic_motion(mj, traj, qpos, pairs, point, goal):
-    """Put the robot at traj[1], traj[2], ... (full qpos rows) with kinematics and
-    contacts at each, until a contact marked in ``pairs`` or the point in the goal.
-    Returns (k, how): the last row put, and RAN_OUT, COLLIDED or GOAL (UNREADABLE
-    if the contacts could not be read)."""
-    k = 0
-    for k in range(1, traj.shape[0]):
-        qpos[:] = traj[k]
-        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
-        _call(mj[COLLISION], mj[MODEL], mj[DATA])
-        hit = _collides(mj, pairs)
-        if hit != 0:
-            return k, COLLIDED if hit > 0 else UNREADABLE
-        if _inside(point, goal):
-            return k, GOAL
-    return k, RAN_OUT
+def _record_hits(mj: np.ndarray, pairs: np.ndarray, hits: np.ndarray) -> int:
+    """Write the geom pairs of the current contacts marked in ``pairs`` to ``hits`` (in
+    MuJoCo's order, as Physics.collisions returns them); their count."""
+    base, count = _int64_at(mj[CONTACT]) + mj[GEOM], 0
+    for i in range(_int32_at(mj[NCON])):
+        at = base + i * mj[STRIDE]
+        g1, g2 = _int32_at(at), _int32_at(at + 4)
+        if pairs[g1, g2]:
+            hits[count, 0], hits[count, 1] = g1, g2
+            count += 1
+    return count
 
 
 @numba.njit(cache=True)
-def dynamic_motion(mj, traj, qpos, qvel, ctrl, adr, dof, servos, reference, targets, pairs, point, goal,
-                   settle_velocity, tolerance):
-    """The servos track ``reference`` row by row, then hold ``targets``; each physics
-    step is mj_step1 (kinematics and contacts of the state reached), the tests, then
-    the control and mj_step2. traj[0] holds the start; traj[k] is written after step
-    k. Returns (k, how): how in COLLIDED, GOAL, ARRIVED, RAN_OUT (k = traj rows - 1)
-    or UNREADABLE, the tests in ``DecisionEnvironment._move_dynamic``'s order."""
-    n, max_steps = reference.shape[0], traj.shape[0] - 1
+def _ended(mj, pairs, point, goal, hits):
+    """After kinematics and contacts: COLLIDED (hits recorded), GOAL, UNREADABLE or 0."""
+    hit = _collides(mj, pairs)
+    if hit > 0:
+        return COLLIDED, _record_hits(mj, pairs, hits)
+    if hit < 0:
+        return UNREADABLE, 0
+    if _inside(point, goal):
+        return GOAL, 0
+    return 0, 0
+
+
+@numba.njit(cache=True)
+def kinematic_motion(mj, qpos, qvel, act, ctrl, adr, servos, delta, n, steps, low, high, backoff, pairs, point,
+                     goal, hits):
+    """The kinematic macro-motion: qpos set to start + (k / n) delta on the joints
+    ``adr`` for k = 1 .. steps, kinematics and contacts at each, until a contact
+    marked in ``pairs`` or the point in the goal; then the robot at rest where it
+    ended, put back (``put_back``) after a collision. Returns (traj, k, how, hits
+    found): traj holds the start, the rows put and after a collision where it
+    rests (row k + 1), k the last row put, how RAN_OUT, COLLIDED, GOAL or UNREADABLE."""
+    traj = np.empty((steps + 2, qpos.size))
+    traj[0] = qpos
+    for k in range(1, steps + 1):  # the same float operations as DecisionEnvironment's numpy
+        traj[k] = traj[0]
+        for i in range(adr.size):
+            traj[k, adr[i]] = traj[0, adr[i]] + (k / n) * delta[i]
+        qpos[:] = traj[k]
+        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
+        _call(mj[COLLISION], mj[MODEL], mj[DATA])
+        how, found = _ended(mj, pairs, point, goal, hits)
+        if how == COLLIDED:
+            _put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl)
+        if how != 0:
+            break
+    else:
+        k, how, found = steps, RAN_OUT, 0
+    if how != COLLIDED:
+        qvel[:] = 0.0
+        for i in range(servos.size):
+            ctrl[servos[i]] = qpos[adr[i]]
+    return traj, k, how, found
+
+
+@numba.njit(cache=True)
+def dynamic_motion(mj, qpos, qvel, ctrl, adr, dof, servos, delta, targets, n, max_steps, pairs, point, goal,
+                   settle_velocity, tolerance, hits):
+    """The dynamic macro-motion: the servos track start + delta (k / n) for k = 1 .. n,
+    then hold ``targets``; each physics step is mj_step1 (kinematics and contacts of
+    the state reached), the tests in DecisionEnvironment's order, the control, then
+    mj_step2. Returns (traj, k, how, hits found) as ``kinematic_motion``, how also
+    ARRIVED; traj[j] is the state after step j (max_steps + 2 rows)."""
+    traj = np.empty((max_steps + 2, qpos.size))
+    traj[0] = qpos
     for k in range(max_steps + 1):
         _call(mj[STEP1], mj[MODEL], mj[DATA])
         if k > 0:
-            hit = _collides(mj, pairs)
-            if hit != 0:
-                return k, COLLIDED if hit > 0 else UNREADABLE
-            if _inside(point, goal):
-                return k, GOAL
-            if k >= n:
-                settled = True
-                for i in range(dof.size):
-                    settled = settled and abs(qvel[dof[i]]) <= settle_velocity
-                for i in range(adr.size):
-                    settled = settled and abs(qpos[adr[i]] - targets[i]) <= tolerance
-                if settled:
-                    return k, ARRIVED
+            how, found = _ended(mj, pairs, point, goal, hits)
+            if how != 0:
+                return traj, k, how, found
+            if k >= n and _settled(qpos, qvel, adr, dof, targets, settle_velocity, tolerance):
+                return traj, k, ARRIVED, 0
         if k == max_steps:
             break
-        row = reference[k] if k < n else targets
         for i in range(servos.size):
-            ctrl[servos[i]] = row[i]
+            ctrl[servos[i]] = traj[0, adr[i]] + delta[i] * ((k + 1) / n) if k < n else targets[i]
         _call(mj[STEP2], mj[MODEL], mj[DATA])
         traj[k + 1] = qpos
-    return max_steps, RAN_OUT
+    return traj, max_steps, RAN_OUT, 0
+
+
+@numba.njit(cache=True)
+def _settled(qpos, qvel, adr, dof, targets, settle_velocity, tolerance) -> bool:
+    for i in range(dof.size):
+        if not abs(qvel[dof[i]]) <= settle_velocity:
+            return False
+    for i in range(adr.size):
+        if not abs(qpos[adr[i]] - targets[i]) <= tolerance:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl):
+    """``_put_back`` for the dynamic motion (called after its divergence check)."""
+    _put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl)
+
+
+@numba.njit(cache=True)
+def _put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl):
+    """After a collision at row k: traj[k + 1] = where the robot rests, and MjData put
+    there at rest (mj_forward). DecisionEnvironment._backed_off's float operations in
+    its order: ``backoff`` back along the motion's line from traj[k - 1], measured on
+    the joint that moves most, less where the box [low, high] ends first; traj[k - 1]
+    itself if that state is in contact (or backoff is 0)."""
+    traj[k + 1] = traj[k - 1]
+    largest = 0.0
+    for i in range(delta.size):
+        largest = max(largest, abs(delta[i]))
+    if backoff != 0.0 and largest != 0.0:
+        distance = backoff
+        for i in range(delta.size):
+            d, q = delta[i], traj[k - 1, adr[i]]
+            if d != 0.0:
+                limit = (q - low[i] if d > 0 else high[i] - q) * largest / abs(d)
+                if limit < distance:  # Python's min(distance, limit)
+                    distance = limit
+        distance = distance if not 0.0 > distance else 0.0  # Python's max(distance, 0.0)
+        for i in range(adr.size):
+            traj[k + 1, adr[i]] = traj[k - 1, adr[i]] - distance / largest * delta[i]
+        qpos[:] = traj[k + 1]
+        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
+        _call(mj[COLLISION], mj[MODEL], mj[DATA])
+        if _collides(mj, pairs) != 0:
+            traj[k + 1] = traj[k - 1]
+    qpos[:] = traj[k + 1]
+    qvel[:] = 0.0
+    act[:] = 0.0
+    for i in range(servos.size):
+        ctrl[servos[i]] = traj[k + 1, adr[i]]
+    _call(mj[FORWARD], mj[MODEL], mj[DATA])
 
 
 def _library() -> ctypes.CDLL | None:
@@ -222,7 +306,7 @@ def layout() -> dict[str, int] | None:
     if ncon is None or len(pointer) == 0:
         return None
     functions = {name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
-                 for name in ("mj_kinematics", "mj_collision", "mj_step1", "mj_step2")}
+                 for name in ("mj_kinematics", "mj_collision", "mj_step1", "mj_step2", "mj_forward")}
     return {**functions, "ncon": ncon, "contact": 8 * int(pointer[0]), "geom": geom - starts[0], "stride": stride}
 
 
@@ -231,9 +315,10 @@ def handles(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
     found = layout()
     if found is None:
         return None
-    mj = np.zeros(11, dtype=np.int64)
-    mj[[KINEMATICS, COLLISION, STEP1, STEP2]] = [found["mj_kinematics"], found["mj_collision"], found["mj_step1"],
-                                                 found["mj_step2"]]
+    mj = np.zeros(12, dtype=np.int64)
+    for slot, name in ((KINEMATICS, "mj_kinematics"), (COLLISION, "mj_collision"), (STEP1, "mj_step1"),
+                       (STEP2, "mj_step2"), (FORWARD, "mj_forward")):
+        mj[slot] = found[name]
     mj[MODEL], mj[DATA] = model._address, data._address
     mj[NCON], mj[CONTACT] = data._address + found["ncon"], data._address + found["contact"]
     mj[GEOM], mj[STRIDE], mj[MAXCON] = found["geom"], found["stride"], data.narena // found["stride"]

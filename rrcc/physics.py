@@ -17,6 +17,7 @@ import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 
+from rrcc.spaces import as_slice
 from rrcc.taskfile import TaskSpec
 
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
@@ -49,6 +50,9 @@ class Physics(dm_mujoco.Physics):
         high = [*spec.goal_high.tolist(), math.inf][:3]
         self._goal = (low[0], high[0], low[1], high[1], low[2], high[2])
         self._pairs = spec.collision_pairs
+        # The state joints' views (slices when consecutive: a copy of one is one numpy call).
+        qpos, dof = as_slice(spec.state_qpos), as_slice(spec.state_dof)
+        self._state = (data.qpos[qpos], data.qvel[dof]) if isinstance(qpos, slice) and isinstance(dof, slice) else None
         model = self.model.ptr
         limited = np.flatnonzero(model.jnt_limited.astype(bool) & (model.jnt_type >= int(mujoco.mjtJoint.mjJNT_SLIDE)))
         self._limited = (model.jnt_qposadr[limited], model.jnt_range[limited], limited)
@@ -117,8 +121,12 @@ class Physics(dm_mujoco.Physics):
 
     def state_position(self) -> np.ndarray:
         """Positions of the state joints (rad or m), in the task's order."""
+        if self._state is not None:
+            return self._state[0].copy()
         return self.data.qpos[self._spec.state_qpos].copy()
 
     def state_velocity(self) -> np.ndarray:
         """Velocities of the state joints (rad/s or m/s)."""
+        if self._state is not None:
+            return self._state[1].copy()
         return self.data.qvel[self._spec.state_dof].copy()
