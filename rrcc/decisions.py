@@ -49,6 +49,8 @@ from rrcc.taskfile import TaskSpec
 __all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "UnstablePhysics", "load"]
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
 _NO_CONTACTS.setflags(write=False)
+_OUTCOME: dict[int, Outcome] = {mjkernels.GOAL: "goal", mjkernels.COLLIDED: "collision", mjkernels.ARRIVED: "arrived",
+                                 mjkernels.RAN_OUT: "timeout"}
 _STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
 
 
@@ -98,14 +100,17 @@ class DecisionEnvironment(dm_env.Environment):
         self._dof = as_slice(spec.action_dof)
         self._servos = as_slice(spec.servos)
         self._qpos = self._data.qpos  # a view: MuJoCo never reallocates MjData's arrays
-        self._mj = mjkernels.handles(self._model, self._data) if compiled and mjkernels.available() else None
-        self._queries = self._physics.compiled_queries()
-        # Index arrays for the kernels (int64, writeable: numba dispatches them fastest).
-        self._indices = tuple(np.array(spec_indices, dtype=np.int64)
-                              for spec_indices in (spec.action_qpos, spec.action_dof, spec.servos))
-        self._box = (spec.action.low.copy(), spec.action.high.copy())
+        point, goal, pairs = self._physics.compiled_queries()
+        self._mj = mjkernels.handles(self._model, self._data, point) if compiled and mjkernels.available() else None
+        # What the kernels read of the task: the action joints' qpos, dof and servo
+        # indices, the action box and the joints' steps, the goal and the collision table.
+        index = np.array([spec.action_qpos, spec.action_dof, spec.servos], dtype=np.int64)
+        box = np.array([spec.action.low, spec.action.high, spec.joint_step], dtype=np.float64)
+        self._tables = (index, box, goal, pairs)
         self._backoff = spec.motion.backoff if spec.motion.collision == "backoff" else 0.0
-        # The kernels' collisions: room for as many contacts as MjData's arena holds.
+        # The kernels' outputs, written in place: the trajectory and the collisions (as
+        # many as MjData's arena can hold).
+        self._traj = np.empty((spec.motion.max_steps + 2, spec.model.nq))
         self._hits = np.empty((int(self._mj[mjkernels.MAXCON]) if self._mj is not None else 0, 2), dtype=np.int32)
         self._decisions = 0
         self._reset_next = True
@@ -220,25 +225,26 @@ class DecisionEnvironment(dm_env.Environment):
         return int(math.ceil(steps - 1e-9))
 
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
-        qpos, adr, motion, data = self._qpos, self._adr, self._spec.motion, self._data
+        motion, data = self._spec.motion, self._data
+        if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
+            k, how, found = self._checked(mjkernels.kinematic_motion(
+                self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, self._backoff))
+            return self._compiled_decision(k, how, found, targets)
+        qpos, adr = self._qpos, self._adr
         delta = targets - qpos[adr]
         n = self._steps_for(delta)
         steps = min(n, motion.max_steps)
-        if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
-            (low, high), point, goal, pairs = self._box, *self._queries
-            traj, k, how, found = self._checked(mjkernels.kinematic_motion(
-                self._mj, qpos, data.qvel, data.act, data.ctrl, self._indices[0], self._indices[2], delta,
-                max(n, 1), steps, low, high, self._backoff, pairs, point, goal, self._hits))
-            if how == mjkernels.COLLIDED:
-                return Decision("collision", k, traj[:k + 2], targets, found)
-        else:
-            traj, k, how, found = self._run_kinematic(delta, n, steps)
-            if how == mjkernels.COLLIDED:
-                return self._collided(traj, k, delta, targets, found)
-            data.qvel[:] = 0.0
-            data.ctrl[self._servos] = qpos[adr]
-        outcome: Outcome = "goal" if how == mjkernels.GOAL else "arrived" if steps == n else "timeout"
-        return Decision(outcome, k, traj[:k + 1], targets, _NO_CONTACTS)
+        traj, k, how, hits = self._run_kinematic(delta, n, steps)
+        if how == mjkernels.COLLIDED:
+            return self._collided(traj, k, delta, targets, hits)
+        data.qvel[:] = 0.0
+        data.ctrl[self._servos] = qpos[adr]
+        return Decision(_OUTCOME[how], k, traj[:k + 1], targets, _NO_CONTACTS)
+
+    def _compiled_decision(self, k: int, how: int, found: int, targets: np.ndarray) -> Decision:
+        rows = k + 2 if how == mjkernels.COLLIDED else k + 1
+        hits = self._hits[:found].copy() if found else _NO_CONTACTS
+        return Decision(_OUTCOME[how], k, self._traj[:rows].copy(), targets, hits)
 
     def _run_kinematic(self, delta: np.ndarray, n: int, steps: int) -> tuple[np.ndarray, int, int, np.ndarray]:
         """The reference of ``mjkernels.kinematic_motion``: the same motion, in Python,
@@ -256,29 +262,34 @@ class DecisionEnvironment(dm_env.Environment):
                 return traj, k, mjkernels.COLLIDED, hits
             if physics.in_goal():
                 return traj, k, mjkernels.GOAL, _NO_CONTACTS
-        return traj, steps, mjkernels.RAN_OUT, _NO_CONTACTS
+        return traj, steps, mjkernels.ARRIVED if steps == n else mjkernels.RAN_OUT, _NO_CONTACTS
 
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
-        qpos, adr, motion, data = self._qpos, self._adr, self._spec.motion, self._data
-        delta = targets - qpos[adr]
-        n = max(self._steps_for(delta), 1)
+        motion = self._spec.motion
         if self._mj is not None:
-            point, goal, pairs = self._queries
-            traj, k, how, found = self._checked(mjkernels.dynamic_motion(
-                self._mj, qpos, data.qvel, data.ctrl, *self._indices, delta, targets, n, motion.max_steps,
-                pairs, point, goal, motion.settle_velocity, motion.tolerance, self._hits))
-        else:
-            traj, k, how, found = self._run_dynamic(delta, targets, n)
-        reason = self._physics.divergence(traj[:k + 1])
+            k, how, found = self._checked(mjkernels.dynamic_motion(
+                self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, motion.settle_velocity,
+                motion.tolerance))
+            self._check_stable(self._traj[:k + 1], k)
+            if how == mjkernels.COLLIDED:
+                mjkernels.put_back(self._mj, *self._tables[0:2], self._tables[3], self._traj, targets, k,
+                                   self._backoff)
+            return self._compiled_decision(k, how, found, targets)
+        delta = targets - self._qpos[self._adr]
+        traj, k, how, hits = self._run_dynamic(delta, targets, max(self._steps_for(delta), 1))
+        self._check_stable(traj[:k + 1], k)
+        if how == mjkernels.COLLIDED:
+            return self._collided(traj, k, delta, targets, hits)
+        return Decision(_OUTCOME[how], k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
+
+    def _check_stable(self, traj: np.ndarray, k: int) -> None:
+        """Raise UnstablePhysics if the dynamic motion's states so far have diverged."""
+        reason = self._physics.divergence(traj)
         if reason is not None:
             raise UnstablePhysics(f"{self._spec.path}: the dynamic motion of decision {self._decisions + 1} "
                                   f"diverged by physics step {k}: {reason}; the model's timestep is "
                                   f"{self._model.opt.timestep:g} s (a smaller timestep or gentler servos keep "
                                   "it stable)")
-        if how == mjkernels.COLLIDED:
-            return self._collided(traj, k, delta, targets, found)
-        outcome: Outcome = {mjkernels.GOAL: "goal", mjkernels.ARRIVED: "arrived"}.get(how, "timeout")
-        return Decision(outcome, k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
 
     def _run_dynamic(self, delta: np.ndarray, targets: np.ndarray, n: int) -> tuple[np.ndarray, int, int, np.ndarray]:
         """The reference of ``mjkernels.dynamic_motion``: physics steps with the servos
@@ -308,22 +319,16 @@ class DecisionEnvironment(dm_env.Environment):
             traj[k + 1] = qpos
         return traj, motion.max_steps, mjkernels.RAN_OUT, _NO_CONTACTS
 
-    def _checked(self, result: tuple) -> tuple[np.ndarray, int, int, np.ndarray]:
-        """A kernel's (traj, k, how, hits found) with the hits as an array."""
-        traj, k, how, found = result
-        if how == mjkernels.UNREADABLE:  # mjkernels.available() checked the layout: a bug
-            raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {k}")
-        return traj, k, how, self._hits[:found].copy()
+    def _checked(self, result: tuple[int, int, int]) -> tuple[int, int, int]:
+        """A kernel's (k, how, hits found), or the error if it could not read the contacts."""
+        if result[1] == mjkernels.UNREADABLE:  # mjkernels.available() checked the layout: a bug
+            raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {result[0]}")
+        return result
 
     def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray,
                   hits: np.ndarray) -> Decision:
         """Put the robot back after the collision found at step k; the Decision that says so."""
         data = self._data
-        if self._mj is not None:  # traj has a spare row k + 1 for where it rests
-            qpos_adr, _, servos = self._indices
-            mjkernels.put_back(self._mj, traj, k, delta, qpos_adr, self._box[0], self._box[1], self._backoff, servos,
-                               self._queries[2], self._qpos, data.qvel, data.act, data.ctrl)
-            return Decision("collision", k, traj[:k + 2].copy(), targets, hits)
         free = traj[k - 1].copy()
         rest = self._backed_off(free, delta)
         if rest is not free and not self._physics.contact_free(rest):

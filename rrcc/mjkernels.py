@@ -35,7 +35,12 @@ from numba import types
 from numba.extending import intrinsic
 
 # Slots of the handle array passed to every kernel (int64 addresses and sizes).
-KINEMATICS, COLLISION, STEP1, STEP2, FORWARD, MODEL, DATA, NCON, CONTACT, GEOM, STRIDE, MAXCON = range(12)
+(KINEMATICS, COLLISION, STEP1, STEP2, FORWARD, MODEL, DATA, NCON, CONTACT, GEOM, STRIDE, MAXCON, QPOS, QVEL, ACT,
+ CTRL, POINT, NQ, NV, NA, NU) = range(21)
+# Rows of a motion's index table (int64: qpos address, dof address, servo of each
+# action joint) and of its box table (float64: the action box, each joint's step).
+ADR, DOF, SERVO = range(3)
+LOW, HIGH, STEP = range(3)
 # What a kernel's motion ended in (its second return value).
 RAN_OUT, GOAL, COLLIDED, ARRIVED, UNREADABLE = range(5)
 
@@ -57,6 +62,17 @@ def _call(typingctx, fn, model, data):
         target = builder.inttoptr(args[0], fnty.as_pointer())
         builder.call(target, [builder.inttoptr(args[1], address), builder.inttoptr(args[2], address)])
         return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _doubles(typingctx, address):
+    """The address as a pointer to float64 (for numba.carray)."""
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
 
     return sig, codegen
 
@@ -96,7 +112,7 @@ def contact_geom(mj: np.ndarray, i: int, side: int) -> int:
 @numba.njit(cache=True)
 def _collides(mj: np.ndarray, pairs: np.ndarray) -> int:
     """1 if a current contact's geom pair is marked in ``pairs`` (Physics.collisions's
-    table), 0 if none is, UNREADABLE-style -1 if ncon is out of the arena's bounds."""
+    table), 0 if none is, -1 if ncon is beyond what MjData's arena can hold."""
     ncon = _int32_at(mj[NCON])
     if ncon == 0:
         return 0
@@ -108,13 +124,6 @@ def _collides(mj: np.ndarray, pairs: np.ndarray) -> int:
         if pairs[_int32_at(at), _int32_at(at + 4)]:
             return 1
     return 0
-
-
-@numba.njit(cache=True)
-def _inside(point: np.ndarray, goal: np.ndarray) -> bool:
-    """Physics.in_goal's test: goal = (x0, x1, y0, y1, z0, z1)."""
-    return (goal[0] <= point[0] <= goal[1] and goal[2] <= point[1] <= goal[3]
-            and goal[4] <= point[2] <= goal[5])
 
 
 @numba.njit(cache=True)
@@ -132,116 +141,134 @@ def _record_hits(mj: np.ndarray, pairs: np.ndarray, hits: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _ended(mj, pairs, point, goal, hits):
-    """After kinematics and contacts: COLLIDED (hits recorded), GOAL, UNREADABLE or 0."""
+def _ended(mj, pairs, goal, hits):
+    """After kinematics and contacts: (COLLIDED, hits recorded), (GOAL, 0), (UNREADABLE,
+    0) or (0, 0). The goal test is Physics.in_goal's: goal = (x0, x1, y0, y1, z0, z1)."""
     hit = _collides(mj, pairs)
     if hit > 0:
         return COLLIDED, _record_hits(mj, pairs, hits)
     if hit < 0:
         return UNREADABLE, 0
-    if _inside(point, goal):
+    point = numba.carray(_doubles(mj[POINT]), 3)
+    if goal[0] <= point[0] <= goal[1] and goal[2] <= point[1] <= goal[3] and goal[4] <= point[2] <= goal[5]:
         return GOAL, 0
     return 0, 0
 
 
 @numba.njit(cache=True)
-def kinematic_motion(mj, qpos, qvel, act, ctrl, adr, servos, delta, n, steps, low, high, backoff, pairs, point,
-                     goal, hits):
-    """The kinematic macro-motion: qpos set to start + (k / n) delta on the joints
-    ``adr`` for k = 1 .. steps, kinematics and contacts at each, until a contact
-    marked in ``pairs`` or the point in the goal; then the robot at rest where it
-    ended, put back (``put_back``) after a collision. Returns (traj, k, how, hits
-    found): traj holds the start, the rows put and after a collision where it
-    rests (row k + 1), k the last row put, how RAN_OUT, COLLIDED, GOAL or UNREADABLE."""
-    traj = np.empty((steps + 2, qpos.size))
-    traj[0] = qpos
-    for k in range(1, steps + 1):  # the same float operations as DecisionEnvironment's numpy
-        traj[k] = traj[0]
-        for i in range(adr.size):
-            traj[k, adr[i]] = traj[0, adr[i]] + (k / n) * delta[i]
-        qpos[:] = traj[k]
-        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
-        _call(mj[COLLISION], mj[MODEL], mj[DATA])
-        how, found = _ended(mj, pairs, point, goal, hits)
-        if how == COLLIDED:
-            _put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl)
-        if how != 0:
-            break
-    else:
-        k, how, found = steps, RAN_OUT, 0
-    if how != COLLIDED:
-        qvel[:] = 0.0
-        for i in range(servos.size):
-            ctrl[servos[i]] = qpos[adr[i]]
-    return traj, k, how, found
+def _line(mj, index, box, targets):
+    """The motion's joint-space line from the current state: (delta, n), n the
+    physics steps it takes at the joints' speeds (DecisionEnvironment._steps_for)."""
+    qpos = numba.carray(_doubles(mj[QPOS]), mj[NQ])
+    delta = np.empty(targets.size)
+    most = 0.0
+    for i in range(targets.size):
+        delta[i] = targets[i] - qpos[index[ADR, i]]
+        ratio = abs(delta[i]) / box[STEP, i]
+        if i == 0 or ratio > most:
+            most = ratio
+    return delta, int(np.ceil(most - 1e-9))
 
 
 @numba.njit(cache=True)
-def dynamic_motion(mj, qpos, qvel, ctrl, adr, dof, servos, delta, targets, n, max_steps, pairs, point, goal,
-                   settle_velocity, tolerance, hits):
+def kinematic_motion(mj, index, box, goal, pairs, traj, hits, targets, max_steps, backoff):
+    """The kinematic macro-motion: qpos set to start + (k / n) delta on the action
+    joints for k = 1, 2, ..., kinematics and contacts at each, until a contact marked
+    in ``pairs``, the point in the goal, the targets or ``max_steps``; then the robot
+    at rest where it ended (``put_back`` after a collision). traj gets the start and
+    each row put (after a collision, where it rests in row k + 1). Returns (k, how,
+    hits found): the last row put, and COLLIDED, GOAL, ARRIVED, RAN_OUT or UNREADABLE."""
+    qpos, qvel, ctrl = (numba.carray(_doubles(mj[QPOS]), mj[NQ]), numba.carray(_doubles(mj[QVEL]), mj[NV]),
+                        numba.carray(_doubles(mj[CTRL]), mj[NU]))
+    delta, n = _line(mj, index, box, targets)
+    steps, divisor = min(n, max_steps), max(n, 1)
+    traj[0] = qpos
+    k, how, found = 0, 0, 0
+    for k in range(1, steps + 1):  # the same float operations as the numpy of the Python loop
+        traj[k] = traj[0]
+        for i in range(targets.size):
+            traj[k, index[ADR, i]] = traj[0, index[ADR, i]] + (k / divisor) * delta[i]
+        qpos[:] = traj[k]
+        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
+        _call(mj[COLLISION], mj[MODEL], mj[DATA])
+        how, found = _ended(mj, pairs, goal, hits)
+        if how != 0:
+            break
+    if how == COLLIDED:
+        put_back(mj, index, box, pairs, traj, targets, k, backoff)
+        return k, how, found
+    qvel[:] = 0.0
+    for i in range(targets.size):
+        ctrl[index[SERVO, i]] = qpos[index[ADR, i]]
+    return k, how if how != 0 else ARRIVED if steps == n else RAN_OUT, found
+
+
+@numba.njit(cache=True)
+def dynamic_motion(mj, index, box, goal, pairs, traj, hits, targets, max_steps, settle_velocity, tolerance):
     """The dynamic macro-motion: the servos track start + delta (k / n) for k = 1 .. n,
     then hold ``targets``; each physics step is mj_step1 (kinematics and contacts of
     the state reached), the tests in DecisionEnvironment's order, the control, then
-    mj_step2. Returns (traj, k, how, hits found) as ``kinematic_motion``, how also
-    ARRIVED; traj[j] is the state after step j (max_steps + 2 rows)."""
-    traj = np.empty((max_steps + 2, qpos.size))
+    mj_step2. traj[k] is the state after step k. Returns (k, how, hits found) as
+    ``kinematic_motion``, RAN_OUT after ``max_steps``; the robot is left where it is
+    (the caller checks for divergence, then calls ``put_back`` after a collision)."""
+    qpos, qvel, ctrl = (numba.carray(_doubles(mj[QPOS]), mj[NQ]), numba.carray(_doubles(mj[QVEL]), mj[NV]),
+                        numba.carray(_doubles(mj[CTRL]), mj[NU]))
+    delta, n = _line(mj, index, box, targets)
+    n = max(n, 1)
     traj[0] = qpos
     for k in range(max_steps + 1):
         _call(mj[STEP1], mj[MODEL], mj[DATA])
         if k > 0:
-            how, found = _ended(mj, pairs, point, goal, hits)
+            how, found = _ended(mj, pairs, goal, hits)
             if how != 0:
-                return traj, k, how, found
-            if k >= n and _settled(qpos, qvel, adr, dof, targets, settle_velocity, tolerance):
-                return traj, k, ARRIVED, 0
+                return k, how, found
+            if k >= n and _settled(qpos, qvel, index, targets, settle_velocity, tolerance):
+                return k, ARRIVED, 0
         if k == max_steps:
             break
-        for i in range(servos.size):
-            ctrl[servos[i]] = traj[0, adr[i]] + delta[i] * ((k + 1) / n) if k < n else targets[i]
+        for i in range(targets.size):
+            ctrl[index[SERVO, i]] = traj[0, index[ADR, i]] + delta[i] * ((k + 1) / n) if k < n else targets[i]
         _call(mj[STEP2], mj[MODEL], mj[DATA])
         traj[k + 1] = qpos
-    return traj, max_steps, RAN_OUT, 0
+    return max_steps, RAN_OUT, 0
 
 
 @numba.njit(cache=True)
-def _settled(qpos, qvel, adr, dof, targets, settle_velocity, tolerance) -> bool:
-    for i in range(dof.size):
-        if not abs(qvel[dof[i]]) <= settle_velocity:
+def _settled(qpos, qvel, index, targets, settle_velocity, tolerance) -> bool:
+    for i in range(targets.size):
+        if not abs(qvel[index[DOF, i]]) <= settle_velocity:
             return False
-    for i in range(adr.size):
-        if not abs(qpos[adr[i]] - targets[i]) <= tolerance:
+    for i in range(targets.size):
+        if not abs(qpos[index[ADR, i]] - targets[i]) <= tolerance:
             return False
     return True
 
 
 @numba.njit(cache=True)
-def put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl):
-    """``_put_back`` for the dynamic motion (called after its divergence check)."""
-    _put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl)
-
-
-@numba.njit(cache=True)
-def _put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, qvel, act, ctrl):
+def put_back(mj, index, box, pairs, traj, targets, k, backoff):
     """After a collision at row k: traj[k + 1] = where the robot rests, and MjData put
     there at rest (mj_forward). DecisionEnvironment._backed_off's float operations in
     its order: ``backoff`` back along the motion's line from traj[k - 1], measured on
-    the joint that moves most, less where the box [low, high] ends first; traj[k - 1]
+    the joint that moves most, less where the action box ends first; traj[k - 1]
     itself if that state is in contact (or backoff is 0)."""
+    qpos, qvel, ctrl = (numba.carray(_doubles(mj[QPOS]), mj[NQ]), numba.carray(_doubles(mj[QVEL]), mj[NV]),
+                        numba.carray(_doubles(mj[CTRL]), mj[NU]))
     traj[k + 1] = traj[k - 1]
     largest = 0.0
-    for i in range(delta.size):
-        largest = max(largest, abs(delta[i]))
+    for i in range(targets.size):
+        largest = max(largest, abs(targets[i] - traj[0, index[ADR, i]]))
     if backoff != 0.0 and largest != 0.0:
         distance = backoff
-        for i in range(delta.size):
-            d, q = delta[i], traj[k - 1, adr[i]]
+        for i in range(targets.size):
+            d, q = targets[i] - traj[0, index[ADR, i]], traj[k - 1, index[ADR, i]]
             if d != 0.0:
-                limit = (q - low[i] if d > 0 else high[i] - q) * largest / abs(d)
+                limit = (q - box[LOW, i] if d > 0 else box[HIGH, i] - q) * largest / abs(d)
                 if limit < distance:  # Python's min(distance, limit)
                     distance = limit
         distance = distance if not 0.0 > distance else 0.0  # Python's max(distance, 0.0)
-        for i in range(adr.size):
-            traj[k + 1, adr[i]] = traj[k - 1, adr[i]] - distance / largest * delta[i]
+        for i in range(targets.size):
+            adr = index[ADR, i]
+            traj[k + 1, adr] = traj[k - 1, adr] - distance / largest * (targets[i] - traj[0, adr])
         qpos[:] = traj[k + 1]
         _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
         _call(mj[COLLISION], mj[MODEL], mj[DATA])
@@ -249,9 +276,10 @@ def _put_back(mj, traj, k, delta, adr, low, high, backoff, servos, pairs, qpos, 
             traj[k + 1] = traj[k - 1]
     qpos[:] = traj[k + 1]
     qvel[:] = 0.0
-    act[:] = 0.0
-    for i in range(servos.size):
-        ctrl[servos[i]] = traj[k + 1, adr[i]]
+    if mj[NA]:
+        numba.carray(_doubles(mj[ACT]), mj[NA])[:] = 0.0
+    for i in range(targets.size):
+        ctrl[index[SERVO, i]] = traj[k + 1, index[ADR, i]]
     _call(mj[FORWARD], mj[MODEL], mj[DATA])
 
 
@@ -310,24 +338,28 @@ def layout() -> dict[str, int] | None:
     return {**functions, "ncon": ncon, "contact": 8 * int(pointer[0]), "geom": geom - starts[0], "stride": stride}
 
 
-def handles(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray | None:
-    """The int64 handle array of the kernels for this model and data (None: no layout)."""
+def handles(model: mujoco.MjModel, data: mujoco.MjData, point: np.ndarray) -> np.ndarray | None:
+    """The int64 handle array of the kernels for this model and data, ``point`` the
+    reaching point's (x, y, z) view into MjData (None: no layout found)."""
     found = layout()
     if found is None:
         return None
-    mj = np.zeros(12, dtype=np.int64)
+    mj = np.zeros(21, dtype=np.int64)
     for slot, name in ((KINEMATICS, "mj_kinematics"), (COLLISION, "mj_collision"), (STEP1, "mj_step1"),
                        (STEP2, "mj_step2"), (FORWARD, "mj_forward")):
         mj[slot] = found[name]
     mj[MODEL], mj[DATA] = model._address, data._address
     mj[NCON], mj[CONTACT] = data._address + found["ncon"], data._address + found["contact"]
     mj[GEOM], mj[STRIDE], mj[MAXCON] = found["geom"], found["stride"], data.narena // found["stride"]
+    for slot, view in ((QPOS, data.qpos), (QVEL, data.qvel), (ACT, data.act), (CTRL, data.ctrl), (POINT, point)):
+        mj[slot] = _address(view)  # MuJoCo never reallocates MjData's arrays
+    mj[NQ], mj[NV], mj[NA], mj[NU] = model.nq, model.nv, model.na, model.nu
     return mj
 
 
 def _agrees(model: mujoco.MjModel, data: mujoco.MjData) -> bool:
     """Whether the kernels read ncon and every contact's geom pair as the bindings do."""
-    mj = handles(model, data)
+    mj = handles(model, data, data.xpos[1])
     if mj is None or contact_count(mj) != data.ncon:
         return False
     return all(contact_geom(mj, i, s) == data.contact.geom[i, s] for i in range(data.ncon) for s in (0, 1))
@@ -343,7 +375,7 @@ def available() -> bool:
     model = mujoco.MjModel.from_xml_string(_PROBE)
     data = mujoco.MjData(model)
     checks = []
-    mj = handles(model, data)
+    mj = handles(model, data, data.xpos[1])
     for height in (0.05, 0.5, 0.09):
         data.qpos[[2, 9]] = height
         _call_twice(mj, KINEMATICS, COLLISION)
