@@ -94,8 +94,8 @@ class Physics(dm_mujoco.Physics):
         data = self.data.ptr
         for kind in _BAD_STATE:
             if data.warning[kind].number:
-                return (f"MuJoCo warned {data.warning[kind].number} time(s) of {kind.name[7:].lower()} "
-                        "(a bad number; it resets such a state to qpos0)")
+                return (f"MuJoCo found a bad {kind.name[10:].lower()} (NaN, infinite or huge) "
+                        f"{data.warning[kind].number} time(s) and put the robot back at qpos0")
         if not (np.isfinite(qpos_rows).all() and np.isfinite(data.qvel).all()):
             return "qpos or qvel is not finite"
         adr, ranges, joints = self._limited

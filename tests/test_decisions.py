@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import planar
-from rrcc import DecisionEnvironment, resources, taskfile
+from rrcc import DecisionEnvironment, cli, resources, taskfile
+from rrcc.decisions import UnstablePhysics
 
 MODES = ["kinematic", "dynamic"]
 DEG = np.pi / 180
@@ -324,3 +325,89 @@ def test_compiled_motions_give_the_reference_loops_decisions(name, mode):
         for field in ("qpos", "qvel", "ctrl", "qacc_warmstart"):
             assert np.array_equal(getattr(compiled.physics.data, field), getattr(reference.physics.data, field))
     assert "collision" in outcomes and len(outcomes) >= 2
+
+
+def _two_link_task(folder, *, timestep: float, kp: float, kv: float = 1.0, integrator: str = "Euler"
+                   ) -> taskfile.TaskSpec:
+    """A planar two-link arm with position servos, in dynamic mode: the model's timestep,
+    integrator and servo gains as given."""
+    (folder / "two.xml").write_text(f"""<mujoco model="two">
+  <compiler angle="radian"/>
+  <option timestep="{timestep}" gravity="0 0 0" integrator="{integrator}"/>
+  <worldbody>
+    <geom name="wall_floor" type="box" pos="0 -1 0" size="2 0.05 0.05"/>
+    <body name="link_1">
+      <joint name="joint_1" type="hinge" axis="0 0 1" range="-3 3" limited="true"/>
+      <geom name="link_1" type="capsule" fromto="0 0 0 0.4 0 0" size="0.02" mass="1"/>
+      <body name="link_2" pos="0.4 0 0">
+        <joint name="joint_2" type="hinge" axis="0 0 1" range="-3 3" limited="true"/>
+        <geom name="link_2" type="capsule" fromto="0 0 0 0.4 0 0" size="0.02" mass="1"/>
+        <site name="tip" pos="0.4 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <position name="servo_1" joint="joint_1" kp="{kp}" kv="{kv}"/>
+    <position name="servo_2" joint="joint_2" kp="{kp}" kv="{kv}"/>
+  </actuator>
+</mujoco>""")
+    (folder / "two.toml").write_text("""[task]
+model = "two.xml"
+max_decisions = 50
+[state]
+joints = "joint_*"
+grid = 4
+[action]
+joints = "joint_*"
+cells = 4
+[goal]
+site = "tip"
+low = [0.45, 0.45]
+high = [0.55, 0.55]
+[obstacles]
+geoms = ["wall_*"]
+[motion]
+mode = "dynamic"
+speed = 5.0
+max_steps = 200
+""")
+    return taskfile.load(folder / "two.toml")
+
+
+UNSTABLE = [  # (timestep, kp, kv, integrator, what gives it away)
+    (0.5, 100.0, 1.0, "Euler", "bad qacc"),  # MuJoCo resets the state to qpos0: only its warning tells
+    (0.002, 1e9, 1.0, "Euler", "bad qacc"),
+    (0.1, 1e4, 6.0, "implicitfast", "'joint_1' at .* outside its range"),  # no NaN: the arm flies off
+]
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("timestep, kp, kv, integrator, reason", UNSTABLE)
+def test_a_diverging_dynamic_motion_is_an_error_not_a_decision(tmp_path, timestep, kp, kv, integrator, reason,
+                                                               compiled):
+    spec = _two_link_task(tmp_path, timestep=timestep, kp=kp, kv=kv, integrator=integrator)
+    env = DecisionEnvironment(spec, seed=0, compiled=compiled)
+    env.reset()
+    with pytest.raises(UnstablePhysics, match=rf"two\.toml: the dynamic motion of decision 1 diverged .*{reason}"
+                                              rf".*timestep is {timestep:g} s"):
+        env.step([1.0, -1.0])
+    assert env.last_decision is None  # nothing to learn from
+
+
+def test_the_same_arm_with_sound_numbers_is_stable(tmp_path):
+    env = DecisionEnvironment(_two_link_task(tmp_path, timestep=0.002, kp=100.0), seed=0)
+    env.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        env.step(rng.uniform(env.task_spec.action.low, env.task_spec.action.high))
+        assert np.all(np.abs(env.physics.data.qpos) <= 3.05)
+    assert env.last_decision.outcome in ("arrived", "collision", "goal", "timeout")
+
+
+def test_training_on_an_unstable_model_stops_with_an_error_naming_it(tmp_path, capsys):
+    _two_link_task(tmp_path, timestep=0.5, kp=100.0)
+    code = cli.main(["train", str(tmp_path / "two.toml"), "--out", str(tmp_path / "run"), "--seeds", "1",
+                     "--workers", "1", "--decisions", "50", "--eval-episodes", "0"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "two.toml: the dynamic motion of decision 1 diverged" in err and "Traceback" not in err
