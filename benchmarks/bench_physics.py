@@ -14,30 +14,69 @@
    0.1: chains of decisions as an agent makes them, a new episode only after the
    goal or ``max_decisions``.
 
-Each figure is the median over ``--repeats`` runs (seeds 0, 1, ...).
+Each figure is the median over ``--repeats`` runs (seeds 0, 1, ...). ``--arms 16,32``
+adds the speed table's rows for planar arms of that many links (``rrcc make-arm``)
+under arm8's task file; the machine is named in the output.
 
-    python benchmarks/bench_physics.py [--decisions 2000] [--repeats 5] [--json out.json]
+    python benchmarks/bench_physics.py [--decisions 2000] [--repeats 5] [--arms 16,32] [--json out.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
+import os
+import platform
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
 import rrcc
-from rrcc import taskfile
+from rrcc import mjcf, resources, taskfile
 from rrcc.decisions import Decision, DecisionEnvironment
 
 TASKS = ("arm8", "rod_maze")
 MODES = ("kinematic", "dynamic")
 RULES = (("stop", 0.0), ("backoff", 0.1))
+
+
+def make_arms(links: list[int], folder: Path) -> dict[str, Path]:
+    """Task files for planar arms of the given numbers of links: arm8's task file with
+    the arm's model swapped; named ``armN-noself`` with ``self_collision = false`` when
+    the arm's straight initial pose already touches itself (make-arm's capsules
+    overlap their neighbours' neighbours once a link is shorter than their diameter)."""
+    text = (resources.bundled_dir("tasks") / "arm8.toml").read_text()
+    tasks = {}
+    for n in links:
+        (folder / f"arm{n}.xml").write_text(mjcf.make_arm(n))
+        path = folder / f"arm{n}.toml"
+        path.write_text(text.replace('model = "arm8.xml"', f'model = "arm{n}.xml"'))
+        env = rrcc.load(path)
+        env.reset()
+        if env.physics.contact_free(env.physics.data.qpos.copy()):
+            tasks[f"arm{n}"] = path
+        else:
+            path.write_text(path.read_text().replace("self_collision = true", "self_collision = false"))
+            tasks[f"arm{n}-noself"] = path
+    return tasks
+
+
+def machine() -> str:
+    """The CPU's model name and the cores this process may use."""
+    name = platform.processor() or platform.machine()
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    return f"{name}, {len(os.sched_getaffinity(0))} of {os.cpu_count()} cores"
 
 
 def environment(name: str, seed: int, **motion) -> DecisionEnvironment:
@@ -135,21 +174,25 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--decisions", type=int, default=2000, help="decisions per run (default 2000)")
     parser.add_argument("--repeats", type=int, default=5, help="runs per figure, seeds 0.. (default 5)")
+    parser.add_argument("--arms", default="", help="also these arm sizes, e.g. 16,32 (links)")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     args = parser.parse_args(argv)
     seeds = range(args.repeats)
 
     speed = {}
+    print(f"{machine()}; mujoco {mujoco.__version__}")
     print(f"decisions from the initial state, uniformly random targets: medians of {args.repeats} runs "
           f"of {args.decisions}")
-    print(f"{'task':9s} {'mode':10s} {'steps/dec':>9s} {'dec/s':>8s} {'loop st/s':>10s} {'raw st/s':>10s} "
+    print(f"{'task':13s} {'mode':10s} {'steps/dec':>9s} {'dec/s':>8s} {'loop st/s':>10s} {'raw st/s':>10s} "
           f"{'outside mj_*':>12s}")
-    for name in TASKS:
-        for mode in MODES:
-            row = median_of([speed_run(name, mode, args.decisions, seed) for seed in seeds])
-            speed[f"{name}/{mode}"] = row
-            print(f"{name:9s} {mode:10s} {row['steps_per_decision']:9.1f} {row['decisions_per_s']:8.0f} "
-                  f"{row['loop_steps_per_s']:10.0f} {row['raw_steps_per_s']:10.0f} {row['outside_mj']:11.0%}")
+    with tempfile.TemporaryDirectory() as tmp:
+        arms = make_arms([int(n) for n in args.arms.split(",") if n], Path(tmp))
+        for name, task in {**{name: name for name in TASKS}, **arms}.items():
+            for mode in MODES:
+                row = median_of([speed_run(str(task), mode, args.decisions, seed) for seed in seeds])
+                speed[f"{name}/{mode}"] = row
+                print(f"{name:13s} {mode:10s} {row['steps_per_decision']:9.1f} {row['decisions_per_s']:8.0f} "
+                      f"{row['loop_steps_per_s']:10.0f} {row['raw_steps_per_s']:10.0f} {row['outside_mj']:11.0%}")
 
     stuck = {}
     print(f"\nchained random decisions that collide on their first step (do not move): medians of "
@@ -164,7 +207,7 @@ def main(argv=None) -> dict:
             stuck[f"{name}/{mode}"] = shares
             print(f"{name:9s} {mode:10s} " + " ".join(f"{share:12.1%}" for share in shares.values()))
 
-    result = {"decisions": args.decisions, "repeats": args.repeats, "mujoco": mujoco.__version__,
+    result = {"machine": machine(), "decisions": args.decisions, "repeats": args.repeats, "mujoco": mujoco.__version__,
               "rrcc": rrcc.__version__, "speed": speed, "first_step_collisions": stuck}
     if args.json:
         with open(args.json, "w") as fh:
