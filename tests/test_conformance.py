@@ -13,7 +13,7 @@ from dm_env import test_utils
 
 import planar
 import rrcc
-from rrcc import resources, taskfile
+from rrcc import mjkernels, resources, taskfile
 from rrcc.decisions import OUTCOMES, DecisionEnvironment
 from rrcc.task import control_environment
 
@@ -226,3 +226,25 @@ def test_truncation_after_max_decisions_keeps_discount_one(tmp_path):
     assert [s.step_type for s in steps] == [dm_env.StepType.MID] * 2 + [dm_env.StepType.LAST]
     assert steps[-1].discount == 1.0 and steps[-1].reward == 0.0
     assert env.step(hold).first()
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_the_compiled_kernels_read_mujocos_contacts_as_its_bindings_do(name):
+    """rrcc.mjkernels reads ncon and the contacts' geoms from MjData's memory at offsets
+    it found itself: on this task's model, at random states, they must be MuJoCo's."""
+    assert mjkernels.available()  # this MuJoCo release: else every decision runs the Python loop
+    spec = taskfile.load(name)
+    model, data = spec.model, mujoco.MjData(spec.model)
+    mj = mjkernels.handles(model, data, data.site_xpos[0])
+    rng = np.random.default_rng(0)
+    low, high = _joint_limits(spec)
+    counts = []
+    for _ in range(200):
+        data.qpos[spec.action_qpos] = rng.uniform(low, high)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        assert mjkernels.contact_count(mj) == data.ncon
+        pairs = [(mjkernels.contact_geom(mj, i, 0), mjkernels.contact_geom(mj, i, 1)) for i in range(data.ncon)]
+        assert pairs == [tuple(g) for g in data.contact.geom.tolist()]
+        counts.append(data.ncon)
+    assert min(counts) == 0 and max(counts) >= 3  # states with none and with several
