@@ -286,8 +286,8 @@ def put_back(mj, index, box, pairs, traj, targets, k, backoff):
 def _library() -> ctypes.CDLL | None:
     """The libmujoco that the bindings loaded (dlopen of the same file shares it)."""
     folder = os.path.dirname(mujoco.__file__)
-    found = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")) + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
-                   + glob.glob(os.path.join(folder, "mujoco.dll")))
+    found = sorted(path for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+                   for path in glob.glob(os.path.join(folder, pattern)))
     if not found:
         return None
     lib = ctypes.CDLL(found[0])
@@ -328,14 +328,14 @@ def layout() -> dict[str, int] | None:
     stride = data.contact.geom.strides[0]
     span = _address(data.energy) - data._address  # ncon and the contact pointer lie near here
     ncon = _ncon_offset(data, span)
+    # mjContact starts with ``dist`` (mujoco 4.1): the contact pointer holds its address.
     words = np.ctypeslib.as_array((ctypes.c_uint64 * (span // 8 + 256)).from_address(data._address))
-    starts = [base for base in (dist, geom - (geom - dist) % stride) if base <= geom < base + stride]
-    pointer = np.flatnonzero(words == np.uint64(starts[0])) if starts else []
-    if ncon is None or len(pointer) == 0:
+    pointer = np.flatnonzero(words == np.uint64(dist))
+    if ncon is None or len(pointer) == 0 or not 0 < geom - dist < stride:
         return None
     functions = {name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
                  for name in ("mj_kinematics", "mj_collision", "mj_step1", "mj_step2", "mj_forward")}
-    return {**functions, "ncon": ncon, "contact": 8 * int(pointer[0]), "geom": geom - starts[0], "stride": stride}
+    return {**functions, "ncon": ncon, "contact": 8 * int(pointer[0]), "geom": geom - dist, "stride": stride}
 
 
 def handles(model: mujoco.MjModel, data: mujoco.MjData, point: np.ndarray) -> np.ndarray | None:
@@ -368,30 +368,26 @@ def _agrees(model: mujoco.MjModel, data: mujoco.MjData) -> bool:
 @functools.cache
 def available() -> bool:
     """Whether the compiled motions can run here: the layout was found and reads
-    right on probe states with 0, some and more contacts, after kinematics and
-    after full steps."""
+    right on probe states with no, one and several contacts, after kinematics and
+    contacts called through the kernels' own path and after full steps."""
     if layout() is None:
         return False
     model = mujoco.MjModel.from_xml_string(_PROBE)
     data = mujoco.MjData(model)
-    checks = []
     mj = handles(model, data, data.xpos[1])
-    for height in (0.05, 0.5, 0.09):
-        data.qpos[[2, 9]] = height
-        _call_twice(mj, KINEMATICS, COLLISION)
+    checks, counts = [], set()
+    for height, apart in ((0.05, 0.15), (0.5, 0.15), (0.5, 1.0), (0.09, 0.15)):
+        data.qpos[[2, 9]], data.qpos[7] = height, apart  # 3, 1, 0, 3 contacts
+        _kinematics_and_contacts(mj)
         checks.append(_agrees(model, data))
+        counts.add(data.ncon)
         mujoco.mj_step(model, data)
         mujoco.mj_step1(model, data)
         checks.append(_agrees(model, data))
-    return all(checks) and data.ncon >= 0
+    return all(checks) and len(counts) >= 3
 
 
 @numba.njit(cache=True)
-def _pair(mj, first, second):
-    _call(mj[first], mj[MODEL], mj[DATA])
-    _call(mj[second], mj[MODEL], mj[DATA])
-
-
-def _call_twice(mj: np.ndarray, first: int, second: int) -> None:
-    """Two MuJoCo calls through the kernels' own path (so the self-test uses it too)."""
-    _pair(mj, first, second)
+def _kinematics_and_contacts(mj: np.ndarray) -> None:
+    _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
+    _call(mj[COLLISION], mj[MODEL], mj[DATA])
