@@ -8,7 +8,10 @@
    + ``mj_step2`` per step in dynamic mode, and the calls that put the robot back
    after a collision): the raw rate on the same model and states, and the share of
    the loop's time spent outside MuJoCo (its overhead; 50% means the loop costs as
-   much as the physics it runs).
+   much as the physics it runs). The bare calls are made twice: through MuJoCo's
+   Python bindings (``raw``, as a Python loop would make them) and from compiled
+   code straight into libmujoco (``own``: MuJoCo's own time, nothing else), each
+   with its share.
 2. How often a uniformly random decision collides on its very first step (so the
    robot does not move at all), with ``collision = "stop"`` and with "backoff"
    0.1: chains of decisions as an agent makes them, a new episode only after the
@@ -36,10 +39,11 @@ import time
 from pathlib import Path
 
 import mujoco
+import numba
 import numpy as np
 
 import rrcc
-from rrcc import mjcf, resources, taskfile
+from rrcc import mjcf, mjkernels, resources, taskfile
 from rrcc.decisions import Decision, DecisionEnvironment
 
 TASKS = ("arm8", "rod_maze")
@@ -91,8 +95,9 @@ def speed_run(name: str, mode: str, decisions: int, seed: int) -> dict[str, floa
     box = env.task_spec.action
     rng = np.random.default_rng(seed)
     clock = time.perf_counter
-    loop = raw = 0.0
+    loop = raw = own = 0.0
     steps = 0
+    mj = mjkernels.handles(env.physics.model.ptr, env.physics.data.ptr, env.physics.data.ptr.qpos)
     for _ in range(decisions):
         env.reset()
         targets = rng.uniform(box.low, box.high)
@@ -103,8 +108,11 @@ def speed_run(name: str, mode: str, decisions: int, seed: int) -> dict[str, floa
         steps += decision.steps
         env.reset()
         raw += (replay_kinematic if mode == "kinematic" else replay_dynamic)(env, decision)
+        env.reset()
+        own += replay_compiled(env, mj, decision)
     return {"steps_per_decision": steps / decisions, "decisions_per_s": decisions / loop,
-            "loop_steps_per_s": steps / loop, "raw_steps_per_s": steps / raw, "outside_mj": 1.0 - raw / loop}
+            "loop_steps_per_s": steps / loop, "raw_steps_per_s": steps / raw, "outside_mj": 1.0 - raw / loop,
+            "own_steps_per_s": steps / own, "outside_mj_own": 1.0 - own / loop}
 
 
 def replay_kinematic(env: DecisionEnvironment, decision: Decision) -> float:
@@ -138,6 +146,56 @@ def replay_dynamic(env: DecisionEnvironment, decision: Decision) -> float:
     mujoco.mj_step1(model, data)
     put_back(model, data, decision)
     return time.perf_counter() - t0
+
+
+def replay_compiled(env: DecisionEnvironment, mj: np.ndarray, decision: Decision) -> float:
+    """Seconds that MuJoCo's own functions take for the decision, called from compiled
+    code (the same calls as ``replay_kinematic`` / ``replay_dynamic``)."""
+    spec = env.task_spec
+    data = env.physics.data.ptr
+    backed = decision.outcome == "collision"
+    if spec.motion.mode == "kinematic":
+        rows = decision.qpos[1:decision.steps + 1]
+        t0 = time.perf_counter()
+        _kinematic_calls(mj, data.qpos, rows, decision.qpos[-1], backed)
+        return time.perf_counter() - t0
+    start = data.qpos[spec.action_qpos].copy()
+    delta = decision.targets - start
+    n = max(int(math.ceil(float(np.max(np.abs(delta) / spec.joint_step)) - 1e-9)), 1)
+    reference = start + delta * np.minimum(np.arange(1, decision.steps + 1) / n, 1.0)[:, None]
+    t0 = time.perf_counter()
+    _dynamic_calls(mj, data.qpos, data.ctrl, np.asarray(spec.servos, dtype=np.int64), reference,
+                   decision.qpos[-1], backed)
+    return time.perf_counter() - t0
+
+
+@numba.njit(cache=True)
+def _kinematic_calls(mj, qpos, rows, rest, backed):
+    for k in range(rows.shape[0]):
+        qpos[:] = rows[k]
+        mjkernels.call(mj, mjkernels.KINEMATICS)
+        mjkernels.call(mj, mjkernels.COLLISION)
+    _put_back_calls(mj, qpos, rest, backed)
+
+
+@numba.njit(cache=True)
+def _dynamic_calls(mj, qpos, ctrl, servos, reference, rest, backed):
+    for k in range(reference.shape[0]):
+        mjkernels.call(mj, mjkernels.STEP1)
+        for i in range(servos.size):
+            ctrl[servos[i]] = reference[k, i]
+        mjkernels.call(mj, mjkernels.STEP2)
+    mjkernels.call(mj, mjkernels.STEP1)
+    _put_back_calls(mj, qpos, rest, backed)
+
+
+@numba.njit(cache=True)
+def _put_back_calls(mj, qpos, rest, backed):
+    if backed:
+        qpos[:] = rest
+        mjkernels.call(mj, mjkernels.KINEMATICS)
+        mjkernels.call(mj, mjkernels.COLLISION)
+        mjkernels.call(mj, mjkernels.FORWARD)
 
 
 def put_back(model: mujoco.MjModel, data: mujoco.MjData, decision: Decision) -> None:
@@ -180,11 +238,13 @@ def main(argv=None) -> dict:
     seeds = range(args.repeats)
 
     speed = {}
+    for mode in MODES:  # numba's compile and cache load, outside the figures
+        speed_run(TASKS[0], mode, 20, 0)
     print(f"{machine()}; mujoco {mujoco.__version__}")
     print(f"decisions from the initial state, uniformly random targets: medians of {args.repeats} runs "
           f"of {args.decisions}")
     print(f"{'task':13s} {'mode':10s} {'steps/dec':>9s} {'dec/s':>8s} {'loop st/s':>10s} {'raw st/s':>10s} "
-          f"{'outside mj_*':>12s}")
+          f"{'outside':>8s} {'own st/s':>10s} {'outside':>8s}")
     with tempfile.TemporaryDirectory() as tmp:
         arms = make_arms([int(n) for n in args.arms.split(",") if n], Path(tmp))
         for name, task in {**{name: name for name in TASKS}, **arms}.items():
@@ -192,7 +252,8 @@ def main(argv=None) -> dict:
                 row = median_of([speed_run(str(task), mode, args.decisions, seed) for seed in seeds])
                 speed[f"{name}/{mode}"] = row
                 print(f"{name:13s} {mode:10s} {row['steps_per_decision']:9.1f} {row['decisions_per_s']:8.0f} "
-                      f"{row['loop_steps_per_s']:10.0f} {row['raw_steps_per_s']:10.0f} {row['outside_mj']:11.0%}")
+                      f"{row['loop_steps_per_s']:10.0f} {row['raw_steps_per_s']:10.0f} {row['outside_mj']:8.0%} "
+                      f"{row['own_steps_per_s']:10.0f} {row['outside_mj_own']:8.0%}")
 
     stuck = {}
     print(f"\nchained random decisions that collide on their first step (do not move): medians of "

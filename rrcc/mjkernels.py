@@ -98,6 +98,14 @@ def _int64_at(typingctx, address):
 
 
 @numba.njit(cache=True)
+def call(mj: np.ndarray, slot: int) -> None:
+    """One MuJoCo function of the handles (slot KINEMATICS, COLLISION, STEP1, STEP2 or
+    FORWARD) on their model and data: MuJoCo's own cost, with no binding in between
+    (``benchmarks/bench_physics.py`` times the motions against it)."""
+    _call(mj[slot], mj[MODEL], mj[DATA])
+
+
+@numba.njit(cache=True)
 def contact_count(mj: np.ndarray) -> int:
     """mjData.ncon, as read from its memory."""
     return _int32_at(mj[NCON])
