@@ -271,9 +271,9 @@ class DecisionEnvironment(dm_env.Environment):
                 self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, motion.settle_velocity,
                 motion.tolerance))
             self._check_stable(self._traj[:k + 1], k)
-            if how == mjkernels.COLLIDED:
-                mjkernels.put_back(self._mj, *self._tables[0:2], self._tables[3], self._traj, targets, k,
-                                   self._backoff)
+            if how == mjkernels.COLLIDED:  # after the check: never put back from a diverged state
+                index, box, _, pairs = self._tables
+                mjkernels.put_back(self._mj, index, box, pairs, self._traj, targets, k, self._backoff)
             return self._compiled_decision(k, how, found, targets)
         delta = targets - self._qpos[self._adr]
         traj, k, how, hits = self._run_dynamic(delta, targets, max(self._steps_for(delta), 1))
