@@ -22,6 +22,12 @@ its path and, by default, backed off ``backoff`` further along the motion's
 line (measured on the joint that moved most; past the motion's start when the
 motion was shorter; not if that state is in contact), at rest: stopping right
 at the contact pins an 8-link arm against whatever it touched.
+
+Both motions run compiled where ``rrcc.mjkernels`` can (one call per decision,
+the same MuJoCo calls in the same order, so the very same decisions); the Python
+loops here are the reference they are tested against and the fallback. A
+dynamic motion that diverges (MuJoCo's bad-state warnings, a non-finite state or
+joints far beyond their limits: ``Physics.divergence``) raises ``UnstablePhysics``.
 """
 
 from __future__ import annotations
@@ -34,16 +40,25 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
-from rrcc import check, taskfile
+from rrcc import check, mjkernels, taskfile
 from rrcc.physics import Physics
 from rrcc.spaces import as_slice
 from rrcc.task import OUTCOMES, Outcome, Reach
 from rrcc.taskfile import TaskSpec
 
-__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "load"]
+__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "UnstablePhysics", "load"]
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
 _NO_CONTACTS.setflags(write=False)
+_OUTCOME: dict[int, Outcome] = {mjkernels.GOAL: "goal", mjkernels.COLLIDED: "collision", mjkernels.ARRIVED: "arrived",
+                                 mjkernels.RAN_OUT: "timeout"}
 _STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
+
+
+class UnstablePhysics(ValueError):
+    """A dynamic motion diverged: the model's numbers (its timestep, its servos' gains)
+    do not simulate stably. A ValueError, like any other unfit input: no decision is
+    returned, so nothing learns from the broken state, and ``rrcc`` reports it as an
+    error naming the task file."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +83,9 @@ class Decision:
 class DecisionEnvironment(dm_env.Environment):
     """A dm_env environment whose actions are joint targets and whose steps are decisions."""
 
-    def __init__(self, spec: TaskSpec, *, seed=None):
+    def __init__(self, spec: TaskSpec, *, seed=None, compiled: bool = True):
+        """``compiled=False`` runs the motions' Python loops (the reference) even where
+        ``rrcc.mjkernels`` is available."""
         self._spec = spec
         self._physics = Physics.for_task(spec)
         self._task = Reach(spec, random=seed)
@@ -83,6 +100,18 @@ class DecisionEnvironment(dm_env.Environment):
         self._dof = as_slice(spec.action_dof)
         self._servos = as_slice(spec.servos)
         self._qpos = self._data.qpos  # a view: MuJoCo never reallocates MjData's arrays
+        point, goal, pairs = self._physics.compiled_queries()
+        self._mj = mjkernels.handles(self._model, self._data, point) if compiled and mjkernels.available() else None
+        # What the kernels read of the task: the action joints' qpos, dof and servo
+        # indices, the action box and the joints' steps, the goal and the collision table.
+        index = np.array([spec.action_qpos, spec.action_dof, spec.servos], dtype=np.int64)
+        box = np.array([spec.action.low, spec.action.high, spec.joint_step], dtype=np.float64)
+        self._tables = (index, box, goal, pairs)
+        self._backoff = spec.motion.backoff if spec.motion.collision == "backoff" else 0.0
+        # The kernels' outputs, written in place: the trajectory and the collisions (as
+        # many as MjData's arena can hold).
+        self._traj = np.empty((spec.motion.max_steps + 2, spec.model.nq))
+        self._hits = np.empty((int(self._mj[mjkernels.MAXCON]) if self._mj is not None else 0, 2), dtype=np.int32)
         self._decisions = 0
         self._reset_next = True
         self.last_decision: Decision | None = None
@@ -128,6 +157,11 @@ class DecisionEnvironment(dm_env.Environment):
     @property
     def task_spec(self) -> TaskSpec:
         return self._spec
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the motions run as compiled kernels (else the Python reference)."""
+        return self._mj is not None
 
     @property
     def decisions(self) -> int:
@@ -191,80 +225,120 @@ class DecisionEnvironment(dm_env.Environment):
         return int(math.ceil(steps - 1e-9))
 
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
-        model, data, qpos, adr, motion = self._model, self._data, self._qpos, self._adr, self._spec.motion
-        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
-        start = qpos.copy()
-        delta = targets - start[adr]
+        motion, data = self._spec.motion, self._data
+        if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
+            k, how, found = self._checked(mjkernels.kinematic_motion(
+                self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, self._backoff))
+            return self._compiled_decision(k, how, found, targets)
+        qpos, adr = self._qpos, self._adr
+        delta = targets - qpos[adr]
         n = self._steps_for(delta)
         steps = min(n, motion.max_steps)
-        traj = np.repeat(start[None], steps + 1, axis=0)
-        traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
-        outcome: Outcome = "arrived" if steps == n else "timeout"
-        # The hot loop: whole rows of qpos, contacts looked at only when there are any.
-        physics = self._physics
-        for k, row in enumerate(traj[1:], start=1):
-            qpos[:] = row
-            kinematics(model, data)
-            collision(model, data)
-            if data.ncon:
-                hits = physics.collisions()
-                if len(hits):
-                    return self._collided(traj[:k + 1], k, delta, targets, hits)
-            if physics.in_goal():
-                outcome, traj = "goal", traj[:k + 1]
-                break
+        traj, k, how, hits = self._run_kinematic(delta, n, steps)
+        if how == mjkernels.COLLIDED:
+            return self._collided(traj, k, delta, targets, hits)
         data.qvel[:] = 0.0
         data.ctrl[self._servos] = qpos[adr]
-        return Decision(outcome, len(traj) - 1, traj, targets, _NO_CONTACTS)
+        return Decision(_OUTCOME[how], k, traj[:k + 1], targets, _NO_CONTACTS)
+
+    def _compiled_decision(self, k: int, how: int, found: int, targets: np.ndarray) -> Decision:
+        rows = k + 2 if how == mjkernels.COLLIDED else k + 1
+        hits = self._hits[:found].copy() if found else _NO_CONTACTS
+        return Decision(_OUTCOME[how], k, self._traj[:rows].copy(), targets, hits)
+
+    def _run_kinematic(self, delta: np.ndarray, n: int, steps: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """The reference of ``mjkernels.kinematic_motion``: the same motion, in Python,
+        returning the trajectory, the last row put, how it ended and the collisions."""
+        model, data, qpos, adr, physics = self._model, self._data, self._qpos, self._adr, self._physics
+        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
+        start = qpos.copy()
+        traj = np.repeat(start[None], steps + 1, axis=0)
+        traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
+        for k in range(1, steps + 1):  # whole rows; contacts looked at only when there are any
+            qpos[:] = traj[k]
+            kinematics(model, data)
+            collision(model, data)
+            if data.ncon and len(hits := physics.collisions()):
+                return traj, k, mjkernels.COLLIDED, hits
+            if physics.in_goal():
+                return traj, k, mjkernels.GOAL, _NO_CONTACTS
+        return traj, steps, mjkernels.ARRIVED if steps == n else mjkernels.RAN_OUT, _NO_CONTACTS
 
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
-        model, data, qpos, adr, motion = self._model, self._data, self._qpos, self._adr, self._spec.motion
-        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        ctrl, servos, qvel, dof = data.ctrl, self._servos, data.qvel, self._dof
+        motion = self._spec.motion
+        if self._mj is not None:
+            k, how, found = self._checked(mjkernels.dynamic_motion(
+                self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, motion.settle_velocity,
+                motion.tolerance))
+            self._check_stable(self._traj[:k + 1], k)
+            if how == mjkernels.COLLIDED:  # after the check: never put back from a diverged state
+                index, box, _, pairs = self._tables
+                mjkernels.put_back(self._mj, index, box, pairs, self._traj, targets, k, self._backoff)
+            return self._compiled_decision(k, how, found, targets)
+        delta = targets - self._qpos[self._adr]
+        traj, k, how, hits = self._run_dynamic(delta, targets, max(self._steps_for(delta), 1))
+        self._check_stable(traj[:k + 1], k)
+        if how == mjkernels.COLLIDED:
+            return self._collided(traj, k, delta, targets, hits)
+        return Decision(_OUTCOME[how], k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
+
+    def _check_stable(self, traj: np.ndarray, k: int) -> None:
+        """Raise UnstablePhysics if the dynamic motion's states so far have diverged."""
+        reason = self._physics.divergence(traj)
+        if reason is not None:
+            raise UnstablePhysics(f"{self._spec.path}: the dynamic motion of decision {self._decisions + 1} "
+                                  f"diverged by physics step {k}: {reason}; the model's timestep is "
+                                  f"{self._model.opt.timestep:g} s (a smaller timestep or gentler servos keep "
+                                  "it stable)")
+
+    def _run_dynamic(self, delta: np.ndarray, targets: np.ndarray, n: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """The reference of ``mjkernels.dynamic_motion``: physics steps with the servos
+        tracking the straight line (n steps), then holding the targets, until a
+        collision, the goal, arrival or the step cap; traj[k] is the state after step k."""
+        model, data, qpos, adr, dof, servos, physics = (self._model, self._data, self._qpos, self._adr, self._dof,
+                                                        self._servos, self._physics)
+        motion, qvel, ctrl, step1, step2 = self._spec.motion, data.qvel, data.ctrl, mujoco.mj_step1, mujoco.mj_step2
         start = qpos[adr].copy()
-        delta = targets - start
-        n = max(self._steps_for(delta), 1)
-        # The servo reference at each physics step: the straight line, then the targets.
-        reference = start + delta * (np.arange(1, n + 1)[:, None] / n)
+        reference = start + delta * (np.arange(1, n + 1)[:, None] / n)  # the servos' reference per step
         traj = np.empty((motion.max_steps + 1, qpos.size))
         traj[0] = qpos
-        outcome: Outcome = "timeout"
-        physics = self._physics
         for k in range(motion.max_steps + 1):
             step1(model, data)  # kinematics and contacts of the state reached by step k
             if k > 0:
-                if data.ncon:
-                    hits = physics.collisions()
-                    if len(hits):
-                        return self._collided(traj[:k + 1].copy(), k, delta, targets, hits)
+                if data.ncon and len(hits := physics.collisions()):
+                    return traj, k, mjkernels.COLLIDED, hits
                 if physics.in_goal():
-                    outcome = "goal"
-                    break
+                    return traj, k, mjkernels.GOAL, _NO_CONTACTS
                 if (k >= n and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
                         and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance):
-                    outcome = "arrived"
-                    break
+                    return traj, k, mjkernels.ARRIVED, _NO_CONTACTS
             if k == motion.max_steps:
                 break
             ctrl[servos] = reference[k] if k < n else targets
             step2(model, data)
             traj[k + 1] = qpos
-        return Decision(outcome, k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
+        return traj, motion.max_steps, mjkernels.RAN_OUT, _NO_CONTACTS
+
+    def _checked(self, result: tuple[int, int, int]) -> tuple[int, int, int]:
+        """A kernel's (k, how, hits found), or the error if it could not read the contacts."""
+        if result[1] == mjkernels.UNREADABLE:  # mjkernels.available() checked the layout: a bug
+            raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {result[0]}")
+        return result
 
     def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray,
                   hits: np.ndarray) -> Decision:
         """Put the robot back after the collision found at step k; the Decision that says so."""
+        data = self._data
         free = traj[k - 1].copy()
         rest = self._backed_off(free, delta)
         if rest is not free and not self._physics.contact_free(rest):
             rest = free  # contact-free: the step before the contact, or the start
-        data = self._data
         data.qpos[:] = rest
         data.qvel[:] = 0.0
         data.act[:] = 0.0
         data.ctrl[self._servos] = rest[self._adr]
         mujoco.mj_forward(self._model, data)
-        return Decision("collision", k, np.vstack([traj, rest[None]]), targets, hits.copy())
+        return Decision("collision", k, np.vstack([traj[:k + 1], rest[None]]), targets, hits.copy())
 
     def _backed_off(self, free: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """``free`` moved ``backoff`` back along the motion's line, measured on the joint
