@@ -175,15 +175,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     path = resources.task_path(name_or_path)
     data = _read_toml(path)
     task = _Table(path, "task", data.get("task"))
-    model_name = task.take("model", str)
-    description = task.take("description", str, "")
-    scene_name = task.take("scene", str, None)
-    max_decisions = task.take("max_decisions", int, 0)
-    if max_decisions < 0:
-        raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
-    servo_kp, servo_kv = _given_gains(task)
-    task.finish()
-    del description
+    model_name, scene_name, max_decisions, (servo_kp, servo_kv) = _task_table(task)
 
     model_path = _model_path(path, model_name, task)
     mj_spec = _read_model(model_path, path)
@@ -211,9 +203,9 @@ def load(name_or_path: str | Path) -> TaskSpec:
     _check_span(motion, action, model, path)
     agent = _agent(_Table(path, "agent", data.get("agent"), required=False))
 
-    jid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in spec_joints}
-    servos = np.array([_servo_of(model, jid[n]) for n in action_names], dtype=np.int64)
-    action_dof = np.array([model.jnt_dofadr[jid[n]] for n in action_names])
+    servos = np.array([_servo_of(model, _joint_id(model, n)) for n in action_names], dtype=np.int64)
+    state_qpos, state_dof = _addresses(model, state_names)
+    action_qpos, action_dof = _addresses(model, action_names)
     if added:
         note = _servo_gains(model, servos[added], action_dof[added], initial_qpos, (servo_kp, servo_kv),
                             [action_names[i] for i in added], f"{path}: [task]")
@@ -221,15 +213,35 @@ def load(name_or_path: str | Path) -> TaskSpec:
             warnings.warn(f"{path}: {note}", stacklevel=_outside_rrcc())
     return TaskSpec(
         name=path.stem, path=path, model_path=model_path, model=model, state=state, action=action,
-        state_qpos=np.array([model.jnt_qposadr[jid[n]] for n in state_names]),
-        state_dof=np.array([model.jnt_dofadr[jid[n]] for n in state_names]),
-        action_qpos=np.array([model.jnt_qposadr[jid[n]] for n in action_names]),
-        action_dof=action_dof,
+        state_qpos=state_qpos, state_dof=state_dof, action_qpos=action_qpos, action_dof=action_dof,
         servos=servos, point_kind=point_kind, point_name=point_name, point_id=point_id,
         goal_low=goal_low, goal_high=goal_high, initial_qpos=initial_qpos, jitter=jitter,
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
         added_servos=tuple(action_names[i] for i in added), settings=data)
+
+
+def _task_table(task: _Table) -> tuple[str, str | None, int, tuple[float | None, float | None]]:
+    """[task]: the model, the optional scene, max_decisions and the servo gains given."""
+    model_name = task.take("model", str)
+    task.take("description", str, "")  # for people: read so that it is not an unknown key
+    scene_name = task.take("scene", str, None)
+    max_decisions = task.take("max_decisions", int, 0)
+    if max_decisions < 0:
+        raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
+    gains = _given_gains(task)
+    task.finish()
+    return model_name, scene_name, max_decisions, gains
+
+
+def _joint_id(model: mujoco.MjModel, name: str) -> int:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+
+
+def _addresses(model: mujoco.MjModel, joints: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The qpos and dof addresses of the named (scalar) joints, in their order."""
+    ids = [_joint_id(model, n) for n in joints]
+    return np.array([model.jnt_qposadr[j] for j in ids]), np.array([model.jnt_dofadr[j] for j in ids])
 
 
 def _given_gains(task: _Table) -> tuple[float | None, float | None]:
