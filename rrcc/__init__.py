@@ -1,21 +1,35 @@
-"""rrcc: random rectangular coarse coding + Gibbs sampling (Kimura 2007) on MuJoCo robots."""
+"""rrcc: random rectangular coarse coding + Gibbs sampling (Kimura 2007) on MuJoCo robots.
 
+The package's names are resolved on first use, so that ``import rrcc`` (and the
+``rrcc`` command, before it knows what to do) loads neither MuJoCo nor numba:
+``rrcc.load``, ``rrcc.Agent``, ``rrcc.TaskFileError``, ...
+"""
+
+import importlib as _importlib
 import os as _os
 
 # rrcc never renders; without this dm_control probes for an OpenGL backend at import.
 _os.environ.setdefault("MUJOCO_GL", "disable")
 
-from rrcc.decisions import Decision, DecisionEnvironment, load  # noqa: E402
-from rrcc.taskfile import TaskFileError, TaskSpec  # noqa: E402
-
-__all__ = ["Decision", "DecisionEnvironment", "TaskFileError", "TaskSpec", "load"]
+_HOMES = {
+    "Decision": "rrcc.decisions",
+    "DecisionEnvironment": "rrcc.decisions",
+    "load": "rrcc.decisions",
+    "TaskFileError": "rrcc.taskfile",
+    "TaskSpec": "rrcc.taskfile",
+    "Agent": "rrcc.agent",
+}
+__all__ = sorted(_HOMES)
 __version__ = "0.1.0"
 
 
 def __getattr__(name):
-    # The agent pulls in numba; import it only when asked for.
-    if name == "Agent":
-        from rrcc.agent import Agent
-
-        return Agent
+    if name in _HOMES:
+        value = getattr(_importlib.import_module(_HOMES[name]), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'rrcc' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_HOMES])

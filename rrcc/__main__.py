@@ -1,0 +1,41 @@
+"""The ``rrcc`` command's entry point: ``python -m rrcc`` or the console script.
+
+Importing the command line loads MuJoCo, dm-control and numba, which takes a
+moment; a Ctrl-C (or SIGTERM) in that moment ends the command quietly (exit 130)
+instead of with tracebacks from inside those libraries.
+"""
+
+import signal
+import sys
+
+
+def _interrupted(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _caused_by_interrupt(err: BaseException | None) -> bool:
+    """Whether an import failed because a KeyboardInterrupt hit a C extension's
+    initialisation (MuJoCo's turns it into "ImportError: initialization failed")."""
+    while err is not None:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        err = err.__cause__ or err.__context__
+    return False
+
+
+def main() -> int:
+    previous = signal.signal(signal.SIGTERM, _interrupted)
+    try:
+        cli = __import__("rrcc.cli", fromlist=["main"])
+    except (KeyboardInterrupt, ImportError) as err:
+        if not _caused_by_interrupt(err):
+            raise
+        print("rrcc: interrupted while starting", file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return cli.main()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,26 @@
+"""The `rrcc` command interrupted while it loads MuJoCo, dm-control and numba: a quiet exit."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+
+@pytest.mark.parametrize("delay", [0.5, 1.0, 2.0])  # past Python's own start-up, into the imports
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupt_during_start_up_exits_without_a_traceback(delay, signum):
+    proc = subprocess.Popen([sys.executable, "-m", "rrcc", "tasks"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err, err
+    assert proc.returncode in (0, 130), err  # 0: it had finished before the signal came
+
+
+def test_import_rrcc_loads_neither_mujoco_nor_numba():
+    code = "import sys, rrcc; print(sorted(m for m in ('mujoco', 'numba', 'dm_control') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
