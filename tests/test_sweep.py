@@ -238,13 +238,13 @@ def test_sigterm_stops_the_sweep_cleanly_and_running_it_again_finishes_it(local_
     command = [sys.executable, "-m", "rrcc.cli", "sweep", str(path), "--out", str(out), "--workers", "2"]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
-    while not list(out.glob("*/seed_*/seed_*/loop.npz")) and time.monotonic() < deadline:
+    while not list(out.glob("*/seed_*/seed_*/checkpoint.npz")) and time.monotonic() < deadline:
         time.sleep(0.05)
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err.decode()
     assert b"Continue with the same command" in err
-    stopped = [d for d in out.glob("*/seed_*/seed_*") if (d / "loop.npz").exists() and not (d / "result.json").exists()]
+    stopped = [d for d in out.glob("*/seed_*/seed_*") if (d / "checkpoint.npz").exists() and not (d / "result.json").exists()]
     assert stopped, "no unit was stopped at a checkpoint"
     again = subprocess.run(command, capture_output=True, timeout=300)
     assert again.returncode == 0, again.stderr.decode()
