@@ -40,8 +40,12 @@ LIMIT = 0.75 * math.pi
 
 
 def joint_box(n: int, cells: int = 10) -> GridBox:
-    return GridBox(names=tuple(f"joint_{i}" for i in range(n)), low=np.full(n, -LIMIT),
-                   high=np.full(n, LIMIT), cells=np.full(n, cells))
+    return GridBox(
+        names=tuple(f"joint_{i}" for i in range(n)),
+        low=np.full(n, -LIMIT),
+        high=np.full(n, LIMIT),
+        cells=np.full(n, cells),
+    )
 
 
 def arm_agent(n: int, seed: int, **settings) -> Agent:
@@ -97,7 +101,7 @@ def selection_time(n: int, method: str, seed: int, budget: float) -> float:
     random states as fit in about ``budget`` seconds (at least 3)."""
     agent = arm_agent(n, seed, selection=method)
     rng = np.random.default_rng(seed)
-    agent.weights[:] = rng.normal(size=agent.weights.shape)   # a non-flat Q
+    agent.weights[:] = rng.normal(size=agent.weights.shape)  # a non-flat Q
     t0 = time.perf_counter()
     agent.act(rng.uniform(-LIMIT, LIMIT, n))
     count = int(min(300, max(3, budget / max(time.perf_counter() - t0, 1e-9))))
@@ -114,11 +118,15 @@ def by_dimension(repeats: int, budget: float) -> list[dict]:
     rows = []
     for n in range(1, 9):
         cells = 10**n
-        row = {"n": n, "cells": cells,
-               "gibbs_us": statistics.median(selection_time(n, "gibbs", s, budget) for s in range(repeats))}
+        row = {
+            "n": n,
+            "cells": cells,
+            "gibbs_us": statistics.median(selection_time(n, "gibbs", s, budget) for s in range(repeats)),
+        }
         feasible = cells <= flat_limit
-        row["flat_us"] = (statistics.median(selection_time(n, "flat", s, budget) for s in range(repeats))
-                          if feasible else None)
+        row["flat_us"] = (
+            statistics.median(selection_time(n, "flat", s, budget) for s in range(repeats)) if feasible else None
+        )
         rows.append(row)
     return rows
 
@@ -166,30 +174,53 @@ def _sum_bits(v, words):
 
 
 @numba.njit(cache=True)
-def reference_decision(x, low, high, w, s_masks, s_cells, a_masks, a_sensitive, a_lo, a_hi, a_cells,
-                       prev_f, prev_cell, reward, discount, alpha, temperature, n_random, sweeps,
-                       key, counter, fw, iw, uw):
+def reference_decision(
+    x,
+    low,
+    high,
+    w,
+    s_masks,
+    s_cells,
+    a_masks,
+    a_sensitive,
+    a_lo,
+    a_hi,
+    a_cells,
+    prev_f,
+    prev_cell,
+    reward,
+    discount,
+    alpha,
+    temperature,
+    n_random,
+    sweeps,
+    key,
+    counter,
+    fw,
+    iw,
+    uw,
+):
     """One decision: select in state ``x`` (its features replace ``prev_f``, its action
     ``prev_cell``) and update Q at the previous (features, cell). ``fw``, ``iw``, ``uw``
     are float64, int64 and uint64 work arrays. Returns the next counter."""
-    counter = np.uint64(counter)   # an int64 would turn uint64 arithmetic into float64
+    counter = np.uint64(counter)  # an int64 would turn uint64 arithmetic into float64
     ndim, n_words = a_cells.size, a_masks.shape[2]
     t_s, t_a = w.shape[0] - 2, w.shape[1] - 2
     size = a_cells.max() + 1
-    v, values = fw[:t_a + 1], fw[t_a + 1:t_a + 1 + n_random]
+    v, values = fw[: t_a + 1], fw[t_a + 1 : t_a + 1 + n_random]
     base = t_a + 1 + n_random
-    up, down = fw[base:base + t_a], fw[base + t_a:base + 2 * t_a]
+    up, down = fw[base : base + t_a], fw[base + t_a : base + 2 * t_a]
     base += 2 * t_a
-    out, diff, ratio = fw[base:base + size], fw[base + size:base + 2 * size], fw[base + 2 * size:base + 3 * size]
-    f_new, cell, best_cell, g = iw[:t_s], iw[t_s:t_s + ndim], iw[t_s + ndim:t_s + 2 * ndim], iw[t_s + 2 * ndim:]
-    words, before = uw[:n_words], uw[n_words:2 * n_words]
-    after = uw[3 * n_words:].reshape(ndim + 1, n_words)
+    out, diff, ratio = fw[base : base + size], fw[base + size : base + 2 * size], fw[base + 2 * size : base + 3 * size]
+    f_new, cell, best_cell, g = iw[:t_s], iw[t_s : t_s + ndim], iw[t_s + ndim : t_s + 2 * ndim], iw[t_s + 2 * ndim :]
+    words, before = uw[:n_words], uw[n_words : 2 * n_words]
+    after = uw[3 * n_words :].reshape(ndim + 1, n_words)
     # Features of x.
     s_cell = cell
     for n in range(x.size):
         c = np.int64(np.floor((x[n] - low[n]) / (high[n] - low[n]) * s_cells[n]))
         s_cell[n] = min(max(c, 0), s_cells[n] - 1)
-    s_words = uw[:s_masks.shape[2]]
+    s_words = uw[: s_masks.shape[2]]
     _and_words(s_masks, s_cell, s_words)
     n_f = 0
     for wd in range(s_words.size):
@@ -233,7 +264,7 @@ def reference_decision(x, low, high, w, s_masks, s_cells, a_masks, a_sensitive, 
     # K Gibbs sweeps from the best random action.
     cell[:] = best_cell
     current = best
-    for sweep in range(sweeps):
+    for _sweep in range(sweeps):
         after[ndim] = ~np.uint64(0)
         for n in range(ndim - 1, 0, -1):
             for wd in range(n_words):
@@ -329,18 +360,41 @@ class Reference:
         self.fw = np.zeros(3 * t_a + 1 + cfg.width_samples + 3 * size)
         self.iw = np.zeros(t_s + 2 * ndim + t_a, dtype=np.int64)
         self.uw = np.zeros(max(3 * n_words, sc.masks.shape[2]) + (ndim + 1) * n_words, dtype=np.uint64)
-        self.prev_f = np.zeros(t_s + 1, dtype=np.int64)   # the features, then their count
+        self.prev_f = np.zeros(t_s + 1, dtype=np.int64)  # the features, then their count
         self.prev_cell = np.zeros(ndim, dtype=np.int64)
         self.key = np.uint64(np.random.default_rng(seed).integers(0, 2**63))
         self.counter = np.uint64(0)
 
     def decide(self, x: np.ndarray, reward: float) -> None:
         a, sc, ac, cfg = self.agent, self.agent.state_coding, self.agent.action_coding, self.agent.config
-        self.counter = np.uint64(reference_decision(
-            x, a._low, a._high, self.w, sc.masks, sc.cells, ac.masks, ac.sensitive_masks,
-            ac.lo_by_dim, ac.hi_by_dim, ac.cells, self.prev_f, self.prev_cell, reward, cfg.gamma,
-            cfg.alpha, cfg.temperature, cfg.width_samples, cfg.sweeps, self.key, self.counter,
-            self.fw, self.iw, self.uw))
+        self.counter = np.uint64(
+            reference_decision(
+                x,
+                a._low,
+                a._high,
+                self.w,
+                sc.masks,
+                sc.cells,
+                ac.masks,
+                ac.sensitive_masks,
+                ac.lo_by_dim,
+                ac.hi_by_dim,
+                ac.cells,
+                self.prev_f,
+                self.prev_cell,
+                reward,
+                cfg.gamma,
+                cfg.alpha,
+                cfg.temperature,
+                cfg.width_samples,
+                cfg.sweeps,
+                self.key,
+                self.counter,
+                self.fw,
+                self.iw,
+                self.uw,
+            )
+        )
 
 
 def reference_run(decisions: int, seed: int) -> dict[str, float]:
@@ -359,7 +413,7 @@ def reference_run(decisions: int, seed: int) -> dict[str, float]:
     agent_s, reference_s = [], []
     for i, (x, r) in enumerate(zip(states[1:], rewards)):
         timestep = dm_env.transition(r, {"position": x})
-        for turn in ((0, 1) if i % 2 else (1, 0)):   # alternate which goes first
+        for turn in (0, 1) if i % 2 else (1, 0):  # alternate which goes first
             t0 = clock()
             if turn == 0:
                 agent.observe(action, timestep)
@@ -378,19 +432,24 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="runs per figure; the median is quoted")
     parser.add_argument("--budget", type=float, default=1.0, help="seconds per flat/Gibbs measurement")
     parser.add_argument("--json", metavar="PATH", help="also write the figures to this JSON file")
-    parser.add_argument("--reference-only", action="store_true",
-                        help="only the comparison with the reference kernel (table 2)")
+    parser.add_argument(
+        "--reference-only", action="store_true", help="only the comparison with the reference kernel (table 2)"
+    )
     args = parser.parse_args()
 
-    reference_run(3, 0)   # compile (or load the numba cache) outside the timing
+    reference_run(3, 0)  # compile (or load the numba cache) outside the timing
     report = {"settings": ARM8, "decisions": args.decisions, "repeats": args.repeats}
     pairs = [reference_run(args.decisions, seed) for seed in range(args.repeats)]
-    report["reference"] = {name: {"median": statistics.median(p[name] for p in pairs),
-                                  "runs": [p[name] for p in pairs]} for name in pairs[0]}
+    report["reference"] = {
+        name: {"median": statistics.median(p[name] for p in pairs), "runs": [p[name] for p in pairs]}
+        for name in pairs[0]
+    }
     if not args.reference_only:
         report.update(stage_table(args))
-    print(f"\nselect+update against the reference fused kernel ({args.decisions} decisions "
-          f"x {args.repeats} runs, timed alternately)")
+    print(
+        f"\nselect+update against the reference fused kernel ({args.decisions} decisions "
+        f"x {args.repeats} runs, timed alternately)"
+    )
     for name, row in report["reference"].items():
         print(f"{name:<14}{row['median']:>10.2f}   " + " ".join(f"{x:.2f}" for x in row["runs"]))
     ratio = report["reference"]["ratio"]["median"]
@@ -403,16 +462,20 @@ def main() -> None:
 def stage_table(args) -> dict:
     """Tables 1 and 3, printed; returns their figures."""
     runs = [stage_run(args.decisions, seed) for seed in range(args.repeats)]
-    stages = {name: {"median_us": statistics.median(r[name] for r in runs),
-                     "runs_us": [r[name] for r in runs]} for name in runs[0]}
+    stages = {
+        name: {"median_us": statistics.median(r[name] for r in runs), "runs_us": [r[name] for r in runs]}
+        for name in runs[0]
+    }
     print(f"arm8 settings {ARM8}, {args.decisions} decisions x {args.repeats} runs")
     print(f"{'stage':<14}{'median us':>10}   runs")
     for name, row in stages.items():
         print(f"{name:<14}{row['median_us']:>10.1f}   " + " ".join(f"{x:.1f}" for x in row["runs_us"]))
 
     rows = by_dimension(args.repeats, args.budget)
-    print(f"\nselection per decision at D = 10 (us, median of {args.repeats} runs; "
-          f"flat infeasible above flat_limit = {AgentConfig().flat_limit:,} cells)")
+    print(
+        f"\nselection per decision at D = 10 (us, median of {args.repeats} runs; "
+        f"flat infeasible above flat_limit = {AgentConfig().flat_limit:,} cells)"
+    )
     print(f"{'N':>2} {'D^N':>12} {'flat':>14} {'gibbs':>10}")
     for row in rows:
         flat = f"{row['flat_us']:.1f}" if row["flat_us"] is not None else "infeasible"

@@ -85,8 +85,7 @@ def machine() -> str:
 
 def environment(name: str, seed: int, **motion) -> DecisionEnvironment:
     spec = taskfile.load(name)
-    return DecisionEnvironment(dataclasses.replace(spec, motion=dataclasses.replace(spec.motion, **motion)),
-                               seed=seed)
+    return DecisionEnvironment(dataclasses.replace(spec, motion=dataclasses.replace(spec.motion, **motion)), seed=seed)
 
 
 def speed_run(name: str, mode: str, decisions: int, seed: int) -> dict[str, float]:
@@ -110,15 +109,21 @@ def speed_run(name: str, mode: str, decisions: int, seed: int) -> dict[str, floa
         raw += (replay_kinematic if mode == "kinematic" else replay_dynamic)(env, decision)
         env.reset()
         own += replay_compiled(env, mj, decision)
-    return {"steps_per_decision": steps / decisions, "decisions_per_s": decisions / loop,
-            "loop_steps_per_s": steps / loop, "raw_steps_per_s": steps / raw, "outside_mj": 1.0 - raw / loop,
-            "own_steps_per_s": steps / own, "outside_mj_own": 1.0 - own / loop}
+    return {
+        "steps_per_decision": steps / decisions,
+        "decisions_per_s": decisions / loop,
+        "loop_steps_per_s": steps / loop,
+        "raw_steps_per_s": steps / raw,
+        "outside_mj": 1.0 - raw / loop,
+        "own_steps_per_s": steps / own,
+        "outside_mj_own": 1.0 - own / loop,
+    }
 
 
 def replay_kinematic(env: DecisionEnvironment, decision: Decision) -> float:
     """Seconds that MuJoCo alone takes for the kinematic decision's states."""
     model, data = env.physics.model.ptr, env.physics.data.ptr
-    rows = decision.qpos[1:decision.steps + 1]
+    rows = decision.qpos[1 : decision.steps + 1]
     t0 = time.perf_counter()
     for row in rows:
         data.qpos[:] = row
@@ -155,7 +160,7 @@ def replay_compiled(env: DecisionEnvironment, mj: np.ndarray, decision: Decision
     data = env.physics.data.ptr
     backed = decision.outcome == "collision"
     if spec.motion.mode == "kinematic":
-        rows = decision.qpos[1:decision.steps + 1]
+        rows = decision.qpos[1 : decision.steps + 1]
         t0 = time.perf_counter()
         _kinematic_calls(mj, data.qpos, rows, decision.qpos[-1], backed)
         return time.perf_counter() - t0
@@ -164,8 +169,9 @@ def replay_compiled(env: DecisionEnvironment, mj: np.ndarray, decision: Decision
     n = max(int(math.ceil(float(np.max(np.abs(delta) / spec.joint_step)) - 1e-9)), 1)
     reference = start + delta * np.minimum(np.arange(1, decision.steps + 1) / n, 1.0)[:, None]
     t0 = time.perf_counter()
-    _dynamic_calls(mj, data.qpos, data.ctrl, np.asarray(spec.servos, dtype=np.int64), reference,
-                   decision.qpos[-1], backed)
+    _dynamic_calls(
+        mj, data.qpos, data.ctrl, np.asarray(spec.servos, dtype=np.int64), reference, decision.qpos[-1], backed
+    )
     return time.perf_counter() - t0
 
 
@@ -241,35 +247,52 @@ def main(argv=None) -> dict:
     for mode in MODES:  # numba's compile and cache load, outside the figures
         speed_run(TASKS[0], mode, 20, 0)
     print(f"{machine()}; mujoco {mujoco.__version__}")
-    print(f"decisions from the initial state, uniformly random targets: medians of {args.repeats} runs "
-          f"of {args.decisions}")
-    print(f"{'task':13s} {'mode':10s} {'steps/dec':>9s} {'dec/s':>8s} {'loop st/s':>10s} {'raw st/s':>10s} "
-          f"{'outside':>8s} {'own st/s':>10s} {'outside':>8s}")
+    print(
+        f"decisions from the initial state, uniformly random targets: medians of {args.repeats} runs "
+        f"of {args.decisions}"
+    )
+    print(
+        f"{'task':13s} {'mode':10s} {'steps/dec':>9s} {'dec/s':>8s} {'loop st/s':>10s} {'raw st/s':>10s} "
+        f"{'outside':>8s} {'own st/s':>10s} {'outside':>8s}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         arms = make_arms([int(n) for n in args.arms.split(",") if n], Path(tmp))
         for name, task in {**{name: name for name in TASKS}, **arms}.items():
             for mode in MODES:
                 row = median_of([speed_run(str(task), mode, args.decisions, seed) for seed in seeds])
                 speed[f"{name}/{mode}"] = row
-                print(f"{name:13s} {mode:10s} {row['steps_per_decision']:9.1f} {row['decisions_per_s']:8.0f} "
-                      f"{row['loop_steps_per_s']:10.0f} {row['raw_steps_per_s']:10.0f} {row['outside_mj']:8.0%} "
-                      f"{row['own_steps_per_s']:10.0f} {row['outside_mj_own']:8.0%}")
+                print(
+                    f"{name:13s} {mode:10s} {row['steps_per_decision']:9.1f} {row['decisions_per_s']:8.0f} "
+                    f"{row['loop_steps_per_s']:10.0f} {row['raw_steps_per_s']:10.0f} {row['outside_mj']:8.0%} "
+                    f"{row['own_steps_per_s']:10.0f} {row['outside_mj_own']:8.0%}"
+                )
 
     stuck = {}
-    print(f"\nchained random decisions that collide on their first step (do not move): medians of "
-          f"{args.repeats} runs of {args.decisions}")
+    print(
+        f"\nchained random decisions that collide on their first step (do not move): medians of "
+        f"{args.repeats} runs of {args.decisions}"
+    )
     print(f"{'task':9s} {'mode':10s} " + " ".join(f"{rule + (f' {b:g}' if b else ''):>12s}" for rule, b in RULES))
     for name in TASKS:
         for mode in MODES:
-            shares = {f"{rule} {backoff:g}" if backoff else rule:
-                      statistics.median(first_step_run(name, mode, rule, backoff, args.decisions, seed)
-                                        for seed in seeds)
-                      for rule, backoff in RULES}
+            shares = {
+                f"{rule} {backoff:g}" if backoff else rule: statistics.median(
+                    first_step_run(name, mode, rule, backoff, args.decisions, seed) for seed in seeds
+                )
+                for rule, backoff in RULES
+            }
             stuck[f"{name}/{mode}"] = shares
             print(f"{name:9s} {mode:10s} " + " ".join(f"{share:12.1%}" for share in shares.values()))
 
-    result = {"machine": machine(), "decisions": args.decisions, "repeats": args.repeats, "mujoco": mujoco.__version__,
-              "rrcc": rrcc.__version__, "speed": speed, "first_step_collisions": stuck}
+    result = {
+        "machine": machine(),
+        "decisions": args.decisions,
+        "repeats": args.repeats,
+        "mujoco": mujoco.__version__,
+        "rrcc": rrcc.__version__,
+        "speed": speed,
+        "first_step_collisions": stuck,
+    }
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(result, fh, indent=2)

@@ -39,8 +39,15 @@ def run_loop(decisions: int, *, seed: int, recorder: Recorder | None) -> dict:
         if recorder is not None:
             if recorder.wants_episode(episode):
                 logged += 1
-            recorder.log_decision(seed=seed, episode=episode, decision=i, step_in_episode=step_in_episode,
-                                  record=env.last_decision, q=0.0, td=0.0)
+            recorder.log_decision(
+                seed=seed,
+                episode=episode,
+                decision=i,
+                step_in_episode=step_in_episode,
+                record=env.last_decision,
+                q=0.0,
+                td=0.0,
+            )
             if (i + 1) % 100 == 0:
                 recorder.log_curve(seed=seed, decision=i + 1, reward_100=0.0)
         step_in_episode += 1
@@ -64,8 +71,14 @@ def measure(decisions: int, repeats: int, seed: int, folder: Path) -> dict:
             run["bytes"] = path.stat().st_size if recorder is not None else 0
             results.setdefault(name, {"runs": []})["runs"].append(run)
     base = statistics.median(r["seconds"] for r in results["none"]["runs"])
-    report = {"task": "arm8", "motion": "kinematic", "decisions": decisions, "repeats": repeats,
-              "python": sys.version.split()[0], "settings": {}}
+    report = {
+        "task": "arm8",
+        "motion": "kinematic",
+        "decisions": decisions,
+        "repeats": repeats,
+        "python": sys.version.split()[0],
+        "settings": {},
+    }
     for name, entry in results.items():
         runs = entry["runs"]
         seconds = statistics.median(r["seconds"] for r in runs)
@@ -95,8 +108,10 @@ def main(argv=None) -> int:
     print(f"arm8, random targets, kinematic motion, {args.decisions} decisions, median of {args.repeats}")
     for name, row in report["settings"].items():
         size = row["rrd_bytes_per_1k_logged"]
-        print(f"  {name:30s} {row['seconds_per_1k_decisions']:7.3f} s/1k decisions  overhead {row['overhead']:+7.1%}"
-              f"  logged {row['decisions_logged']:6d}" + (f"  {size / 1e6:6.2f} MB per 1k logged" if size else ""))
+        print(
+            f"  {name:30s} {row['seconds_per_1k_decisions']:7.3f} s/1k decisions  overhead {row['overhead']:+7.1%}"
+            f"  logged {row['decisions_logged']:6d}" + (f"  {size / 1e6:6.2f} MB per 1k logged" if size else "")
+        )
     if args.json:
         args.json.write_text(json.dumps(report, indent=2) + "\n")
     return 0

@@ -24,8 +24,10 @@ from rrcc import sweep as sweeps
 
 def _sweep_file(folder: Path, task: str, units: int, decisions: int) -> Path:
     path = folder / "bench.toml"
-    path.write_text(f'[sweep]\ntask = "{task}"\nseeds = {units}\ndecisions = {decisions}\n'
-                    f"checkpoint_every = {max(decisions // 4, 1)}\neval_episodes = 2\n")
+    path.write_text(
+        f'[sweep]\ntask = "{task}"\nseeds = {units}\ndecisions = {decisions}\n'
+        f"checkpoint_every = {max(decisions // 4, 1)}\neval_episodes = 2\n"
+    )
     return path
 
 
@@ -71,24 +73,35 @@ def main() -> None:
         if not args.no_ray:
             for cpus in (1, 2):
                 startup, seconds = _ray_runs(sweep, tmp, cpus)
-                rows.append({"executor": "ray (local)", "workers": cpus, "startup_seconds": startup,
-                             "seconds": seconds})
+                rows.append(
+                    {"executor": "ray (local)", "workers": cpus, "startup_seconds": startup, "seconds": seconds}
+                )
         reference = _curves(tmp / "local1")
         for row in rows:
             folder = tmp / (f"local{row['workers']}" if row["executor"] == "local pool" else f"ray{row['workers']}")
             row["same_curves"] = _curves(folder) == reference
             row["units_per_minute"] = 60 * args.units / row["seconds"]
     load = os.getloadavg()[0]
-    print(f"{args.units} units of {args.task}, {args.decisions} decisions each; load average at the end {load:.1f} "
-          f"on {os.cpu_count()} cores")
+    print(
+        f"{args.units} units of {args.task}, {args.decisions} decisions each; load average at the end {load:.1f} "
+        f"on {os.cpu_count()} cores"
+    )
     print("| executor | workers | units/minute | sweep seconds | start-up seconds | same curves |")
     print("|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['executor']} | {r['workers']} | {r['units_per_minute']:.1f} | {r['seconds']:.1f} "
-              f"| {r['startup_seconds']:.1f} | {r['same_curves']} |")
+        print(
+            f"| {r['executor']} | {r['workers']} | {r['units_per_minute']:.1f} | {r['seconds']:.1f} "
+            f"| {r['startup_seconds']:.1f} | {r['same_curves']} |"
+        )
     if args.json:
-        figures = {"task": args.task, "units": args.units, "decisions": args.decisions, "load_average": load,
-                   "cores": os.cpu_count(), "rows": rows}
+        figures = {
+            "task": args.task,
+            "units": args.units,
+            "decisions": args.decisions,
+            "load_average": load,
+            "cores": os.cpu_count(),
+            "rows": rows,
+        }
         args.json.write_text(json.dumps(figures, indent=1) + "\n")
 
 

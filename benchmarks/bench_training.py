@@ -38,16 +38,27 @@ from rrcc import runs, train
 
 def _one(task: str, decisions: int, seed: int, rerun: bool, every: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        options = runs.RunOptions(task=task, out=tmp, decisions=decisions, seeds=(seed,),
-                                   eval_episodes=0, checkpoint_every=decisions,
-                                   rerun="bench.rrd" if rerun else None, rerun_every=every)
+        options = runs.RunOptions(
+            task=task,
+            out=tmp,
+            decisions=decisions,
+            seeds=(seed,),
+            eval_episodes=0,
+            checkpoint_every=decisions,
+            rerun="bench.rrd" if rerun else None,
+            rerun_every=every,
+        )
         start = time.perf_counter()
         result = train.train_seed(options, seed)
         wall = time.perf_counter() - start
         rrd = Path(tmp) / f"seed_{seed}" / "bench.rrd"
         size = rrd.stat().st_size if rrd.exists() else 0
-    return {"loop_decisions_per_second": result["decisions_per_second"], "agent_share": result["agent_share"],
-            "wall_seconds": wall, "rrd_bytes": size}
+    return {
+        "loop_decisions_per_second": result["decisions_per_second"],
+        "agent_share": result["agent_share"],
+        "wall_seconds": wall,
+        "rrd_bytes": size,
+    }
 
 
 _TRAIN = "import sys; from rrcc.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -64,12 +75,18 @@ def installed(rev: str) -> Iterator[str]:
         try:
             subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
             python = str(venv / "bin" / "python")
-            packages = subprocess.run([python, "-c", "import site; print(site.getsitepackages()[0])"], check=True,
-                                      capture_output=True, text=True).stdout.strip()
+            packages = subprocess.run(
+                [python, "-c", "import site; print(site.getsitepackages()[0])"],
+                check=True,
+                capture_output=True,
+                text=True,
+            ).stdout.strip()
             # This environment's packages after the venv's own (where the revision's rrcc goes).
             Path(packages, "_shared_environment.pth").write_text(site.getsitepackages()[0] + "\n")
-            subprocess.run([sys.executable, "-m", "pip", "--python", python, "install", "--quiet", "--no-deps",
-                            str(src)], check=True)
+            subprocess.run(
+                [sys.executable, "-m", "pip", "--python", python, "install", "--quiet", "--no-deps", str(src)],
+                check=True,
+            )
             yield python
         finally:
             subprocess.run(["git", "-C", str(_REPO), "worktree", "remove", "--force", str(src)], check=False)
@@ -78,9 +95,25 @@ def installed(rev: str) -> Iterator[str]:
 def _train(python: str, task: str, decisions: int, seed: int) -> dict:
     """Train one seed with ``rrcc train`` under ``python``; its loop rate and wall time."""
     with tempfile.TemporaryDirectory() as tmp:  # also the working folder: no checkout on sys.path
-        argv = [python, "-c", _TRAIN, "train", task, "--out", str(Path(tmp) / "run"), "--seeds", f"{seed},",
-                "--workers", "1", "--decisions", str(decisions), "--eval-episodes", "0",
-                "--checkpoint-every", str(decisions)]
+        argv = [
+            python,
+            "-c",
+            _TRAIN,
+            "train",
+            task,
+            "--out",
+            str(Path(tmp) / "run"),
+            "--seeds",
+            f"{seed},",
+            "--workers",
+            "1",
+            "--decisions",
+            str(decisions),
+            "--eval-episodes",
+            "0",
+            "--checkpoint-every",
+            str(decisions),
+        ]
         start = time.perf_counter()
         subprocess.run(argv, cwd=tmp, check=True, capture_output=True, env={**os.environ, "PYTHONPATH": ""})
         wall = time.perf_counter() - start
@@ -100,11 +133,20 @@ def compare(args) -> dict:
             for name in order:
                 runs[name].append(_train(sides[name], args.task, args.decisions, args.seed))
     rates = {name: statistics.median(run["decisions_per_second"] for run in rows) for name, rows in runs.items()}
-    figures = {"task": args.task, "decisions": args.decisions, "repeats": args.repeats, "seed": args.seed,
-               "revision": args.compare, "decisions_per_second": rates,
-               "ratio": rates["current"] / rates[args.compare], "runs": runs}
-    print(f"{args.task}, seed {args.seed}, {args.decisions} decisions of training per run, medians of "
-          f"{args.repeats} interleaved runs")
+    figures = {
+        "task": args.task,
+        "decisions": args.decisions,
+        "repeats": args.repeats,
+        "seed": args.seed,
+        "revision": args.compare,
+        "decisions_per_second": rates,
+        "ratio": rates["current"] / rates[args.compare],
+        "runs": runs,
+    }
+    print(
+        f"{args.task}, seed {args.seed}, {args.decisions} decisions of training per run, medians of "
+        f"{args.repeats} interleaved runs"
+    )
     print(f"{'code':20s}{'decisions/s':>12s}")
     for name, rate in rates.items():
         print(f"{name:20s}{rate:12.0f}")
@@ -138,7 +180,9 @@ def main() -> None:
         return statistics.median(row[key] for row in rows)
 
     figures = {
-        "task": args.task, "decisions": args.decisions, "repeats": args.repeats,
+        "task": args.task,
+        "decisions": args.decisions,
+        "repeats": args.repeats,
         "rerun_every": args.rerun_every,
         "decisions_per_second": med(plain, "loop_decisions_per_second"),
         "agent_share": med(plain, "agent_share"),
@@ -150,10 +194,14 @@ def main() -> None:
     print(f"{args.task}, {args.decisions} decisions of training per repeat, medians of {args.repeats}, one core")
     print(f"{'':34s}{'decisions/s':>12s}{'agent share':>13s}")
     print(f"{'training loop':34s}{figures['decisions_per_second']:12.0f}{figures['agent_share']:13.1%}")
-    print(f"{'with rerun, every ' + str(args.rerun_every) + 'th episode':34s}"
-          f"{figures['decisions_per_second_logged']:12.0f}{med(logged, 'agent_share'):13.1%}")
-    print(f"logging slows training by {figures['logging_slowdown']:+.1%}; "
-          f"recording {figures['rrd_bytes_per_1k_decisions'] / 1024:.1f} KiB per 1k decisions")
+    print(
+        f"{'with rerun, every ' + str(args.rerun_every) + 'th episode':34s}"
+        f"{figures['decisions_per_second_logged']:12.0f}{med(logged, 'agent_share'):13.1%}"
+    )
+    print(
+        f"logging slows training by {figures['logging_slowdown']:+.1%}; "
+        f"recording {figures['rrd_bytes_per_1k_decisions'] / 1024:.1f} KiB per 1k decisions"
+    )
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1) + "\n")
 

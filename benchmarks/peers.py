@@ -81,6 +81,7 @@ class Settings:
 
 # --- evaluation ---------------------------------------------------------------
 
+
 @dataclasses.dataclass(frozen=True)
 class _Choice:
     action: np.ndarray
@@ -126,8 +127,11 @@ class _Clock:
         self.eval_seconds += time.perf_counter() - t0
         self.curve.append((done, path))
         rate = done / max(self.train_seconds, 1e-9)
-        print(f"  {self._label}: {done}/{s.decisions} decisions, greedy path {path}, {rate:.0f} decisions/s",
-              file=sys.stderr, flush=True)
+        print(
+            f"  {self._label}: {done}/{s.decisions} decisions, greedy path {path}, {rate:.0f} decisions/s",
+            file=sys.stderr,
+            flush=True,
+        )
 
     @property
     def train_seconds(self) -> float:
@@ -135,6 +139,7 @@ class _Clock:
 
 
 # --- the three trainers --------------------------------------------------------
+
 
 def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str, Any]:
     """rrcc's agent through its Python API; the run's record."""
@@ -165,8 +170,14 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
             timestep = env.reset()
             agent.observe_first(timestep)
         clock.after(done)
-    return _record(clock, settings, goals=int(goals), episodes=episodes, rollouts=settings.rrcc_rollouts,
-                   agent={k: v for k, v in agent.config.to_dict().items()})
+    return _record(
+        clock,
+        settings,
+        goals=int(goals),
+        episodes=episodes,
+        rollouts=settings.rrcc_rollouts,
+        agent=dict(agent.config.to_dict()),
+    )
 
 
 def _warm_up(task: str, seed: int, decisions: int = 50) -> None:
@@ -197,12 +208,12 @@ def train_sb3(algo: str, task: str, seed: int, settings: Settings, label: str) -
     torch.set_num_threads(settings.threads)
     gym_env = rrcc.gym.make(task, seed=seed)
     spec = gym_env.decision_env.task_spec
-    model = {"sac": SAC, "ppo": PPO}[algo]("MlpPolicy", gym_env, gamma=spec.agent.gamma, seed=seed,
-                                            device="cpu", verbose=0)
+    model = {"sac": SAC, "ppo": PPO}[algo](
+        "MlpPolicy", gym_env, gamma=spec.agent.gamma, seed=seed, device="cpu", verbose=0
+    )
     actor = _PolicyActor(model, gym_env)
     # A deterministic policy from the one initial state of the seed: one rollout is the path.
-    clock = _Clock(settings, lambda: greedy_path(actor, spec, seed=seed, rollouts=1, cap=settings.eval_cap),
-                   label)
+    clock = _Clock(settings, lambda: greedy_path(actor, spec, seed=seed, rollouts=1, cap=settings.eval_cap), label)
     counts = {"goals": 0, "episodes": 0}
 
     class Evaluations(BaseCallback):
@@ -213,21 +224,33 @@ def train_sb3(algo: str, task: str, seed: int, settings: Settings, label: str) -
             return self.num_timesteps < settings.decisions  # PPO would finish its 2048-step rollout
 
     model.learn(total_timesteps=settings.decisions, callback=Evaluations())
-    hyper = {"gamma": model.gamma, "learning_rate": model.learning_rate, "batch_size": model.batch_size,
-             "policy_net": str(model.policy.net_arch)}
+    hyper = {
+        "gamma": model.gamma,
+        "learning_rate": model.learning_rate,
+        "batch_size": model.batch_size,
+        "policy_net": str(model.policy.net_arch),
+    }
     return _record(clock, settings, rollouts=1, hyperparameters=hyper, **counts)
 
 
 def _record(clock: _Clock, settings: Settings, **extra) -> dict[str, Any]:
     first = next((d for d, path in clock.curve if path is not None and path <= settings.threshold), None)
     done = clock.curve[-1][0]
-    return {"decisions": done, "first_path_within_threshold": first, "final_path": clock.curve[-1][1],
-            "curve": [list(point) for point in clock.curve],
-            "train_seconds": clock.train_seconds, "decisions_per_second": done / clock.train_seconds,
-            "eval_seconds": clock.eval_seconds, "wall_seconds": time.perf_counter() - clock.start, **extra}
+    return {
+        "decisions": done,
+        "first_path_within_threshold": first,
+        "final_path": clock.curve[-1][1],
+        "curve": [list(point) for point in clock.curve],
+        "train_seconds": clock.train_seconds,
+        "decisions_per_second": done / clock.train_seconds,
+        "eval_seconds": clock.eval_seconds,
+        "wall_seconds": time.perf_counter() - clock.start,
+        **extra,
+    }
 
 
 # --- the run -------------------------------------------------------------------
+
 
 def run(settings: Settings) -> list[dict[str, Any]]:
     """Every task x algorithm x seed, one at a time; their records (also to ``settings.json``)."""
@@ -272,14 +295,18 @@ def _machine() -> dict[str, Any]:
 
 def table(records: list[dict[str, Any]], settings: Settings) -> str:
     """The records as a Markdown table."""
-    head = (f"| task | algorithm | seed | decisions to greedy path <= {settings.threshold} | final greedy path "
-            "| training decisions/s | wall s |")
+    head = (
+        f"| task | algorithm | seed | decisions to greedy path <= {settings.threshold} | final greedy path "
+        "| training decisions/s | wall s |"
+    )
     rows = [head, "|---|---|---|---|---|---|---|"]
     for r in records:
         first = "never" if r["first_path_within_threshold"] is None else f"{r['first_path_within_threshold']:,}"
         final = "none" if r["final_path"] is None else f"{r['final_path']:g}"
-        rows.append(f"| {r['task']} | {r['algo']} | {r['seed']} | {first} | {final} | "
-                    f"{r['decisions_per_second']:,.0f} | {r['wall_seconds']:,.0f} |")
+        rows.append(
+            f"| {r['task']} | {r['algo']} | {r['seed']} | {first} | {final} | "
+            f"{r['decisions_per_second']:,.0f} | {r['wall_seconds']:,.0f} |"
+        )
     return "\n".join(rows)
 
 
@@ -300,15 +327,18 @@ def _settings(argv=None) -> Settings:
     for name in ("decisions", "eval_every", "eval_cap", "rrcc_rollouts", "threads"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')}: expected an integer >= 1, found {getattr(args, name)}")
-    return Settings(**{**vars(args), "tasks": tuple(args.tasks), "algos": tuple(args.algos),
-                       "seeds": tuple(args.seeds)})
+    return Settings(
+        **{**vars(args), "tasks": tuple(args.tasks), "algos": tuple(args.algos), "seeds": tuple(args.seeds)}
+    )
 
 
 def main(argv=None) -> None:
     settings = _settings(argv)
     records = run(settings)
-    print(f"{settings.decisions:,} decisions of training per run; greedy evaluation every "
-          f"{settings.eval_every:,} (rrcc: median of {settings.rrcc_rollouts} rollouts; SAC, PPO: deterministic, 1)")
+    print(
+        f"{settings.decisions:,} decisions of training per run; greedy evaluation every "
+        f"{settings.eval_every:,} (rrcc: median of {settings.rrcc_rollouts} rollouts; SAC, PPO: deterministic, 1)"
+    )
     print(table(records, settings))
 
 

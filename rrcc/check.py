@@ -46,6 +46,7 @@ class Finding:
 
 # --- names --------------------------------------------------------------------
 
+
 def geom_label(model: mujoco.MjModel, geom: int) -> str:
     """A geom's name, or ``body/geom#k`` (k counted from 0 within its body) for an unnamed one."""
     name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(geom))
@@ -80,6 +81,7 @@ def _xyz(p) -> str:
 
 # --- the start: cheap, run at every load ----------------------------------------
 
+
 def start_findings(spec: TaskSpec, physics: Physics | None = None) -> list[Finding]:
     """Errors for an initial state in collision (each pair with its depth) or in the goal; else one ok."""
     physics = physics or Physics.for_task(spec)
@@ -92,16 +94,34 @@ def start_findings(spec: TaskSpec, physics: Physics | None = None) -> list[Findi
     level = "warning" if spec.jitter > 0 else "error"
     for a, b in {(int(a), int(b)) for a, b in hits}:
         depth = max(-float(c.dist) for c in data.contact[: data.ncon] if {int(c.geom[0]), int(c.geom[1])} == {a, b})
-        found.append(Finding(level, "start", f"[initial]: the initial state is in collision: "
-                                               f"{geom_label(model, a)} touches {geom_label(model, b)}, "
-                                               f"{100 * depth:.2g} cm deep"))
+        found.append(
+            Finding(
+                level,
+                "start",
+                f"[initial]: the initial state is in collision: "
+                f"{geom_label(model, a)} touches {geom_label(model, b)}, "
+                f"{100 * depth:.2g} cm deep",
+            )
+        )
     point = physics.point_position()
     if physics.in_goal():
-        found.append(Finding("error", "start", f"[initial]: the reaching point {_point(spec)} starts at "
-                                               f"({_xyz(point)}), inside the goal box {_box(spec)}"))
+        found.append(
+            Finding(
+                "error",
+                "start",
+                f"[initial]: the reaching point {_point(spec)} starts at "
+                f"({_xyz(point)}), inside the goal box {_box(spec)}",
+            )
+        )
     if not [f for f in found if f.level == "error"] and not hits.size:
-        found.append(Finding("ok", "start", f"contact-free; {_point(spec)} at ({_xyz(point)}), "
-                                            f"{_distance_to_goal(spec, point):.3g} m from the goal box"))
+        found.append(
+            Finding(
+                "ok",
+                "start",
+                f"contact-free; {_point(spec)} at ({_xyz(point)}), "
+                f"{_distance_to_goal(spec, point):.3g} m from the goal box",
+            )
+        )
     return found
 
 
@@ -120,6 +140,7 @@ def _distance_to_goal(spec: TaskSpec, point: np.ndarray) -> float:
 
 # --- what can touch what ------------------------------------------------------
 
+
 def can_touch(model: mujoco.MjModel, g1: int, g2: int) -> bool:
     """Whether MuJoCo can ever generate a contact between geoms g1 and g2 (mj_collision's
     filter: same weld body, explicit ``<pair>``, ``<exclude>``, parent-child, contype/conaffinity)."""
@@ -137,11 +158,22 @@ def can_touch(model: mujoco.MjModel, g1: int, g2: int) -> bool:
     if signature in set(model.exclude_signature.tolist()):
         return False
     parent_filter = not model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
-    if parent_filter and w1 and w2 and (w1 == model.body_weldid[model.body_parentid[w2]]
-                                       or w2 == model.body_weldid[model.body_parentid[w1]]):
+    if (
+        parent_filter
+        and w1
+        and w2
+        and (w1 == model.body_weldid[model.body_parentid[w2]] or w2 == model.body_weldid[model.body_parentid[w1]])
+    ):
         return False
-    t1, a1, t2, a2 = (int(v) for v in (model.geom_contype[g1], model.geom_conaffinity[g1],
-                                       model.geom_contype[g2], model.geom_conaffinity[g2]))
+    t1, a1, t2, a2 = (
+        int(v)
+        for v in (
+            model.geom_contype[g1],
+            model.geom_conaffinity[g1],
+            model.geom_contype[g2],
+            model.geom_conaffinity[g2],
+        )
+    )
     return bool(t1 & a2 or t2 & a1)
 
 
@@ -161,24 +193,43 @@ def contact_findings(spec: TaskSpec) -> list[Finding]:
     obstacles = list(spec.obstacle_geoms)
     for g in spec.robot_geoms:
         if not touch[g].any():
-            found.append(Finding("warn", "contacts", f"robot geom {geom_label(model, g)} can touch nothing "
-                                                     f"(contype {model.geom_contype[g]}, conaffinity "
-                                                     f"{model.geom_conaffinity[g]}): it passes through "
-                                                     "every obstacle"))
+            found.append(
+                Finding(
+                    "warn",
+                    "contacts",
+                    f"robot geom {geom_label(model, g)} can touch nothing "
+                    f"(contype {model.geom_contype[g]}, conaffinity "
+                    f"{model.geom_conaffinity[g]}): it passes through "
+                    "every obstacle",
+                )
+            )
     for g in obstacles:
         if not touch[g].any():
-            found.append(Finding("warn", "contacts", f"obstacle {geom_label(model, g)} can be touched by no "
-                                                     f"robot geom (contype {model.geom_contype[g]}, conaffinity "
-                                                     f"{model.geom_conaffinity[g]}, exclusions, parent-child)"))
+            found.append(
+                Finding(
+                    "warn",
+                    "contacts",
+                    f"obstacle {geom_label(model, g)} can be touched by no "
+                    f"robot geom (contype {model.geom_contype[g]}, conaffinity "
+                    f"{model.geom_conaffinity[g]}, exclusions, parent-child)",
+                )
+            )
     pairs = int(touch[np.ix_(spec.robot_geoms, obstacles)].sum()) if obstacles else 0
     if not found:
-        found.append(Finding("ok", "contacts", f"{len(spec.robot_geoms)} robot geoms, {len(obstacles)} obstacles, "
-                                               f"{pairs} robot-obstacle pairs can touch; every robot geom "
-                                               "can touch something and every obstacle can be touched"))
+        found.append(
+            Finding(
+                "ok",
+                "contacts",
+                f"{len(spec.robot_geoms)} robot geoms, {len(obstacles)} obstacles, "
+                f"{pairs} robot-obstacle pairs can touch; every robot geom "
+                "can touch something and every obstacle can be touched",
+            )
+        )
     return found
 
 
 # --- servos -------------------------------------------------------------------
+
 
 def servo_findings(spec: TaskSpec) -> list[Finding]:
     """The action joints' servos at the initial pose: their gains and whether one step is stable."""
@@ -188,15 +239,26 @@ def servo_findings(spec: TaskSpec) -> list[Finding]:
     h = model.opt.timestep
     worst = int(np.argmax(gains.omega))
     added = f", {len(spec.added_servos)} added by rrcc" if spec.added_servos else ""
-    what = (f"kp {_range(kp)}, kv {_range(kv)}{added}; fastest {spec.action.names[worst]!r} at "
-            f"{gains.omega[worst]:.3g} rad/s (omega*timestep {gains.omega[worst] * h:.2g})")
+    what = (
+        f"kp {_range(kp)}, kv {_range(kv)}{added}; fastest {spec.action.names[worst]!r} at "
+        f"{gains.omega[worst]:.3g} rad/s (omega*timestep {gains.omega[worst] * h:.2g})"
+    )
     if gains.stable:
-        return [Finding("ok", "servos", f"stable at timestep {h:g} s (one step shrinks errors to "
-                                        f"{gains.radius:.3g}): {what}")]
+        return [
+            Finding(
+                "ok", "servos", f"stable at timestep {h:g} s (one step shrinks errors to {gains.radius:.3g}): {what}"
+            )
+        ]
     level: Level = "error" if spec.motion.mode == "dynamic" else "warn"
     unused = "" if level == "error" else " (unused in kinematic motion)"
-    return [Finding(level, "servos", f"unstable servo at timestep {h:g} s{unused}: one step grows errors by "
-                                     f"{gains.radius:.3g}: {what}; lower kp/kv or the timestep")]
+    return [
+        Finding(
+            level,
+            "servos",
+            f"unstable servo at timestep {h:g} s{unused}: one step grows errors by "
+            f"{gains.radius:.3g}: {what}; lower kp/kv or the timestep",
+        )
+    ]
 
 
 def _range(values: np.ndarray) -> str:
@@ -206,8 +268,10 @@ def _range(values: np.ndarray) -> str:
 
 # --- sampling -----------------------------------------------------------------
 
-def reach_findings(spec: TaskSpec, samples: int, rng: np.random.Generator,
-                   physics: Physics | None = None) -> list[Finding]:
+
+def reach_findings(
+    spec: TaskSpec, samples: int, rng: np.random.Generator, physics: Physics | None = None
+) -> list[Finding]:
     """Random poses uniform in the action box (other joints as at the start)."""
     physics = physics or Physics.for_task(spec)
     in_goal = free = 0
@@ -226,11 +290,20 @@ def reach_findings(spec: TaskSpec, samples: int, rng: np.random.Generator,
                 nearest, nearest_point = gap, point
     head = f"{in_goal} of {samples} random poses in the action box put {_point(spec)} in the goal box"
     if in_goal == 0:
-        return [Finding("error", "reach", f"{head}: the goal looks unreachable; the nearest came to "
-                                          f"{nearest:.3g} m, at ({_xyz(nearest_point)}), goal {_box(spec)}")]
+        return [
+            Finding(
+                "error",
+                "reach",
+                f"{head}: the goal looks unreachable; the nearest came to "
+                f"{nearest:.3g} m, at ({_xyz(nearest_point)}), goal {_box(spec)}",
+            )
+        ]
     if free == 0:
-        return [Finding("error", "reach", f"{head}, none of them contact-free: every pose that reaches it "
-                                          "touches an obstacle")]
+        return [
+            Finding(
+                "error", "reach", f"{head}, none of them contact-free: every pose that reaches it touches an obstacle"
+            )
+        ]
     return [Finding("ok", "reach", f"{head}, {free} of those contact-free")]
 
 
@@ -253,12 +326,25 @@ def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Fin
     counts = ", ".join(f"{k} {outcomes[k]}" for k in ("goal", "collision", "arrived", "timeout") if outcomes[k])
     most = f"; hit most: {', '.join(f'{k} ({v})' for k, v in hits.most_common(2))}" if hits else ""
     head = f"{decisions} random decisions ({spec.motion.mode}, median {int(np.median(steps))} steps): {counts}{most}"
-    found = [Finding("ok" if outcomes["goal"] else "warn", "decisions",
-                     head if outcomes["goal"] else f"{head}. NONE REACHED THE GOAL: learning starts from no "
-                                                   "reward at all; make the goal larger or easier to reach")]
+    found = [
+        Finding(
+            "ok" if outcomes["goal"] else "warn",
+            "decisions",
+            head
+            if outcomes["goal"]
+            else f"{head}. NONE REACHED THE GOAL: learning starts from no "
+            "reward at all; make the goal larger or easier to reach",
+        )
+    ]
     if outcomes["timeout"] > decisions // 2:
-        found.append(Finding("warn", "decisions", f"{outcomes['timeout']} of {decisions} decisions hit the step "
-                                                  f"cap ([motion] max_steps {spec.motion.max_steps})"))
+        found.append(
+            Finding(
+                "warn",
+                "decisions",
+                f"{outcomes['timeout']} of {decisions} decisions hit the step "
+                f"cap ([motion] max_steps {spec.motion.max_steps})",
+            )
+        )
     return found
 
 
@@ -278,7 +364,9 @@ def report(spec: TaskSpec, found: list[Finding]) -> str:
     errors = sum(f.level == "error" for f in found)
     warns = sum(f.level == "warn" for f in found)
     verdict = "cannot work" if errors else ("usable, read the warnings" if warns else "ready to train")
-    head = (f"{spec.path}: {spec.state.ndim}-D state, {spec.action.ndim}-D action "
-            f"({', '.join(spec.action.names)}), {spec.motion.mode} motion")
+    head = (
+        f"{spec.path}: {spec.state.ndim}-D state, {spec.action.ndim}-D action "
+        f"({', '.join(spec.action.names)}), {spec.motion.mode} motion"
+    )
     tally = f"{errors} error{'s' * (errors != 1)}, {warns} warning{'s' * (warns != 1)}"
     return "\n".join([head, *(f.line() for f in found), f"{tally}: {verdict}"])

@@ -14,8 +14,21 @@ from pathlib import Path
 
 import numpy as np
 
-from rrcc import (check, config, executors, mjcf, pathplot, plots, recording, render, resources, runs, settings,
-                  taskfile, train)
+from rrcc import (
+    check,
+    config,
+    executors,
+    mjcf,
+    pathplot,
+    plots,
+    recording,
+    render,
+    resources,
+    runs,
+    settings,
+    taskfile,
+    train,
+)
 from rrcc import sweep as sweeps
 from rrcc.decisions import DecisionEnvironment
 from rrcc.loop import DecisionCollector, evaluate
@@ -71,8 +84,9 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("task", help="a bundled task name or a task file path")
     demo.add_argument("--decisions", type=int, default=20)
     demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--motion", choices=settings.choices(config.Motion, "mode"),
-                      help="override the task file's [motion] mode")
+    demo.add_argument(
+        "--motion", choices=settings.choices(config.Motion, "mode"), help="override the task file's [motion] mode"
+    )
     demo.set_defaults(run=_demo)
 
     _add_check(commands)
@@ -86,6 +100,16 @@ def _parser() -> argparse.ArgumentParser:
     _add_eval(commands)
     _add_sweep(commands)
 
+    _add_plots(commands)
+
+    review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
+    review.add_argument("paths", nargs="+", help="run folders or .rrd files")
+    review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
+    review.set_defaults(run=_review)
+    return parser
+
+
+def _add_plots(commands) -> None:
     compare = commands.add_parser("compare", help="overlay the learning curves of several runs")
     compare.add_argument("runs", nargs="+", help="run folders (each with a summary.json)")
     compare.add_argument("--out", default="compare.png", help="the PNG to write")
@@ -94,8 +118,14 @@ def _parser() -> argparse.ArgumentParser:
 
     plot_q = commands.add_parser("plot-q", help="draw the learned Q over two action components (Fig. 12)")
     plot_q.add_argument("checkpoint", help="a run folder, a seed folder or a checkpoint.npz")
-    plot_q.add_argument("--dims", type=int, nargs=2, default=(1, 5), metavar=("I", "J"),
-                        help="the two action components, counted from 1 (default: 1 5)")
+    plot_q.add_argument(
+        "--dims",
+        type=int,
+        nargs=2,
+        default=(1, 5),
+        metavar=("I", "J"),
+        help="the two action components, counted from 1 (default: 1 5)",
+    )
     plot_q.add_argument("--out", default="q.png")
     plot_q.set_defaults(run=_plot_q)
 
@@ -105,22 +135,20 @@ def _parser() -> argparse.ArgumentParser:
     plot_path.add_argument("--cap", type=int, help="decisions before giving up (default: the run's --eval-cap)")
     plot_path.set_defaults(run=_plot_path)
 
-    review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
-    review.add_argument("paths", nargs="+", help="run folders or .rrd files")
-    review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
-    review.set_defaults(run=_review)
-    return parser
-
 
 def _add_check(commands) -> None:
-    chk = commands.add_parser("check", help="check a task before training it: start, contacts, servos, "
-                                            "reachability, random decisions (exit 1 if it cannot work)")
+    chk = commands.add_parser(
+        "check",
+        help="check a task before training it: start, contacts, servos, "
+        "reachability, random decisions (exit 1 if it cannot work)",
+    )
     chk.add_argument("task", help="a bundled task name or a task file path")
     chk.add_argument("--samples", type=int, default=2000, help="random poses for the reachability sample")
     chk.add_argument("--decisions", type=int, default=200, help="random decisions from the start")
     chk.add_argument("--seed", type=int, default=0)
-    chk.add_argument("--motion", choices=settings.choices(config.Motion, "mode"),
-                     help="override the task file's [motion] mode")
+    chk.add_argument(
+        "--motion", choices=settings.choices(config.Motion, "mode"), help="override the task file's [motion] mode"
+    )
     chk.set_defaults(run=_check)
 
 
@@ -131,8 +159,9 @@ def _check(args: argparse.Namespace) -> int:
     spec = taskfile.load(args.task)
     if args.motion:
         spec = spec.with_motion(mode=args.motion)
-    found = check.run(spec, DecisionEnvironment(spec, seed=args.seed), samples=args.samples,
-                      decisions=args.decisions, seed=args.seed)
+    found = check.run(
+        spec, DecisionEnvironment(spec, seed=args.seed), samples=args.samples, decisions=args.decisions, seed=args.seed
+    )
     print(check.report(spec, found))
     return 1 if any(f.level == "error" for f in found) else 0
 
@@ -149,9 +178,11 @@ def _add_train(commands) -> None:
     run_group = train_parser.add_argument_group("run options")
     settings.add_flags(run_group, RunOptions, prefix="run_", skip=("task", "agent"))
     run_group.add_argument("--workers", type=int, default=None, help="worker processes (default: the cores)")
-    run_group.add_argument("--resume", action="store_true",
-                           help="continue the run in --out from its checkpoints, with its settings "
-                                "(a larger --decisions extends it)")
+    run_group.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its checkpoints, with its settings (a larger --decisions extends it)",
+    )
     agent_group = train_parser.add_argument_group("agent settings (override the task file's [agent] table)")
     settings.add_flags(agent_group, config.AgentConfig, prefix="agent_", show_defaults=False)
     train_parser.set_defaults(run=_train)
@@ -174,8 +205,10 @@ def _train(args: argparse.Namespace) -> int:
     summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress())
     out = options.folder
     if "interrupted" in summary:
-        print(f"interrupted; checkpoints are in {out}. Continue with: rrcc train {args.task} --out {out} --resume",
-              file=sys.stderr)
+        print(
+            f"interrupted; checkpoints are in {out}. Continue with: rrcc train {args.task} --out {out} --resume",
+            file=sys.stderr,
+        )
         return 130
     _print_summary(summary, out)
     return 0
@@ -193,9 +226,11 @@ class _Progress:
         seed = report["seed"]
         self._latest[seed] = report
         if self._tty:
-            line = "  ".join(f"s{r['seed']} {100 * r['done'] // r['total']:3d}% goals {r['goals']} "
-                             f"r100 {r['reward_100']:.0f} {r['decisions_per_second']:.0f}/s"
-                             for r in sorted(self._latest.values(), key=lambda r: r["seed"]))
+            line = "  ".join(
+                f"s{r['seed']} {100 * r['done'] // r['total']:3d}% goals {r['goals']} "
+                f"r100 {r['reward_100']:.0f} {r['decisions_per_second']:.0f}/s"
+                for r in sorted(self._latest.values(), key=lambda r: r["seed"])
+            )
             print("\r" + line[:200].ljust(120), end="", file=sys.stderr, flush=True)
             if all(r["done"] == r["total"] for r in self._latest.values()):
                 print(file=sys.stderr)
@@ -203,22 +238,29 @@ class _Progress:
         quarter = 4 * report["done"] // report["total"]
         if quarter > self._quarters.get(seed, 0):
             self._quarters[seed] = quarter
-            print(f"seed {seed}: {report['done']}/{report['total']} decisions, {report['goals']} goals, "
-                  f"reward/100 {report['reward_100']:.1f}, {report['decisions_per_second']:.0f} decisions/s",
-                  file=sys.stderr, flush=True)
+            print(
+                f"seed {seed}: {report['done']}/{report['total']} decisions, {report['goals']} goals, "
+                f"reward/100 {report['reward_100']:.1f}, {report['decisions_per_second']:.0f} decisions/s",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 def _print_summary(summary: dict, out: Path) -> None:
     print(f"{summary['task']} ({summary['coding']} coding), {summary['decisions']} decisions per seed:")
     for r in summary["seeds"]:
         length = r["greedy_path_length"]
-        print(f"  seed {r['seed']}: first goal at {r['first_goal']}, {r['goals']} goals, "
-              f"final reward/100 {r['curve'][-1] if r['curve'] else 0:.0f}, greedy path "
-              f"{f'{length:g}' if length is not None else 'not reached'} "
-              f"(reached in {r['greedy_reach_rate']:.0%} of greedy rollouts), "
-              f"{r['decisions_per_second']:.0f} decisions/s")
-    print(f"greedy reached the goal in {summary['greedy_reached']}/{len(summary['seeds'])} seeds"
-          + (f", median path {summary['greedy_median_length']:g}" if summary["greedy_median_length"] else ""))
+        print(
+            f"  seed {r['seed']}: first goal at {r['first_goal']}, {r['goals']} goals, "
+            f"final reward/100 {r['curve'][-1] if r['curve'] else 0:.0f}, greedy path "
+            f"{f'{length:g}' if length is not None else 'not reached'} "
+            f"(reached in {r['greedy_reach_rate']:.0%} of greedy rollouts), "
+            f"{r['decisions_per_second']:.0f} decisions/s"
+        )
+    print(
+        f"greedy reached the goal in {summary['greedy_reached']}/{len(summary['seeds'])} seeds"
+        + (f", median path {summary['greedy_median_length']:g}" if summary["greedy_median_length"] else "")
+    )
     print(f"written to {out}/ (summary.json, curve.png, seed_*/)")
 
 
@@ -254,8 +296,9 @@ def _eval(args: argparse.Namespace) -> int:
     if args.rerun or args.rerun_spawn:
         recorder = Recorder(spec, args.rerun, spawn=args.rerun_spawn, recording_name=f"{spec.name} evaluation")
     try:
-        result = evaluate(agent, spec, temperature=args.temperature, cap=args.cap or options.eval_cap,
-                          seed=args.seed, logger=recorder)
+        result = evaluate(
+            agent, spec, temperature=args.temperature, cap=args.cap or options.eval_cap, seed=args.seed, logger=recorder
+        )
     finally:
         if recorder is not None:
             recorder.close()
@@ -277,8 +320,9 @@ def _compare(args: argparse.Namespace) -> None:
         if not path.exists():
             raise FileNotFoundError(f"{folder}: no summary.json (has the run finished?)")
         summary = json.loads(path.read_text())
-        label = args.labels[i] if args.labels and i < len(args.labels) else \
-            f"{summary['task']} {summary['coding']} coding"
+        label = (
+            args.labels[i] if args.labels and i < len(args.labels) else f"{summary['task']} {summary['coding']} coding"
+        )
         found.append((label, summary))
     plots.learning_curves(found, args.out)
     print(f"wrote {args.out}")
@@ -292,8 +336,13 @@ def _plot_q(args: argparse.Namespace) -> None:
             raise ValueError(f"option --dims: expected components 1..{spec.action.ndim}, found {d + 1}")
     state = spec.initial_qpos[spec.state_qpos]
     values, centres = plots.q_grid(agent, spec, state, (i, j))
-    plots.q_landscape(values, centres, (spec.action.names[i], spec.action.names[j]), args.out,
-                      title=f"{spec.name}: Q in the initial state ({agent.config.coding} coding)")
+    plots.q_landscape(
+        values,
+        centres,
+        (spec.action.names[i], spec.action.names[j]),
+        args.out,
+        title=f"{spec.name}: Q in the initial state ({agent.config.coding} coding)",
+    )
     print(f"wrote {args.out}")
 
 
@@ -349,8 +398,10 @@ def _demo(args: argparse.Namespace) -> None:
     env = DecisionEnvironment(spec, seed=args.seed)
     rng = np.random.default_rng(args.seed)
     timestep = env.reset()
-    print(f"{spec.name}: {spec.state.ndim}-D state, {spec.action.ndim}-D action, "
-          f"{spec.motion.mode} motion; start tip {_xy(timestep.observation['tip'])}")
+    print(
+        f"{spec.name}: {spec.state.ndim}-D state, {spec.action.ndim}-D action, "
+        f"{spec.motion.mode} motion; start tip {_xy(timestep.observation['tip'])}"
+    )
     outcomes: Counter[str] = Counter()
     for i in range(args.decisions):
         targets = spec.action.centre_of(rng.integers(0, spec.action.cells))
@@ -362,8 +413,10 @@ def _demo(args: argparse.Namespace) -> None:
         outcomes[decision.outcome] += 1
         hits = check.contact_labels(spec.model, decision.contacts[:1], spec.robot_geoms)
         hit = f", hit {hits[0]}" if hits else ""
-        print(f"{i + 1:4d}  {decision.outcome:9s} after {decision.steps:4d} steps, "
-              f"tip {_xy(timestep.observation['tip'])}, reward {timestep.reward:g}{hit}")
+        print(
+            f"{i + 1:4d}  {decision.outcome:9s} after {decision.steps:4d} steps, "
+            f"tip {_xy(timestep.observation['tip'])}, reward {timestep.reward:g}{hit}"
+        )
     print("outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items())))
 
 
@@ -373,22 +426,38 @@ def _xy(p: np.ndarray) -> str:
 
 # --- sweeps ----------------------------------------------------------------------
 
+
 def _add_sweep(commands) -> None:
     sweep = commands.add_parser("sweep", help="train every cell of a sweep file over its seeds; run it again to resume")
     sweep.add_argument("file", help="a sweep file (TOML; the README's Sweeps section lists its keys)")
     sweep.add_argument("--out", help="the sweep's folder (default: runs/<the sweep file's name>)")
-    sweep.add_argument("--workers", type=int, help="local worker processes (default: the cores); "
-                                                   "with --ray local, the CPUs of the cluster it starts")
-    sweep.add_argument("--ray", metavar="ADDRESS", help="run the units as Ray tasks on the cluster at ADDRESS "
-                                                        "(HEAD:6379), or 'local' to start one in this process")
-    sweep.add_argument("--retries", type=int, default=3,
-                       help="with --ray: how often a unit whose worker died is run again (default: 3)")
+    sweep.add_argument(
+        "--workers",
+        type=int,
+        help="local worker processes (default: the cores); with --ray local, the CPUs of the cluster it starts",
+    )
+    sweep.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        help="run the units as Ray tasks on the cluster at ADDRESS "
+        "(HEAD:6379), or 'local' to start one in this process",
+    )
+    sweep.add_argument(
+        "--retries",
+        type=int,
+        default=3,
+        help="with --ray: how often a unit whose worker died is run again (default: 3)",
+    )
     sweep.set_defaults(run=_sweep)
     plot = commands.add_parser("sweep-plot", help="a sweep's figure against one of its settings, over seeds")
     plot.add_argument("folder", help="a sweep's folder (rrcc sweep --out)")
     plot.add_argument("--x", required=True, help="the setting on the x axis (an axis or a setting the cells vary)")
-    plot.add_argument("--y", default="reward_100", choices=list(sweeps.METRICS),
-                      help="the per-seed figure (default: reward_100, the final reward per window)")
+    plot.add_argument(
+        "--y",
+        default="reward_100",
+        choices=list(sweeps.METRICS),
+        help="the per-seed figure (default: reward_100, the final reward per window)",
+    )
     plot.add_argument("--out", help="the PNG to write (default: FOLDER/sweep_<y>_<x>.png)")
     plot.set_defaults(run=_sweep_plot)
 
@@ -402,12 +471,17 @@ def _sweep(args: argparse.Namespace) -> int:
         executor = executors.LocalPool(args.workers)
     outcome = sweeps.run(sweep, out, executor, progress=_SweepProgress())
     if outcome["interrupted"]:
-        print(f"interrupted: {len(outcome['interrupted'])} units stopped at their checkpoints. "
-              f"Continue with the same command: rrcc sweep {args.file} --out {out}", file=sys.stderr)
+        print(
+            f"interrupted: {len(outcome['interrupted'])} units stopped at their checkpoints. "
+            f"Continue with the same command: rrcc sweep {args.file} --out {out}",
+            file=sys.stderr,
+        )
         return 130
     print((Path(outcome["out"]) / sweeps.RESULTS_MD).read_text(), end="")
-    print(f"{outcome['ran']} units trained, {outcome['skipped']} were already finished; "
-          f"written to {out}/ (results.csv, results.md, <cell>/seed_<n>/)")
+    print(
+        f"{outcome['ran']} units trained, {outcome['skipped']} were already finished; "
+        f"written to {out}/ (results.csv, results.md, <cell>/seed_<n>/)"
+    )
     return 0
 
 

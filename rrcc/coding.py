@@ -59,15 +59,22 @@ class Coding:
         hi = np.array(self.hi, dtype=np.int64)
         sensitive = np.array(self.sensitive, dtype=bool)
         if self.kind not in get_args(config.Coding):
-            raise ValueError(f"Coding: expected kind one of {list(get_args(config.Coding))}, "
-                             f"found {self.kind!r}")
+            raise ValueError(f"Coding: expected kind one of {list(get_args(config.Coding))}, found {self.kind!r}")
         if lo.ndim != 2 or lo.shape != hi.shape or lo.shape != sensitive.shape or lo.shape[1] != cells.size:
-            raise ValueError(f"Coding: expected lo, hi, sensitive of shape (T, {cells.size}), "
-                             f"found {lo.shape}, {hi.shape}, {sensitive.shape}")
-        derived = {"cells": cells, "lo": lo, "hi": hi, "sensitive": sensitive,
-                   "masks": _cell_masks(lo, hi, cells),
-                   "sensitive_masks": _pack_bits(sensitive.T),
-                   "lo_by_dim": np.ascontiguousarray(lo.T), "hi_by_dim": np.ascontiguousarray(hi.T)}
+            raise ValueError(
+                f"Coding: expected lo, hi, sensitive of shape (T, {cells.size}), "
+                f"found {lo.shape}, {hi.shape}, {sensitive.shape}"
+            )
+        derived = {
+            "cells": cells,
+            "lo": lo,
+            "hi": hi,
+            "sensitive": sensitive,
+            "masks": _cell_masks(lo, hi, cells),
+            "sensitive_masks": _pack_bits(sensitive.T),
+            "lo_by_dim": np.ascontiguousarray(lo.T),
+            "hi_by_dim": np.ascontiguousarray(hi.T),
+        }
         for name, value in derived.items():
             object.__setattr__(self, name, value)
 
@@ -90,8 +97,7 @@ class Coding:
         """Indices j (ascending, int64) of the base features with f_j = 1 at ``cell``."""
         cell = np.ascontiguousarray(cell, dtype=np.int64)
         if cell.shape != self.cells.shape or np.any(cell < 0) or np.any(cell >= self.cells):
-            raise ValueError(f"Coding.active: expected cell indices below {self.cells.tolist()}, "
-                             f"found {cell.tolist()}")
+            raise ValueError(f"Coding.active: expected cell indices below {self.cells.tolist()}, found {cell.tolist()}")
         return active_at_cell(self.masks, cell)
 
     def vector(self, cell: np.ndarray) -> np.ndarray:
@@ -103,19 +109,27 @@ class Coding:
 
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
         """The arrays that define the coding, keyed ``prefix + name`` (for np.savez)."""
-        return {prefix + "kind": np.array(self.kind), prefix + "cells": self.cells,
-                prefix + "lo": self.lo, prefix + "hi": self.hi, prefix + "sensitive": self.sensitive}
+        return {
+            prefix + "kind": np.array(self.kind),
+            prefix + "cells": self.cells,
+            prefix + "lo": self.lo,
+            prefix + "hi": self.hi,
+            prefix + "sensitive": self.sensitive,
+        }
 
     @classmethod
-    def from_arrays(cls, arrays, prefix: str) -> "Coding":
+    def from_arrays(cls, arrays, prefix: str) -> Coding:
         """Inverse of ``to_arrays``."""
-        return cls(kind=str(arrays[prefix + "kind"]), cells=arrays[prefix + "cells"],
-                   lo=arrays[prefix + "lo"], hi=arrays[prefix + "hi"],
-                   sensitive=arrays[prefix + "sensitive"])
+        return cls(
+            kind=str(arrays[prefix + "kind"]),
+            cells=arrays[prefix + "cells"],
+            lo=arrays[prefix + "lo"],
+            hi=arrays[prefix + "hi"],
+            sensitive=arrays[prefix + "sensitive"],
+        )
 
 
-def random_coding(box: GridBox, n_features: int, sensitivity: float,
-                  rng: np.random.Generator) -> Coding:
+def random_coding(box: GridBox, n_features: int, sensitivity: float, rng: np.random.Generator) -> Coding:
     """T random rectangles on ``box``'s grid (Kimura 2007, sec. 5).
 
     Each component is sensitive with probability ``sensitivity``; a feature with
@@ -181,8 +195,10 @@ def grid_cells(box: GridBox, config: AgentConfig, side: Side) -> np.ndarray:
     name = f"grid_{side}_cells"
     coarse = getattr(config, name)
     if len(coarse) not in (1, box.ndim):
-        raise ValueError(f"agent setting {name!r}: expected 1 or {box.ndim} values "
-                         f"(one per {side} dimension {list(box.names)}), found {list(coarse)}")
+        raise ValueError(
+            f"agent setting {name!r}: expected 1 or {box.ndim} values "
+            f"(one per {side} dimension {list(box.names)}), found {list(coarse)}"
+        )
     return np.broadcast_to(np.asarray(coarse, dtype=np.int64), (box.ndim,))
 
 
@@ -250,7 +266,8 @@ def cell_of(x: np.ndarray, low: np.ndarray, high: np.ndarray, cells: np.ndarray)
 
 
 @numba.njit(cache=True)
-def active_at_point(masks: np.ndarray, x: np.ndarray, low: np.ndarray, high: np.ndarray,
-                    cells: np.ndarray) -> np.ndarray:
+def active_at_point(
+    masks: np.ndarray, x: np.ndarray, low: np.ndarray, high: np.ndarray, cells: np.ndarray
+) -> np.ndarray:
     """Indices of the features active at the point ``x`` of the box [low, high]."""
     return active_at_cell(masks, cell_of(x, low, high, cells))

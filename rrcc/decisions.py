@@ -49,8 +49,12 @@ from rrcc.taskfile import TaskSpec
 __all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "UnstablePhysics", "load"]
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
 _NO_CONTACTS.setflags(write=False)
-_OUTCOME: dict[int, Outcome] = {mjkernels.GOAL: "goal", mjkernels.COLLIDED: "collision", mjkernels.ARRIVED: "arrived",
-                                 mjkernels.RAN_OUT: "timeout"}
+_OUTCOME: dict[int, Outcome] = {
+    mjkernels.GOAL: "goal",
+    mjkernels.COLLIDED: "collision",
+    mjkernels.ARRIVED: "arrived",
+    mjkernels.RAN_OUT: "timeout",
+}
 _STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
 
 
@@ -174,7 +178,7 @@ class DecisionEnvironment(dm_env.Environment):
         data = self._data
         state = {name: np.array(getattr(data, name), dtype=np.float64) for name in _STATE_FIELDS}
         state["decisions"] = np.array([self._decisions, int(self._reset_next)], dtype=np.int64)
-        kind, keys, pos, has_gauss, cached = self._task.random.get_state()
+        _, keys, pos, has_gauss, cached = self._task.random.get_state()
         state["task_random"] = keys
         state["task_random_meta"] = np.array([pos, has_gauss], dtype=np.int64)
         state["task_random_gauss"] = np.array([cached], dtype=np.float64)
@@ -189,8 +193,9 @@ class DecisionEnvironment(dm_env.Environment):
         self._decisions, reset_next = (int(v) for v in state["decisions"])
         self._reset_next = bool(reset_next)
         pos, has_gauss = (int(v) for v in state["task_random_meta"])
-        self._task.random.set_state(("MT19937", state["task_random"], pos, has_gauss,
-                                     float(state["task_random_gauss"][0])))
+        self._task.random.set_state(
+            ("MT19937", state["task_random"], pos, has_gauss, float(state["task_random_gauss"][0]))
+        )
         mujoco.mj_forward(self._model, data)
 
     # --- the macro-motion ------------------------------------------------
@@ -200,8 +205,10 @@ class DecisionEnvironment(dm_env.Environment):
         targets = np.array(action, dtype=np.float64)
         if targets.shape != (len(self._low),):
             box = self._spec.action
-            raise ValueError(f"{self._spec.name}: expected joint targets of shape ({box.ndim},) for "
-                             f"{', '.join(box.names)}, found shape {targets.shape}")
+            raise ValueError(
+                f"{self._spec.name}: expected joint targets of shape ({box.ndim},) for "
+                f"{', '.join(box.names)}, found shape {targets.shape}"
+            )
         clip = False
         for x, lo, hi, slack in zip(targets.tolist(), self._low, self._high, self._slack):
             if not lo <= x <= hi:  # also catches nan
@@ -216,8 +223,10 @@ class DecisionEnvironment(dm_env.Environment):
             bad = box.names[int(np.flatnonzero(~np.isfinite(targets))[0])]
             return ValueError(f"{name}: joint target for {bad!r} is not finite: {targets.tolist()}")
         i = int(np.flatnonzero((targets < box.low) | (targets > box.high))[0])
-        return ValueError(f"{name}: joint target {float(targets[i])!r} for {box.names[i]!r} is outside its "
-                          f"range [{float(box.low[i])!r}, {float(box.high[i])!r}]")
+        return ValueError(
+            f"{name}: joint target {float(targets[i])!r} for {box.names[i]!r} is outside its "
+            f"range [{float(box.low[i])!r}, {float(box.high[i])!r}]"
+        )
 
     def _steps_for(self, delta: np.ndarray) -> int:
         """Physics steps that the motion by ``delta`` takes at the joints' speeds."""
@@ -227,8 +236,11 @@ class DecisionEnvironment(dm_env.Environment):
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
         motion, data = self._spec.motion, self._data
         if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
-            k, how, found = self._checked(mjkernels.kinematic_motion(
-                self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, self._backoff))
+            k, how, found = self._checked(
+                mjkernels.kinematic_motion(
+                    self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, self._backoff
+                )
+            )
             return self._compiled_decision(k, how, found, targets)
         qpos, adr = self._qpos, self._adr
         delta = targets - qpos[adr]
@@ -239,7 +251,7 @@ class DecisionEnvironment(dm_env.Environment):
             return self._collided(traj, k, delta, targets, hits)
         data.qvel[:] = 0.0
         data.ctrl[self._servos] = qpos[adr]
-        return Decision(_OUTCOME[how], k, traj[:k + 1], targets, _NO_CONTACTS)
+        return Decision(_OUTCOME[how], k, traj[: k + 1], targets, _NO_CONTACTS)
 
     def _compiled_decision(self, k: int, how: int, found: int, targets: np.ndarray) -> Decision:
         rows = k + 2 if how == mjkernels.COLLIDED else k + 1
@@ -267,36 +279,54 @@ class DecisionEnvironment(dm_env.Environment):
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
         motion = self._spec.motion
         if self._mj is not None:
-            k, how, found = self._checked(mjkernels.dynamic_motion(
-                self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, motion.settle_velocity,
-                motion.tolerance))
-            self._check_stable(self._traj[:k + 1], k)
+            k, how, found = self._checked(
+                mjkernels.dynamic_motion(
+                    self._mj,
+                    *self._tables,
+                    self._traj,
+                    self._hits,
+                    targets,
+                    motion.max_steps,
+                    motion.settle_velocity,
+                    motion.tolerance,
+                )
+            )
+            self._check_stable(self._traj[: k + 1], k)
             if how == mjkernels.COLLIDED:  # after the check: never put back from a diverged state
                 index, box, _, pairs = self._tables
                 mjkernels.put_back(self._mj, index, box, pairs, self._traj, targets, k, self._backoff)
             return self._compiled_decision(k, how, found, targets)
         delta = targets - self._qpos[self._adr]
         traj, k, how, hits = self._run_dynamic(delta, targets, max(self._steps_for(delta), 1))
-        self._check_stable(traj[:k + 1], k)
+        self._check_stable(traj[: k + 1], k)
         if how == mjkernels.COLLIDED:
             return self._collided(traj, k, delta, targets, hits)
-        return Decision(_OUTCOME[how], k, traj[:k + 1].copy(), targets, _NO_CONTACTS)
+        return Decision(_OUTCOME[how], k, traj[: k + 1].copy(), targets, _NO_CONTACTS)
 
     def _check_stable(self, traj: np.ndarray, k: int) -> None:
         """Raise UnstablePhysics if the dynamic motion's states so far have diverged."""
         reason = self._physics.divergence(traj)
         if reason is not None:
-            raise UnstablePhysics(f"{self._spec.path}: the dynamic motion of decision {self._decisions + 1} "
-                                  f"diverged by physics step {k}: {reason}; the model's timestep is "
-                                  f"{self._model.opt.timestep:g} s (a smaller timestep or gentler servos keep "
-                                  "it stable)")
+            raise UnstablePhysics(
+                f"{self._spec.path}: the dynamic motion of decision {self._decisions + 1} "
+                f"diverged by physics step {k}: {reason}; the model's timestep is "
+                f"{self._model.opt.timestep:g} s (a smaller timestep or gentler servos keep "
+                "it stable)"
+            )
 
     def _run_dynamic(self, delta: np.ndarray, targets: np.ndarray, n: int) -> tuple[np.ndarray, int, int, np.ndarray]:
         """The reference of ``mjkernels.dynamic_motion``: physics steps with the servos
         tracking the straight line (n steps), then holding the targets, until a
         collision, the goal, arrival or the step cap; traj[k] is the state after step k."""
-        model, data, qpos, adr, dof, servos, physics = (self._model, self._data, self._qpos, self._adr, self._dof,
-                                                        self._servos, self._physics)
+        model, data, qpos, adr, dof, servos, physics = (
+            self._model,
+            self._data,
+            self._qpos,
+            self._adr,
+            self._dof,
+            self._servos,
+            self._physics,
+        )
         motion, qvel, ctrl, step1, step2 = self._spec.motion, data.qvel, data.ctrl, mujoco.mj_step1, mujoco.mj_step2
         start = qpos[adr].copy()
         reference = start + delta * (np.arange(1, n + 1)[:, None] / n)  # the servos' reference per step
@@ -309,8 +339,11 @@ class DecisionEnvironment(dm_env.Environment):
                     return traj, k, mjkernels.COLLIDED, hits
                 if physics.in_goal():
                     return traj, k, mjkernels.GOAL, _NO_CONTACTS
-                if (k >= n and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
-                        and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance):
+                if (
+                    k >= n
+                    and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
+                    and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance
+                ):
                     return traj, k, mjkernels.ARRIVED, _NO_CONTACTS
             if k == motion.max_steps:
                 break
@@ -325,8 +358,7 @@ class DecisionEnvironment(dm_env.Environment):
             raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {result[0]}")
         return result
 
-    def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray,
-                  hits: np.ndarray) -> Decision:
+    def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray, hits: np.ndarray) -> Decision:
         """Put the robot back after the collision found at step k; the Decision that says so."""
         data = self._data
         free = traj[k - 1].copy()
@@ -338,7 +370,7 @@ class DecisionEnvironment(dm_env.Environment):
         data.act[:] = 0.0
         data.ctrl[self._servos] = rest[self._adr]
         mujoco.mj_forward(self._model, data)
-        return Decision("collision", k, np.vstack([traj[:k + 1], rest[None]]), targets, hits.copy())
+        return Decision("collision", k, np.vstack([traj[: k + 1], rest[None]]), targets, hits.copy())
 
     def _backed_off(self, free: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """``free`` moved ``backoff`` back along the motion's line, measured on the joint

@@ -17,6 +17,7 @@ nodes must see the sweep's folder (and any task file) at the same path.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import queue as queue_lib
@@ -44,6 +45,7 @@ def run_unit(options: RunOptions, report: Report | None = None) -> dict:
 
         def tagged(message: dict) -> None:
             report({**message, "unit": unit, "event": "progress", "pid": os.getpid()})
+
     return train.train_seed(options, seed, resume=True, progress=tagged)
 
 
@@ -57,11 +59,10 @@ class StopSignals:
     def __enter__(self) -> StopSignals:
         def request(signum, frame):
             self.requested = True
+
         for signum in (signal.SIGINT, signal.SIGTERM):
-            try:
+            with contextlib.suppress(ValueError):  # not the main thread: signals stay as they were
                 self._previous[signum] = signal.signal(signum, request)
-            except ValueError:  # not the main thread: signals stay as they were
-                pass
         return self
 
     def __exit__(self, *exc) -> None:
@@ -70,6 +71,7 @@ class StopSignals:
 
 
 # --- this machine's cores -------------------------------------------------------
+
 
 class LocalPool:
     """Units in ``workers`` processes of this machine (default: one per core)."""
@@ -83,8 +85,11 @@ class LocalPool:
         context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
         workers = max(1, min(self.workers, len(units)))
         failed: list[BaseException] = []
-        with context.Manager() as manager, StopSignals() as signals, \
-                ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_signals) as pool:
+        with (
+            context.Manager() as manager,
+            StopSignals() as signals,
+            ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_signals) as pool,
+        ):
             reports, stop = manager.Queue(), manager.Event()
             futures = {pool.submit(_local_unit, u, reports, stop): str(u.folder) for u in units}
             pids: dict[str, int] = {}
@@ -106,8 +111,9 @@ class LocalPool:
                     unit = futures.pop(future)
                     if not future.cancelled() and future.exception() is not None:
                         failed.append(future.exception())
-                    interrupted = future.cancelled() or future.exception() is not None or \
-                        bool(future.result().get("interrupted"))
+                    interrupted = (
+                        future.cancelled() or future.exception() is not None or bool(future.result().get("interrupted"))
+                    )
                     report({"unit": unit, "event": "end", "interrupted": interrupted})
         if failed:
             raise failed[0]
@@ -139,13 +145,12 @@ def _drain(reports, report: Report, pids: dict[str, int], *, timeout: float) -> 
 
 
 def _interrupt(pid: int) -> None:
-    try:
+    with contextlib.suppress(ProcessLookupError):
         os.kill(pid, signal.SIGINT)
-    except ProcessLookupError:
-        pass
 
 
 # --- Ray ----------------------------------------------------------------------
+
 
 class RayCluster:
     """Units as Ray core tasks on the cluster at ``address`` (``"local"``: start one in this
@@ -182,8 +187,10 @@ def _import_ray():
     try:
         import ray
     except ImportError:
-        raise ValueError('option --ray: Ray is not installed; install it with pip install "rrcc[ray]" '
-                         '(or pip install "ray[default]>=2.9")') from None
+        raise ValueError(
+            'option --ray: Ray is not installed; install it with pip install "rrcc[ray]" '
+            '(or pip install "ray[default]>=2.9")'
+        ) from None
     return ray
 
 

@@ -87,10 +87,15 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a, b = np.broadcast_arrays(a, b)
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
 
 
 def geom_name(model: mujoco.MjModel, geom: int) -> str:
@@ -137,7 +142,7 @@ def _surface_points(model: mujoco.MjModel, geom: int) -> np.ndarray | None:
     if kind == _GEOM.mjGEOM_MESH:
         mesh = int(model.geom_dataid[geom])
         start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-        return model.mesh_vert[start:start + count].astype(np.float64)
+        return model.mesh_vert[start : start + count].astype(np.float64)
     if kind == _GEOM.mjGEOM_BOX:
         return np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * size
     if kind not in (_GEOM.mjGEOM_SPHERE, _GEOM.mjGEOM_ELLIPSOID, _GEOM.mjGEOM_CAPSULE, _GEOM.mjGEOM_CYLINDER):
@@ -157,7 +162,7 @@ def _surface_points(model: mujoco.MjModel, geom: int) -> np.ndarray | None:
 
 def _sphere_points(ring: np.ndarray) -> np.ndarray:
     u = np.linspace(-1, 1, 9)
-    r = np.sqrt(1 - u ** 2)
+    r = np.sqrt(1 - u**2)
     return np.vstack([np.hstack([ring * ri, np.full((len(ring), 1), ui)]) for ri, ui in zip(r, u)])
 
 
@@ -182,6 +187,7 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 # --- the fixed scene --------------------------------------------------------
+
 
 @dataclasses.dataclass(frozen=True)
 class Scene:
@@ -216,12 +222,19 @@ def fixed_scene(spec: TaskSpec) -> Scene:
     arena = [outlines[g] for g in obstacles if g in outlines]
     walls = [g for g in obstacles if g in outlines and is_wall(outlines[g], arena)]
     markers = [g for g in others if _inside_goal(spec, data, g, outlines.get(g))]
-    parts = {"walls": walls, "obstacles": [g for g in obstacles if g not in walls],
-             "fixed": [g for g in others if g not in markers]}
+    parts = {
+        "walls": walls,
+        "obstacles": [g for g in obstacles if g not in walls],
+        "fixed": [g for g in others if g not in markers],
+    }
     for g in markers:
         del outlines[g]
-    return Scene(data=data, parts={k: np.array(v, dtype=np.int64) for k, v in parts.items()},
-                 goal_markers=np.array(markers, dtype=np.int64), outlines=outlines)
+    return Scene(
+        data=data,
+        parts={k: np.array(v, dtype=np.int64) for k, v in parts.items()},
+        goal_markers=np.array(markers, dtype=np.int64),
+        outlines=outlines,
+    )
 
 
 def is_wall(outline: np.ndarray, obstacle_outlines: list[np.ndarray]) -> bool:
@@ -257,5 +270,7 @@ def scene_outlines(spec: TaskSpec) -> dict[str, dict[str, np.ndarray]]:
     name: ``{"walls": ..., "obstacles": ..., "fixed": ...}`` (robot and goal markers left out)."""
     scene = fixed_scene(spec)
     model = spec.model
-    return {part: {geom_name(model, g): scene.outlines[g] for g in geoms.tolist() if g in scene.outlines}
-            for part, geoms in scene.parts.items()}
+    return {
+        part: {geom_name(model, g): scene.outlines[g] for g in geoms.tolist() if g in scene.outlines}
+        for part, geoms in scene.parts.items()
+    }

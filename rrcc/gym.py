@@ -15,6 +15,7 @@ registered with gymnasium: ``rrcc.gym.make(task)`` builds the environment.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -22,8 +23,10 @@ try:
     import gymnasium
     from gymnasium import spaces
 except ImportError as err:  # rrcc itself imports without it
-    raise ImportError("rrcc.gym needs gymnasium, rrcc's optional extra [gym]: "
-                      "pip install 'rrcc[gym]' (or pip install 'gymnasium>=1.0')") from err
+    raise ImportError(
+        "rrcc.gym needs gymnasium, rrcc's optional extra [gym]: "
+        "pip install 'rrcc[gym]' (or pip install 'gymnasium>=1.0')"
+    ) from err
 
 from rrcc.decisions import DecisionEnvironment, load
 from rrcc.spaces import GridBox
@@ -35,7 +38,7 @@ __all__ = ["DecisionEnv", "make"]
 class DecisionEnv(gymnasium.Env):
     """A ``DecisionEnvironment`` behind gymnasium's ``reset``/``step``."""
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, env: DecisionEnvironment):
         self._env = env
@@ -60,9 +63,11 @@ class DecisionEnv(gymnasium.Env):
         outside [-1, 1] are clipped (a Gaussian policy's samples can fall outside)."""
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape:
-            raise ValueError(f"{self._env.task_spec.name}: expected an action of shape "
-                             f"{self.action_space.shape} for {', '.join(self._action.names)}, "
-                             f"found shape {action.shape}")
+            raise ValueError(
+                f"{self._env.task_spec.name}: expected an action of shape "
+                f"{self.action_space.shape} for {', '.join(self._action.names)}, "
+                f"found shape {action.shape}"
+            )
         return _from_unit(self._action, action)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -79,15 +84,22 @@ class DecisionEnv(gymnasium.Env):
     def step(self, action):
         """One decision: ``(observation, reward, terminated, truncated, info)``."""
         if self._needs_reset:
-            raise RuntimeError(f"{self._env.task_spec.name}: step() after the episode ended "
-                               "(or before the first reset): call reset() first")
+            raise RuntimeError(
+                f"{self._env.task_spec.name}: step() after the episode ended "
+                "(or before the first reset): call reset() first"
+            )
         timestep = self._env.step(self.targets_of(action))
         terminated = timestep.last() and timestep.discount == 0.0
         truncated = timestep.last() and not terminated
         self._needs_reset = timestep.last()
         info = {"outcome": self._env.last_decision.outcome, "decisions": self._env.decisions}
-        return (self.observation_of(timestep.observation["position"]), float(timestep.reward),
-                bool(terminated), bool(truncated), info)
+        return (
+            self.observation_of(timestep.observation["position"]),
+            float(timestep.reward),
+            bool(terminated),
+            bool(truncated),
+            info,
+        )
 
 
 def make(task: str | Path | TaskSpec, *, seed: int | None = None) -> DecisionEnv:
@@ -109,4 +121,3 @@ def _from_unit(box: GridBox, u: np.ndarray) -> np.ndarray:
     t = 0.5 * (np.clip(u, -1.0, 1.0) + 1.0)
     # low + t * (high - low) can round past high; this form gives low and high exactly.
     return np.clip((1.0 - t) * box.low + t * box.high, box.low, box.high)
-

@@ -33,10 +33,19 @@ class Logger(Protocol):
     """Where the loop reports decisions and curve points (``rrcc.recording.Recorder`` is one)."""
 
     def wants_episode(self, episode: int, *, greedy: bool = False) -> bool: ...
-    def log_decision(self, *, seed: int, episode: int, decision: int, step_in_episode: int,
-                     record: Decision, q: float, td: float | None, greedy: bool = False) -> None: ...
-    def log_curve(self, *, seed: int, decision: int, reward_100: float,
-                  episode_length: int | None = None) -> None: ...
+    def log_decision(
+        self,
+        *,
+        seed: int,
+        episode: int,
+        decision: int,
+        step_in_episode: int,
+        record: Decision,
+        q: float,
+        td: float | None,
+        greedy: bool = False,
+    ) -> None: ...
+    def log_curve(self, *, seed: int, decision: int, reward_100: float, episode_length: int | None = None) -> None: ...
 
 
 @dataclasses.dataclass
@@ -86,9 +95,17 @@ class EnvironmentLoop:
     ``state`` and ``timestep`` continue a checkpointed loop; by default the loop
     resets the environment and starts from nothing."""
 
-    def __init__(self, env: DecisionEnvironment, actor: Actor, *, window: int = 100,
-                 logger: Logger | None = None, seed: int = 0, state: LoopState | None = None,
-                 timestep: dm_env.TimeStep | None = None):
+    def __init__(
+        self,
+        env: DecisionEnvironment,
+        actor: Actor,
+        *,
+        window: int = 100,
+        logger: Logger | None = None,
+        seed: int = 0,
+        state: LoopState | None = None,
+        timestep: dm_env.TimeStep | None = None,
+    ):
         self.env, self.actor, self.window, self.logger, self.seed = env, actor, window, logger, seed
         self.state = state if state is not None else LoopState()
         if timestep is None:
@@ -111,8 +128,12 @@ class EnvironmentLoop:
         self._log_decision(timestep)
         state.record(float(timestep.reward), self.window)
         if self.logger is not None and state.done % self.window == 0:
-            self.logger.log_curve(seed=self.seed, decision=state.done, reward_100=state.curve[-1],
-                                  episode_length=state.episodes[-1][1] if state.episodes else None)
+            self.logger.log_curve(
+                seed=self.seed,
+                decision=state.done,
+                reward_100=state.curve[-1],
+                episode_length=state.episodes[-1][1] if state.episodes else None,
+            )
         self.timestep = timestep
         if timestep.last():
             state.end_episode("goal" if timestep.discount == 0 else "truncated")
@@ -126,12 +147,24 @@ class EnvironmentLoop:
         if logger is None or not logger.wants_episode(state.episode):
             return
         actor = self.actor
-        logger.log_decision(seed=self.seed, episode=state.episode, decision=state.done,
-                            step_in_episode=state.episode_length, record=self.env.last_decision,
-                            q=getattr(actor, "last_q", float("nan")), td=getattr(actor, "last_td", None))
+        logger.log_decision(
+            seed=self.seed,
+            episode=state.episode,
+            decision=state.done,
+            step_in_episode=state.episode_length,
+            record=self.env.last_decision,
+            q=getattr(actor, "last_q", float("nan")),
+            td=getattr(actor, "last_td", None),
+        )
 
-    def run(self, until: int, *, should_stop: Callable[[], bool] = lambda: False,
-            every: int = 0, on_every: Callable[[LoopState], None] | None = None) -> LoopState:
+    def run(
+        self,
+        until: int,
+        *,
+        should_stop: Callable[[], bool] = lambda: False,
+        every: int = 0,
+        on_every: Callable[[LoopState], None] | None = None,
+    ) -> LoopState:
         """Decisions until ``state.done`` reaches ``until`` or ``should_stop()`` says so
         (checked between decisions); ``on_every(state)`` after every ``every``-th decision."""
         state = self.state
@@ -150,8 +183,9 @@ class EnvironmentLoop:
         return {"episode_length": state.done - start, "episode_return": reward, "end": state.episodes[-1][2]}
 
 
-def evaluate(agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int = 0,
-             logger: Logger | None = None) -> dict:
+def evaluate(
+    agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int = 0, logger: Logger | None = None
+) -> dict:
     """One episode of the agent's policy at ``temperature`` from the initial state, without
     learning: ``{"reached", "length", "path"}``, the path listing each decision's targets,
     outcome and tip position. A greedy (T = 0) rollout that revisits a state stops there:
@@ -163,11 +197,25 @@ def evaluate(agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int =
         choice = agent.act(timestep.observation["position"], temperature=temperature)
         timestep = env.step(choice.action)
         decision = env.last_decision
-        path.append({"targets": choice.action.tolist(), "outcome": decision.outcome,
-                     "tip": timestep.observation["tip"].tolist(), "q": float(choice.q)})
+        path.append(
+            {
+                "targets": choice.action.tolist(),
+                "outcome": decision.outcome,
+                "tip": timestep.observation["tip"].tolist(),
+                "q": float(choice.q),
+            }
+        )
         if logger is not None and logger.wants_episode(0, greedy=True):
-            logger.log_decision(seed=seed, episode=-1, decision=i, step_in_episode=i, record=decision,
-                                q=float(choice.q), td=None, greedy=True)
+            logger.log_decision(
+                seed=seed,
+                episode=-1,
+                decision=i,
+                step_in_episode=i,
+                record=decision,
+                q=float(choice.q),
+                td=None,
+                greedy=True,
+            )
         if decision.outcome == "goal":
             return {"reached": True, "length": i + 1, "path": path}
         if timestep.last():  # truncated: the episode's time limit came before the cap

@@ -59,12 +59,14 @@ def make_arm(links: int) -> str:
         bodies.append(
             f'{pad}<body name="link_{i}" pos="{pos}">\n'
             f'{pad}  <joint name="joint_{i}" class="arm_joint"/>\n'
-            f'{pad}  <geom name="link_{i}" class="robot" fromto="0 0 0 {_f(length)} 0 0"/>\n')
+            f'{pad}  <geom name="link_{i}" class="robot" fromto="0 0 0 {_f(length)} 0 0"/>\n'
+        )
         close.append(f"{pad}</body>\n")
     tip_pad = "  " * (links + 3)
     bodies.append(f'{tip_pad}<site name="tip" class="point" pos="{_f(length)} 0 0"/>\n')
-    servos = "".join(f'    <position name="servo_{i}" class="arm_servo" joint="joint_{i}"/>\n'
-                     for i in range(1, links + 1))
+    servos = "".join(
+        f'    <position name="servo_{i}" class="arm_servo" joint="joint_{i}"/>\n' for i in range(1, links + 1)
+    )
     # The armature (rotor inertia) outweighs the links' own inertia (at most ~0.03 about
     # joint 1) and every servo has the same kv/kp (a 0.04 s lag behind a ramp), so the
     # joints lag alike and a dynamic motion stays close to the straight line of the
@@ -73,14 +75,16 @@ def make_arm(links: int) -> str:
     defaults = (
         f'    <default class="arm_joint">\n'
         f'      <joint type="hinge" axis="0 0 1" range="-{lim} {lim}" damping="0.02" armature="0.05"/>\n'
-        f'    </default>\n'
+        f"    </default>\n"
         f'    <default class="arm_servo">\n'
         f'      <position kp="150" kv="6" inheritrange="1"/>\n'
-        f'    </default>\n')
-    robot = (f'    <body name="base" pos="{_f(ARM_ROOT[0])} {_f(ARM_ROOT[1])} 0">\n'
-             f'      <geom name="base" type="cylinder" size="0.02 0.01" contype="0" conaffinity="0" '
-             f'group="1" rgba="0.2 0.2 0.2 1"/>\n'
-             + "".join(bodies) + "".join(reversed(close)) + "    </body>\n")
+        f"    </default>\n"
+    )
+    robot = (
+        f'    <body name="base" pos="{_f(ARM_ROOT[0])} {_f(ARM_ROOT[1])} 0">\n'
+        f'      <geom name="base" type="cylinder" size="0.02 0.01" contype="0" conaffinity="0" '
+        f'group="1" rgba="0.2 0.2 0.2 1"/>\n' + "".join(bodies) + "".join(reversed(close)) + "    </body>\n"
+    )
     # Capsules of LINK_RADIUS would overlap their neighbours' neighbours once a link is
     # shorter than 4 radii (arm32: 1.9 cm links), a self-collision in the straight start pose.
     radius = min(LINK_RADIUS, length / 4)
@@ -91,10 +95,7 @@ def make_rod_maze() -> str:
     """MJCF of the rod in the maze of task 1: a capsule of length 0.4 whose centre
     slides in x and y over [0, 1] and which turns about z through θ in [0, π]."""
     half = _f(ROD_LENGTH / 2)
-    defaults = (
-        '    <default class="rod_joint">\n'
-        '      <joint damping="0.05" armature="0.01"/>\n'
-        '    </default>\n')
+    defaults = '    <default class="rod_joint">\n      <joint damping="0.05" armature="0.01"/>\n    </default>\n'
     robot = (
         '    <body name="rod">\n'
         '      <joint name="joint_x" class="rod_joint" type="slide" axis="1 0 0" range="0 1"/>\n'
@@ -102,64 +103,97 @@ def make_rod_maze() -> str:
         '      <joint name="joint_theta" class="rod_joint" type="hinge" axis="0 0 1" range="0 180"/>\n'
         f'      <geom name="rod" class="robot" fromto="-{half} 0 0 {half} 0 0"/>\n'
         '      <site name="centre" class="point"/>\n'
-        '    </body>\n')
-    servos = ('    <position name="servo_x" joint="joint_x" kp="20" kv="2" inheritrange="1"/>\n'
-              '    <position name="servo_y" joint="joint_y" kp="20" kv="2" inheritrange="1"/>\n'
-              '    <position name="servo_theta" joint="joint_theta" kp="2" kv="0.2" inheritrange="1"/>\n')
+        "    </body>\n"
+    )
+    servos = (
+        '    <position name="servo_x" joint="joint_x" kp="20" kv="2" inheritrange="1"/>\n'
+        '    <position name="servo_y" joint="joint_y" kp="20" kv="2" inheritrange="1"/>\n'
+        '    <position name="servo_theta" joint="joint_theta" kp="2" kv="0.2" inheritrange="1"/>\n'
+    )
     return _document("rod_maze", defaults, ROD_OBSTACLES, ROD_GOAL, robot, servos)
 
 
-def _document(name: str, defaults: str, obstacles: Sequence[Sequence[Point]],
-              goal: tuple[Point, Point], robot: str, servos: str, *, radius: float = LINK_RADIUS) -> str:
-    h, t = _HALF_HEIGHT, _WALL
+def _obstacle_meshes(obstacles: Sequence[Sequence[Point]]) -> tuple[list[str], list[str]]:
+    """The convex prisms of the obstacles: their mesh assets and their geoms."""
+    h = _HALF_HEIGHT
     meshes, geoms = [], []
     for i, polygon in enumerate(obstacles, start=1):
         cx, cy = _centroid(polygon)
         # Vertices about the area centroid, where MuJoCo puts a mesh's frame anyway.
         vertices = " ".join(f"{_f(x - cx)} {_f(y - cy)} {_f(z)}" for x, y in polygon for z in (-h, h))
         meshes.append(f'    <mesh name="obstacle_{i}" vertex="{vertices}"/>\n')
-        geoms.append(f'    <geom name="obstacle_{i}" class="obstacle" type="mesh" mesh="obstacle_{i}" '
-                     f'pos="{_f(cx)} {_f(cy)} 0"/>\n')
-    walls = [("wall_left", (-t / 2, 0.5), (t / 2, 0.5 + t)), ("wall_right", (1 + t / 2, 0.5), (t / 2, 0.5 + t)),
-             ("wall_bottom", (0.5, -t / 2), (0.5 + t, t / 2)), ("wall_top", (0.5, 1 + t / 2), (0.5 + t, t / 2))]
-    wall_geoms = "".join(f'    <geom name="{n}" class="obstacle" type="box" pos="{_f(x)} {_f(y)} 0" '
-                         f'size="{_f(sx)} {_f(sy)} {_f(h)}"/>\n' for n, (x, y), (sx, sy) in walls)
+        geoms.append(
+            f'    <geom name="obstacle_{i}" class="obstacle" type="mesh" mesh="obstacle_{i}" '
+            f'pos="{_f(cx)} {_f(cy)} 0"/>\n'
+        )
+    return meshes, geoms
+
+
+def _walls() -> str:
+    """The four walls around the unit square, as box geoms."""
+    h, t = _HALF_HEIGHT, _WALL
+    walls = [
+        ("wall_left", (-t / 2, 0.5), (t / 2, 0.5 + t)),
+        ("wall_right", (1 + t / 2, 0.5), (t / 2, 0.5 + t)),
+        ("wall_bottom", (0.5, -t / 2), (0.5 + t, t / 2)),
+        ("wall_top", (0.5, 1 + t / 2), (0.5 + t, t / 2)),
+    ]
+    return "".join(
+        f'    <geom name="{n}" class="obstacle" type="box" pos="{_f(x)} {_f(y)} 0" size="{_f(sx)} {_f(sy)} {_f(h)}"/>\n'
+        for n, (x, y), (sx, sy) in walls
+    )
+
+
+def _document(
+    name: str,
+    defaults: str,
+    obstacles: Sequence[Sequence[Point]],
+    goal: tuple[Point, Point],
+    robot: str,
+    servos: str,
+    *,
+    radius: float = LINK_RADIUS,
+) -> str:
+    h = _HALF_HEIGHT
+    meshes, geoms = _obstacle_meshes(obstacles)
+    wall_geoms = _walls()
     (x0, y0), (x1, y1) = goal
     return (
         f'<mujoco model="{name}">\n'
-        '  <!-- Written by rrcc.mjcf; edit the builder, not this file. -->\n'
+        "  <!-- Written by rrcc.mjcf; edit the builder, not this file. -->\n"
         '  <compiler angle="degree" autolimits="true"/>\n'
-        '  <!-- A horizontal plane: gravity does no work on these joints. -->\n'
+        "  <!-- A horizontal plane: gravity does no work on these joints. -->\n"
         '  <option timestep="0.002" gravity="0 0 0" integrator="implicitfast"/>\n'
-        '  <default>\n'
+        "  <default>\n"
         f'    <default class="robot">\n'
         f'      <geom type="capsule" size="{_f(radius)}" rgba="0.85 0.45 0.15 1"/>\n'
-        '    </default>\n'
+        "    </default>\n"
         '    <default class="point">\n'
         '      <site size="0.012" rgba="0.1 0.1 0.9 1"/>\n'
-        '    </default>\n'
+        "    </default>\n"
         '    <default class="obstacle">\n'
         '      <geom rgba="0.45 0.45 0.5 1"/>\n'
-        '    </default>\n'
-        f'{defaults}'
-        '  </default>\n'
-        '  <asset>\n'
-        f'{"".join(meshes)}'
-        '  </asset>\n'
-        '  <worldbody>\n'
+        "    </default>\n"
+        f"{defaults}"
+        "  </default>\n"
+        "  <asset>\n"
+        f"{''.join(meshes)}"
+        "  </asset>\n"
+        "  <worldbody>\n"
         '    <light name="light" pos="0.5 0.5 2" dir="0 0 -1"/>\n'
         f'    <geom name="floor" type="plane" pos="0.5 0.5 {_f(-h)}" size="0.6 0.6 0.01" contype="0" '
         'conaffinity="0" group="1" rgba="0.95 0.95 0.92 1"/>\n'
-        f'{wall_geoms}{"".join(geoms)}'
+        f"{wall_geoms}{''.join(geoms)}"
         f'    <geom name="goal" type="box" pos="{_f((x0 + x1) / 2)} {_f((y0 + y1) / 2)} 0" '
         f'size="{_f((x1 - x0) / 2)} {_f((y1 - y0) / 2)} {_f(h)}" contype="0" conaffinity="0" '
         'group="2" rgba="0.2 0.8 0.3 0.35"/>\n'
-        f'{robot}'
-        '  </worldbody>\n'
-        '  <actuator>\n'
-        f'{servos}'
-        '  </actuator>\n'
-        '</mujoco>\n')
+        f"{robot}"
+        "  </worldbody>\n"
+        "  <actuator>\n"
+        f"{servos}"
+        "  </actuator>\n"
+        "</mujoco>\n"
+    )
 
 
 def _centroid(polygon: Sequence[Point]) -> Point:

@@ -35,8 +35,29 @@ from numba import types
 from numba.extending import intrinsic
 
 # Slots of the handle array passed to every kernel (int64 addresses and sizes).
-(KINEMATICS, COLLISION, STEP1, STEP2, FORWARD, MODEL, DATA, NCON, CONTACT, GEOM, STRIDE, MAXCON, QPOS, QVEL, ACT,
- CTRL, POINT, NQ, NV, NA, NU) = range(21)
+(
+    KINEMATICS,
+    COLLISION,
+    STEP1,
+    STEP2,
+    FORWARD,
+    MODEL,
+    DATA,
+    NCON,
+    CONTACT,
+    GEOM,
+    STRIDE,
+    MAXCON,
+    QPOS,
+    QVEL,
+    ACT,
+    CTRL,
+    POINT,
+    NQ,
+    NV,
+    NA,
+    NU,
+) = range(21)
 # Rows of a motion's index table (int64: qpos address, dof address, servo of each
 # action joint) and of its box table (float64: the action box, each joint's step).
 ADR, DOF, SERVO = range(3)
@@ -186,8 +207,11 @@ def kinematic_motion(mj, index, box, goal, pairs, traj, hits, targets, max_steps
     at rest where it ended (``put_back`` after a collision). traj gets the start and
     each row put (after a collision, where it rests in row k + 1). Returns (k, how,
     hits found): the last row put, and COLLIDED, GOAL, ARRIVED, RAN_OUT or UNREADABLE."""
-    qpos, qvel, ctrl = (numba.carray(_doubles(mj[QPOS]), mj[NQ]), numba.carray(_doubles(mj[QVEL]), mj[NV]),
-                        numba.carray(_doubles(mj[CTRL]), mj[NU]))
+    qpos, qvel, ctrl = (
+        numba.carray(_doubles(mj[QPOS]), mj[NQ]),
+        numba.carray(_doubles(mj[QVEL]), mj[NV]),
+        numba.carray(_doubles(mj[CTRL]), mj[NU]),
+    )
     delta, n = _line(mj, index, box, targets)
     steps, divisor = min(n, max_steps), max(n, 1)
     traj[0] = qpos
@@ -219,8 +243,11 @@ def dynamic_motion(mj, index, box, goal, pairs, traj, hits, targets, max_steps, 
     mj_step2. traj[k] is the state after step k. Returns (k, how, hits found) as
     ``kinematic_motion``, RAN_OUT after ``max_steps``; the robot is left where it is
     (the caller checks for divergence, then calls ``put_back`` after a collision)."""
-    qpos, qvel, ctrl = (numba.carray(_doubles(mj[QPOS]), mj[NQ]), numba.carray(_doubles(mj[QVEL]), mj[NV]),
-                        numba.carray(_doubles(mj[CTRL]), mj[NU]))
+    qpos, qvel, ctrl = (
+        numba.carray(_doubles(mj[QPOS]), mj[NQ]),
+        numba.carray(_doubles(mj[QVEL]), mj[NV]),
+        numba.carray(_doubles(mj[CTRL]), mj[NU]),
+    )
     delta, n = _line(mj, index, box, targets)
     n = max(n, 1)
     traj[0] = qpos
@@ -246,7 +273,7 @@ def _settled(qpos, qvel, index, targets, settle_velocity, tolerance) -> bool:
     for i in range(targets.size):
         if not abs(qvel[index[DOF, i]]) <= settle_velocity:
             return False
-    for i in range(targets.size):
+    for i in range(targets.size):  # noqa: SIM110 (a plain loop: numba's nopython mode)
         if not abs(qpos[index[ADR, i]] - targets[i]) <= tolerance:
             return False
     return True
@@ -259,8 +286,11 @@ def put_back(mj, index, box, pairs, traj, targets, k, backoff):
     its order: ``backoff`` back along the motion's line from traj[k - 1], measured on
     the joint that moves most, less where the action box ends first; traj[k - 1]
     itself if that state is in contact (or backoff is 0)."""
-    qpos, qvel, ctrl = (numba.carray(_doubles(mj[QPOS]), mj[NQ]), numba.carray(_doubles(mj[QVEL]), mj[NV]),
-                        numba.carray(_doubles(mj[CTRL]), mj[NU]))
+    qpos, qvel, ctrl = (
+        numba.carray(_doubles(mj[QPOS]), mj[NQ]),
+        numba.carray(_doubles(mj[QVEL]), mj[NV]),
+        numba.carray(_doubles(mj[CTRL]), mj[NU]),
+    )
     traj[k + 1] = traj[k - 1]
     largest = 0.0
     for i in range(targets.size):
@@ -273,7 +303,7 @@ def put_back(mj, index, box, pairs, traj, targets, k, backoff):
                 limit = (q - box[LOW, i] if d > 0 else box[HIGH, i] - q) * largest / abs(d)
                 if limit < distance:  # Python's min(distance, limit)
                     distance = limit
-        distance = distance if not 0.0 > distance else 0.0  # Python's max(distance, 0.0)
+        distance = distance if not distance < 0.0 else 0.0  # Python's max(distance, 0.0)
         for i in range(targets.size):
             adr = index[ADR, i]
             traj[k + 1, adr] = traj[k - 1, adr] - distance / largest * (targets[i] - traj[0, adr])
@@ -294,8 +324,11 @@ def put_back(mj, index, box, pairs, traj, targets, k, backoff):
 def _library() -> ctypes.CDLL | None:
     """The libmujoco that the bindings loaded (dlopen of the same file shares it)."""
     folder = os.path.dirname(mujoco.__file__)
-    found = sorted(path for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
-                   for path in glob.glob(os.path.join(folder, pattern)))
+    found = sorted(
+        path
+        for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+        for path in glob.glob(os.path.join(folder, pattern))
+    )
     if not found:
         return None
     lib = ctypes.CDLL(found[0])
@@ -341,8 +374,10 @@ def layout() -> dict[str, int] | None:
     pointer = np.flatnonzero(words == np.uint64(dist))
     if ncon is None or len(pointer) == 0 or not 0 < geom - dist < stride:
         return None
-    functions = {name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
-                 for name in ("mj_kinematics", "mj_collision", "mj_step1", "mj_step2", "mj_forward")}
+    functions = {
+        name: ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+        for name in ("mj_kinematics", "mj_collision", "mj_step1", "mj_step2", "mj_forward")
+    }
     return {**functions, "ncon": ncon, "contact": 8 * int(pointer[0]), "geom": geom - dist, "stride": stride}
 
 
@@ -353,8 +388,13 @@ def handles(model: mujoco.MjModel, data: mujoco.MjData, point: np.ndarray) -> np
     if found is None:
         return None
     mj = np.zeros(21, dtype=np.int64)
-    for slot, name in ((KINEMATICS, "mj_kinematics"), (COLLISION, "mj_collision"), (STEP1, "mj_step1"),
-                       (STEP2, "mj_step2"), (FORWARD, "mj_forward")):
+    for slot, name in (
+        (KINEMATICS, "mj_kinematics"),
+        (COLLISION, "mj_collision"),
+        (STEP1, "mj_step1"),
+        (STEP2, "mj_step2"),
+        (FORWARD, "mj_forward"),
+    ):
         mj[slot] = found[name]
     mj[MODEL], mj[DATA] = model._address, data._address
     mj[NCON], mj[CONTACT] = data._address + found["ncon"], data._address + found["contact"]

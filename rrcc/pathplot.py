@@ -56,9 +56,17 @@ def trajectory_of(decisions: Sequence) -> tuple[np.ndarray, np.ndarray]:
     return qpos, np.array([*marks, len(qpos) - 1])
 
 
-def plot_path(spec: TaskSpec, qpos: np.ndarray, out_png: str | Path, *,
-              decision_rows: Sequence[int] | None = None, motion_every: int = 1,
-              title: str | None = None, number_decisions: bool = True, dpi: int = 150) -> PathDrawing:
+def plot_path(
+    spec: TaskSpec,
+    qpos: np.ndarray,
+    out_png: str | Path,
+    *,
+    decision_rows: Sequence[int] | None = None,
+    motion_every: int = 1,
+    title: str | None = None,
+    number_decisions: bool = True,
+    dpi: int = 150,
+) -> PathDrawing:
     """Draw the path of qpos rows (n, nq) over the task's arena to ``out_png``.
 
     ``decision_rows`` are the rows where a decision was taken (drawn dark, numbered); by
@@ -83,27 +91,38 @@ def plot_path(spec: TaskSpec, qpos: np.ndarray, out_png: str | Path, *,
     fig, ax = plt.subplots(figsize=(5.2, 5.2))
     _draw_arena(ax, spec, scene)
     if len(between):
-        ax.add_collection(LineCollection(segs[between].reshape(-1, 2, 2), colors="0.72", linewidths=0.6,
-                                         zorder=2))
-    ax.add_collection(LineCollection(segs[marks].reshape(-1, 2, 2), colors="black", linewidths=1.6,
-                                     capstyle="round", zorder=3))
+        ax.add_collection(LineCollection(segs[between].reshape(-1, 2, 2), colors="0.72", linewidths=0.6, zorder=2))
+    ax.add_collection(
+        LineCollection(segs[marks].reshape(-1, 2, 2), colors="black", linewidths=1.6, capstyle="round", zorder=3)
+    )
     ax.plot(point[:, 0], point[:, 1], color="tab:red", lw=0.9, zorder=3)
     ax.plot(point[marks, 0], point[marks, 1], "o", color="tab:red", ms=3, zorder=5)
     if number_decisions:
         for i, row in enumerate(marks):
-            ax.annotate(str(i), point[row, :2], xytext=(3, 3), textcoords="offset points", fontsize=7,
-                        color="tab:red", zorder=5)
-    _frame(ax, np.vstack([*(o for part in scene.values() for o in part.values()), segs.reshape(-1, 2),
-                          point[:, :2]]))
+            ax.annotate(
+                str(i), point[row, :2], xytext=(3, 3), textcoords="offset points", fontsize=7, color="tab:red", zorder=5
+            )
+    _frame(ax, np.vstack([*(o for part in scene.values() for o in part.values()), segs.reshape(-1, 2), point[:, :2]]))
     ax.set_title(title if title is not None else f"{spec.name}: {len(marks) - 1} decisions", fontsize=10)
-    fig.tight_layout()
+    out = _save(plt, fig, out_png, dpi)
+    return PathDrawing(
+        out=out,
+        qpos=qpos,
+        decision_rows=marks,
+        decision_segments=segs[marks],
+        motion_segments=segs[between],
+        point_path=point[:, :2],
+        obstacles={**scene["walls"], **scene["obstacles"]},
+    )
+
+
+def _save(plt, fig, out_png: str | Path, dpi: int) -> Path:
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
-    return PathDrawing(out=out, qpos=qpos, decision_rows=marks, decision_segments=segs[marks],
-                       motion_segments=segs[between], point_path=point[:, :2],
-                       obstacles={**scene["walls"], **scene["obstacles"]})
+    return out
 
 
 def _checked_rows(spec: TaskSpec, qpos, decision_rows, motion_every: int) -> tuple[np.ndarray, np.ndarray]:
@@ -138,11 +157,13 @@ def _draw_arena(ax, spec: TaskSpec, scene: dict[str, dict[str, np.ndarray]]) -> 
     for outline in scene["walls"].values():
         ax.add_patch(Polygon(outline, closed=True, facecolor="0.55", edgecolor="0.3", lw=0.6, zorder=1))
     for outline in scene["obstacles"].values():
-        ax.add_patch(Polygon(outline, closed=True, facecolor="0.78", edgecolor="0.2", lw=0.8,
-                             hatch="///", zorder=1))
+        ax.add_patch(Polygon(outline, closed=True, facecolor="0.78", edgecolor="0.2", lw=0.8, hatch="///", zorder=1))
     for outline in scene["fixed"].values():
         ax.add_patch(Polygon(outline, closed=True, facecolor="0.2", edgecolor="none", zorder=4))
     lo, hi = spec.goal_low[:2], spec.goal_high[:2]
-    ax.add_patch(Rectangle(tuple(lo), *(hi - lo), facecolor=(0.3, 0.75, 0.35, 0.35), edgecolor="green",
-                           lw=1.0, ls="--", zorder=1))
+    ax.add_patch(
+        Rectangle(
+            tuple(lo), *(hi - lo), facecolor=(0.3, 0.75, 0.35, 0.35), edgecolor="green", lw=1.0, ls="--", zorder=1
+        )
+    )
     ax.text(*(lo + hi) / 2, "G", ha="center", va="center", color="green", fontsize=9, zorder=1)

@@ -45,7 +45,8 @@ class Physics(dm_mujoco.Physics):
         self._spec = spec
         data = self.data.ptr  # MuJoCo never reallocates MjData's arrays: views stay valid
         self._point = {"site": data.site_xpos, "geom": data.geom_xpos, "body": data.xpos}[spec.point_kind][
-            spec.point_id]
+            spec.point_id
+        ]
         low = [*spec.goal_low.tolist(), -math.inf][:3]  # a 2-D goal box leaves z free
         high = [*spec.goal_high.tolist(), math.inf][:3]
         self._goal = (low[0], high[0], low[1], high[1], low[2], high[2])
@@ -94,8 +95,10 @@ class Physics(dm_mujoco.Physics):
         data = self.data.ptr
         for kind in _BAD_STATE:
             if data.warning[kind].number:
-                return (f"MuJoCo found a bad {kind.name[10:].lower()} (NaN, infinite or huge) "
-                        f"{data.warning[kind].number} time(s) and put the robot back at qpos0")
+                return (
+                    f"MuJoCo found a bad {kind.name[10:].lower()} (NaN, infinite or huge) "
+                    f"{data.warning[kind].number} time(s) and put the robot back at qpos0"
+                )
         if not (np.isfinite(qpos_rows).all() and np.isfinite(data.qvel).all()):
             return "qpos or qvel is not finite"
         adr, ranges, joints = self._limited
@@ -106,8 +109,10 @@ class Physics(dm_mujoco.Physics):
             if out.any():
                 row, i = (int(v[0]) for v in np.nonzero(out))
                 name = self.model.ptr.joint(int(joints[i])).name
-                return (f"joint {name!r} at {float(q[row, i]):.6g}, outside its range "
-                        f"[{float(ranges[i, 0]):.6g}, {float(ranges[i, 1]):.6g}]")
+                return (
+                    f"joint {name!r} at {float(q[row, i]):.6g}, outside its range "
+                    f"[{float(ranges[i, 0]):.6g}, {float(ranges[i, 1]):.6g}]"
+                )
         return None
 
     def contact_free(self, qpos: np.ndarray) -> bool:

@@ -27,9 +27,16 @@ def learning_curves(runs: list[tuple[str, dict]], out: str | Path, *, title: str
         window = summary["window"]
         x = (np.arange(mean.size) + 1) * window
         every = max(1, mean.size // 25)  # error bars at ~25 points keep the plot readable
-        line, = ax.plot(x, mean, label=f"{label} ({len(summary['seeds'])} seeds)")
-        ax.errorbar(x[every - 1::every], mean[every - 1::every], yerr=std[every - 1::every],
-                    fmt="none", ecolor=line.get_color(), alpha=0.6, capsize=2)
+        (line,) = ax.plot(x, mean, label=f"{label} ({len(summary['seeds'])} seeds)")
+        ax.errorbar(
+            x[every - 1 :: every],
+            mean[every - 1 :: every],
+            yerr=std[every - 1 :: every],
+            fmt="none",
+            ecolor=line.get_color(),
+            alpha=0.6,
+            capsize=2,
+        )
     ax.set_xlabel("decisions")
     ax.set_ylabel(f"reward per {runs[0][1]['window']} decisions" if runs else "reward")
     ax.set_ylim(bottom=0)
@@ -53,8 +60,14 @@ def q_grid(agent, spec, state: np.ndarray, dims: tuple[int, int], base: np.ndarr
     return values, (ci, cj)
 
 
-def q_landscape(values: np.ndarray, centres: tuple[np.ndarray, np.ndarray], names: tuple[str, str],
-                out: str | Path, *, title: str = "") -> Path:
+def q_landscape(
+    values: np.ndarray,
+    centres: tuple[np.ndarray, np.ndarray],
+    names: tuple[str, str],
+    out: str | Path,
+    *,
+    title: str = "",
+) -> Path:
     """Q over two action components (``values[i, j]`` at ``centres[0][i], centres[1][j]``)
     as a surface, as the paper's Fig. 12; the PNG's path."""
     plt = _pyplot()
@@ -68,8 +81,9 @@ def q_landscape(values: np.ndarray, centres: tuple[np.ndarray, np.ndarray], name
     return _save(plt, fig, ax, out, title)
 
 
-def sweep_lines(series: list[tuple[str, list[tuple[object, list[float]]]]], x: str, y: str, out: str | Path,
-                *, title: str = "") -> Path:
+def sweep_lines(
+    series: list[tuple[str, list[tuple[object, list[float]]]]], x: str, y: str, out: str | Path, *, title: str = ""
+) -> Path:
     """A sweep's metric ``y`` against its setting ``x``: per line (label, [(x value, the
     seeds' values)]) the mean over seeds with standard-deviation error bars; numeric x values
     on a numeric axis, others as categories in order of first appearance; the PNG's path."""

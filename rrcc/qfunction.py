@@ -53,8 +53,10 @@ def check_size(t_s: int, t_a: int) -> None:
     """Raise ValueError if a (T_s + 2) × (T_a + 2) weight matrix is too large to hold."""
     entries = (t_s + 2) * (t_a + 2)
     if entries > MAX_WEIGHTS:
-        raise ValueError(f"Q weights: {t_s} state features x {t_a} action features need {entries:,} "
-                         f"weights, expected at most {MAX_WEIGHTS:,}; use fewer (grid) cells")
+        raise ValueError(
+            f"Q weights: {t_s} state features x {t_a} action features need {entries:,} "
+            f"weights, expected at most {MAX_WEIGHTS:,}; use fewer (grid) cells"
+        )
 
 
 def from_dense(w: np.ndarray, complement: bool) -> np.ndarray:
@@ -66,7 +68,7 @@ def from_dense(w: np.ndarray, complement: bool) -> np.ndarray:
     t_s, t_a = w.shape[0] // 2, w.shape[1] // 2
     w11, w12 = w[:t_s, :t_a], w[:t_s, t_a:]
     w21, w22 = w[t_s:, :t_a], w[t_s:, t_a:]
-    out = np.zeros((t_s + 2, t_a + 2))   # the ones row and column zero: M = B Ŵ B'ᵀ = Ŵ[:-1, :-1]
+    out = np.zeros((t_s + 2, t_a + 2))  # the ones row and column zero: M = B Ŵ B'ᵀ = Ŵ[:-1, :-1]
     out[:t_s, :t_a] = w11 - w12 - w21 + w22
     out[:t_s, t_a] = (w12 - w22).sum(axis=1)
     out[t_s, :t_a] = (w21 - w22).sum(axis=0)

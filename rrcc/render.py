@@ -13,13 +13,13 @@ import math
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import mujoco
+import numpy as np
 
-from rrcc.check import geom_label  # noqa: E402
-from rrcc.physics import Physics  # noqa: E402
-from rrcc.taskfile import TaskSpec  # noqa: E402
+from rrcc.check import geom_label
+from rrcc.physics import Physics
+from rrcc.taskfile import TaskSpec
 
 VIEWS = {"top": (0, 1), "front": (0, 2), "side": (1, 2)}
 """View name -> the world axes it shows (x, y, z = 0, 1, 2): top looks down z, front along y, side along x."""
@@ -39,8 +39,11 @@ def render(spec: TaskSpec, out, *, dpi: int = 110) -> list[str]:
     for ax, view in zip(axes[0], views):
         _draw_view(ax, spec, model, data, VIEWS[view], physics.point_position())
         ax.set_title(f"{view} ({_AXIS[VIEWS[view][0]]}-{_AXIS[VIEWS[view][1]]})")
-    fig.suptitle(f"{spec.name}: initial pose, obstacles (grey, named), goal box (green), "
-                 f"{spec.point_kind} {spec.point_name!r} (red)", fontsize=10)
+    fig.suptitle(
+        f"{spec.name}: initial pose, obstacles (grey, named), goal box (green), "
+        f"{spec.point_kind} {spec.point_name!r} (red)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
@@ -58,15 +61,28 @@ def _draw_view(ax, spec: TaskSpec, model, data, axes: tuple[int, int], point: np
         hull = _hull(_surface_points(model, data, g)[:, axes])
         plane = model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE  # a floor: light, or it hides the top view
         colour = _ROBOT if g in robot else _OTHER if plane else _OBSTACLE if g in obstacles else _OTHER
-        ax.fill(hull[:, 0], hull[:, 1], facecolor=colour, edgecolor="black", linewidth=0.4,
-                alpha=0.9 if g in robot else 0.6, zorder=2 if g in robot else 1)
+        ax.fill(
+            hull[:, 0],
+            hull[:, 1],
+            facecolor=colour,
+            edgecolor="black",
+            linewidth=0.4,
+            alpha=0.9 if g in robot else 0.6,
+            zorder=2 if g in robot else 1,
+        )
         if g in obstacles and not plane:
             centre = hull.mean(axis=0)
-            ax.annotate(geom_label(model, g), centre, ha="center", va="center", fontsize=7, zorder=5,
-                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.7, "lw": 0})
+            ax.annotate(
+                geom_label(model, g),
+                centre,
+                ha="center",
+                va="center",
+                fontsize=7,
+                zorder=5,
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.7, "lw": 0},
+            )
     _draw_goal(ax, spec, axes)
-    ax.plot(point[axes[0]], point[axes[1]], marker="*", markersize=13, color=_POINT, markeredgecolor="black",
-            zorder=7)
+    ax.plot(point[axes[0]], point[axes[1]], marker="*", markersize=13, color=_POINT, markeredgecolor="black", zorder=7)
     ax.set_xlabel(f"{_AXIS[axes[0]]} (m)")
     ax.set_ylabel(f"{_AXIS[axes[1]]} (m)")
     ax.set_aspect("equal")
@@ -80,8 +96,9 @@ def _draw_goal(ax, spec: TaskSpec, axes: tuple[int, int]) -> None:
     (x0, x1), (y0, y1) = ((low[a], high[a]) for a in axes)
     if not math.isfinite(y0):
         y0, y1 = ax.get_ylim()
-    rectangle = plt.Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=_GOAL + "55", edgecolor=_GOAL,
-                              linewidth=2.0, zorder=6)
+    rectangle = plt.Rectangle(
+        (x0, y0), x1 - x0, y1 - y0, facecolor=_GOAL + "55", edgecolor=_GOAL, linewidth=2.0, zorder=6
+    )
     ax.add_patch(rectangle)
 
 
@@ -91,7 +108,7 @@ def _surface_points(model, data, g: int) -> np.ndarray:
     circle = np.array([[math.cos(t), math.sin(t)] for t in np.linspace(0, 2 * math.pi, 24, endpoint=False)])
     if kind == mujoco.mjtGeom.mjGEOM_MESH:
         adr, n = model.mesh_vertadr[model.geom_dataid[g]], model.mesh_vertnum[model.geom_dataid[g]]
-        local = model.mesh_vert[adr:adr + n]
+        local = model.mesh_vert[adr : adr + n]
     elif kind == mujoco.mjtGeom.mjGEOM_BOX:
         local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size
     elif kind == mujoco.mjtGeom.mjGEOM_PLANE:
@@ -128,8 +145,14 @@ def _hull(points: np.ndarray) -> np.ndarray:
     def half(sequence):
         chain: list[tuple[float, float]] = []
         for p in sequence:
-            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
-                                       - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0:
+            while (
+                len(chain) >= 2
+                and (
+                    (chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
+                    - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])
+                )
+                <= 0
+            ):
                 chain.pop()
             chain.append(p)
         return chain

@@ -43,8 +43,9 @@ def task_path(name_or_path: str | Path) -> Path:
     bundled = bundled_dir("tasks") / f"{name_or_path}.toml"
     if bundled.is_file():
         return bundled
-    raise FileNotFoundError(f"unknown task {str(name_or_path)!r}: not a file, and not one of the "
-                            f"bundled tasks {', '.join(bundled_tasks())}")
+    raise FileNotFoundError(
+        f"unknown task {str(name_or_path)!r}: not a file, and not one of the bundled tasks {', '.join(bundled_tasks())}"
+    )
 
 
 def package_file(reference: str) -> Path:
@@ -62,5 +63,7 @@ def package_file(reference: str) -> Path:
         candidate = Path(folder) / inner
         if candidate.is_file():
             return candidate.resolve()
-    raise FileNotFoundError(f"{reference!r}: the installed package {package!r} ({found.submodule_search_locations[0]})"
-                            f" has no file {inner!r}")
+    raise FileNotFoundError(
+        f"{reference!r}: the installed package {package!r} ({found.submodule_search_locations[0]})"
+        f" has no file {inner!r}"
+    )

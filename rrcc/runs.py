@@ -97,26 +97,36 @@ class RunOptions:
     """Also stream the recordings to a rerun viewer (spawned if none runs)."""
 
     def __post_init__(self) -> None:
-        for name, low in (("decisions", 1), ("window", 1), ("checkpoint_every", 1), ("eval_cap", 1),
-                          ("eval_episodes", 0), ("rerun_every", 1)):
+        for name, low in (
+            ("decisions", 1),
+            ("window", 1),
+            ("checkpoint_every", 1),
+            ("eval_cap", 1),
+            ("eval_episodes", 0),
+            ("rerun_every", 1),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"option {settings.flag(name)}: expected an integer >= {low}, found {value!r}")
         if not self.seeds or len(set(self.seeds)) != len(self.seeds) or len(self.seeds) > MAX_SEEDS:
-            raise ValueError(f"option --seeds: expected 1 to {MAX_SEEDS:,} distinct seeds, found "
-                             f"{_short(list(self.seeds))}")
+            raise ValueError(
+                f"option --seeds: expected 1 to {MAX_SEEDS:,} distinct seeds, found {_short(list(self.seeds))}"
+            )
         for seed in self.seeds:
             if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
                 raise ValueError(f"option --seeds: expected integers from 0 to 2^32 - 1, found {seed!r}")
         if self.window > self.decisions:
-            raise ValueError(f"option --window: expected at most --decisions ({self.decisions}) decisions per "
-                             f"curve point, found {self.window}: the curve would be empty")
+            raise ValueError(
+                f"option --window: expected at most --decisions ({self.decisions}) decisions per "
+                f"curve point, found {self.window}: the curve would be empty"
+            )
         modes = settings.choices(RunOptions, "motion")
         if self.motion not in (None, *modes):
             raise ValueError(f"option --motion: expected one of {list(modes)}, found {self.motion!r}")
         if not (isinstance(self.eval_temperature, (int, float)) and 0 <= self.eval_temperature < float("inf")):
-            raise ValueError(f"option --eval-temperature: expected a finite number >= 0, "
-                             f"found {self.eval_temperature!r}")
+            raise ValueError(
+                f"option --eval-temperature: expected a finite number >= 0, found {self.eval_temperature!r}"
+            )
 
     @property
     def folder(self) -> Path:
@@ -173,7 +183,7 @@ def read_settings(out: str | Path) -> dict[str, Any]:
     record = read_json(path)
     if not isinstance(record, dict) or not isinstance(record.get("options"), dict):
         found = f"keys {sorted(record)}" if isinstance(record, dict) else type(record).__name__
-        raise ValueError(f"{path}: expected a run's settings with its \"options\" table, found {found}")
+        raise ValueError(f'{path}: expected a run\'s settings with its "options" table, found {found}')
     return record
 
 
@@ -188,15 +198,18 @@ def check_resume(options: RunOptions, spec: taskfile.TaskSpec) -> None:
     saved = saved_options(out)
     for key, value in options.to_dict().items():
         if key not in ("decisions", "out") and saved.to_dict()[key] != value:
-            raise ValueError(f"--resume: option {settings.flag(key)} was {saved.to_dict()[key]!r} in "
-                             f"{out / SETTINGS}, found {value!r}")
+            raise ValueError(
+                f"--resume: option {settings.flag(key)} was {saved.to_dict()[key]!r} in "
+                f"{out / SETTINGS}, found {value!r}"
+            )
     if options.decisions < saved.decisions:
-        raise ValueError(f"--resume: option --decisions {options.decisions} is less than the run's "
-                         f"{saved.decisions} ({out / SETTINGS}): a run is extended, never cut short")
+        raise ValueError(
+            f"--resume: option --decisions {options.decisions} is less than the run's "
+            f"{saved.decisions} ({out / SETTINGS}): a run is extended, never cut short"
+        )
     copy = out / TASK_COPY
     if not copy.is_file() or copy.read_bytes() != spec.path.read_bytes():
-        raise ValueError(f"--resume: {spec.path} has changed since the run in {out} started "
-                         f"(its copy: {copy})")
+        raise ValueError(f"--resume: {spec.path} has changed since the run in {out} started (its copy: {copy})")
 
 
 def check_folder(options: RunOptions, resume: bool) -> None:
@@ -206,15 +219,19 @@ def check_folder(options: RunOptions, resume: bool) -> None:
         if parent.exists() and not parent.is_dir():
             raise ValueError(f"option --out: {parent} is a file, expected a folder for the run ({out})")
     if not resume and out.is_dir() and any(not _unstarted(p) for p in out.iterdir()):
-        raise ValueError(f"output folder {out} is not empty: pass --resume to continue that run, "
-                         "or choose another --out")
+        raise ValueError(
+            f"output folder {out} is not empty: pass --resume to continue that run, or choose another --out"
+        )
 
 
 def _unstarted(path: Path) -> bool:
     """Whether a run folder's entry is what a start killed before its settings.json was
     written leaves: the lock, a temporary, the task file's copy (settings.json comes last)."""
-    return path.name == storage.LOCK or path.name.endswith(storage.TEMPORARY) or (
-        path.name == TASK_COPY and not (path.parent / SETTINGS).exists())
+    return (
+        path.name == storage.LOCK
+        or path.name.endswith(storage.TEMPORARY)
+        or (path.name == TASK_COPY and not (path.parent / SETTINGS).exists())
+    )
 
 
 def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
@@ -223,9 +240,14 @@ def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
     out = options.folder
     out.mkdir(parents=True, exist_ok=True)
     previous = read_settings(out) if (out / SETTINGS).is_file() else {}
-    record = {"options": options.to_dict(), "task": spec.name, "task_path": str(spec.path),
-              "motion": spec.motion.mode, "agent": agent_config(spec, options).to_dict(),
-              "run_id": previous.get("run_id") or str(uuid.uuid4())}
+    record = {
+        "options": options.to_dict(),
+        "task": spec.name,
+        "task_path": str(spec.path),
+        "motion": spec.motion.mode,
+        "agent": agent_config(spec, options).to_dict(),
+        "run_id": previous.get("run_id") or str(uuid.uuid4()),
+    }
     storage.replace_bytes(out / TASK_COPY, spec.path.read_bytes())
     write_json(out / SETTINGS, record)  # last: a folder with settings.json is a started run
 
@@ -317,19 +339,29 @@ class Checkpoints:
         checkpoint whole. Refuses (RunError) an agent whose weights are not finite."""
         if not np.all(np.isfinite(agent.weights)):
             bad = int(np.size(agent.weights) - np.count_nonzero(np.isfinite(agent.weights)))
-            raise storage.RunError(f"seed {self.seed}: {bad} Q weights are not finite at decision {state.done}: "
-                                   f"learning diverged; no checkpoint written, {self.path} is the last good one")
-        new = state.episodes[self._episodes:]
+            raise storage.RunError(
+                f"seed {self.seed}: {bad} Q weights are not finite at decision {state.done}: "
+                f"learning diverged; no checkpoint written, {self.path} is the last good one"
+            )
+        new = state.episodes[self._episodes :]
         length = storage.append(self.folder / EPISODES, self._bytes, _csv_bytes(new)) if new else self._bytes
-        meta = {"format": CHECKPOINT_FORMAT, "seed": self.seed, "task": self.spec.name, "task_sha256": self.digest,
-                "motion": self.spec.motion.mode, "done": state.done, "episodes": len(state.episodes),
-                "episodes_bytes": length}
+        meta = {
+            "format": CHECKPOINT_FORMAT,
+            "seed": self.seed,
+            "task": self.spec.name,
+            "task_sha256": self.digest,
+            "motion": self.spec.motion.mode,
+            "done": state.done,
+            "episodes": len(state.episodes),
+            "episodes_bytes": length,
+        }
         fields = dataclasses.asdict(state)
         del fields["episodes"]
         arrays = {f"{_LOOP}env_{k}": v for k, v in env.snapshot().items()}
         arrays.update({f"{_LOOP}obs_{k}": np.asarray(v) for k, v in timestep.observation.items()})
-        arrays[f"{_LOOP}timestep"] = np.array([int(timestep.step_type), timestep.reward or 0.0,
-                                               1.0 if timestep.discount is None else timestep.discount])
+        arrays[f"{_LOOP}timestep"] = np.array(
+            [int(timestep.step_type), timestep.reward or 0.0, 1.0 if timestep.discount is None else timestep.discount]
+        )
         arrays[f"{_LOOP}state"] = np.array(json.dumps(fields))
         arrays[f"{_LOOP}meta"] = np.array(json.dumps(meta))
 
@@ -353,14 +385,15 @@ class Checkpoints:
         self._check(meta, agent, fields)
         episodes = self._committed_episodes(meta)
         try:
-            env.restore({k[len(_LOOP) + 4:]: v for k, v in members.items() if k.startswith(f"{_LOOP}env_")})
+            env.restore({k[len(_LOOP) + 4 :]: v for k, v in members.items() if k.startswith(f"{_LOOP}env_")})
         except (KeyError, ValueError, IndexError) as err:
             raise CheckpointError(f"{self.path}: its environment state does not fit {self.spec.name}: {err}") from None
-        observation = {k[len(_LOOP) + 4:]: v.copy() for k, v in members.items() if k.startswith(f"{_LOOP}obs_")}
+        observation = {k[len(_LOOP) + 4 :]: v.copy() for k, v in members.items() if k.startswith(f"{_LOOP}obs_")}
         step_type, reward, discount = members[f"{_LOOP}timestep"].tolist()
         state = LoopState(**{**fields, "episodes": episodes})
-        timestep = dm_env.TimeStep(dm_env.StepType(int(step_type)), reward if step_type else None,
-                                   discount if step_type else None, observation)
+        timestep = dm_env.TimeStep(
+            dm_env.StepType(int(step_type)), reward if step_type else None, discount if step_type else None, observation
+        )
         return agent, state, timestep
 
     def _read(self, env: DecisionEnvironment) -> tuple[Agent, dict[str, np.ndarray]]:
@@ -372,41 +405,61 @@ class Checkpoints:
         except CheckpointError:
             raise
         except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as err:
-            raise CheckpointError(f"{path}: not a readable checkpoint ({type(err).__name__}: {err}); move it "
-                                  f"away to train seed {self.seed} again from the start") from None
+            raise CheckpointError(
+                f"{path}: not a readable checkpoint ({type(err).__name__}: {err}); move it "
+                f"away to train seed {self.seed} again from the start"
+            ) from None
         if f"{_LOOP}meta" not in members:
-            older = " (beside a loop.npz: written by an older rrcc, which kept the loop apart)" \
-                if (self.folder / "loop.npz").exists() else ""
-            raise CheckpointError(f"{path}: an agent file without the loop state of a training checkpoint{older}; "
-                                  f"--resume cannot continue it: move it away to train seed {self.seed} again")
+            older = (
+                " (beside a loop.npz: written by an older rrcc, which kept the loop apart)"
+                if (self.folder / "loop.npz").exists()
+                else ""
+            )
+            raise CheckpointError(
+                f"{path}: an agent file without the loop state of a training checkpoint{older}; "
+                f"--resume cannot continue it: move it away to train seed {self.seed} again"
+            )
         return agent, members
 
     def _check(self, meta: dict, agent: Agent, fields: dict) -> None:
-        expected = {"format": CHECKPOINT_FORMAT, "seed": self.seed, "task_sha256": self.digest,
-                    "motion": self.spec.motion.mode}
+        expected = {
+            "format": CHECKPOINT_FORMAT,
+            "seed": self.seed,
+            "task_sha256": self.digest,
+            "motion": self.spec.motion.mode,
+        }
         for key, value in expected.items():
             if meta.get(key) != value:
-                raise CheckpointError(f"{self.path}: a checkpoint of another run, seed or task: {key} is "
-                                      f"{meta.get(key)!r}, expected {value!r} for seed {self.seed} of this run")
+                raise CheckpointError(
+                    f"{self.path}: a checkpoint of another run, seed or task: {key} is "
+                    f"{meta.get(key)!r}, expected {value!r} for seed {self.seed} of this run"
+                )
         if not meta["done"] == fields["done"] == agent.decisions:
-            raise CheckpointError(f"{self.path}: its agent has learned from {agent.decisions} decisions but its "
-                                  f"loop state is at {fields['done']} (record: {meta['done']}): not one checkpoint")
+            raise CheckpointError(
+                f"{self.path}: its agent has learned from {agent.decisions} decisions but its "
+                f"loop state is at {fields['done']} (record: {meta['done']}): not one checkpoint"
+            )
         if agent.config != self.agent_config:
-            raise CheckpointError(f"{self.path}: its agent settings differ from the run's "
-                                  f"({self.folder.parent / SETTINGS})")
+            raise CheckpointError(
+                f"{self.path}: its agent settings differ from the run's ({self.folder.parent / SETTINGS})"
+            )
 
     def _committed_episodes(self, meta: dict) -> list[tuple[int, int, str]]:
         path, length, count = self.folder / EPISODES, meta["episodes_bytes"], meta["episodes"]
         size = path.stat().st_size if path.exists() else 0
         if size < length:
-            raise CheckpointError(f"{path}: {size} bytes, but its checkpoint {self.path} committed {length}: "
-                                  "the episode list was cut short")
+            raise CheckpointError(
+                f"{path}: {size} bytes, but its checkpoint {self.path} committed {length}: "
+                "the episode list was cut short"
+            )
         storage.cut(path, length)
         with open(path, newline="") as fh:
             rows = list(csv.reader(fh))
         if not rows or rows[0] != EPISODES_HEADER or len(rows) - 1 != count:
-            raise CheckpointError(f"{path}: expected the header and {count} episodes that {self.path} commits, "
-                                  f"found {len(rows) - 1 if rows else 0} rows")
+            raise CheckpointError(
+                f"{path}: expected the header and {count} episodes that {self.path} commits, "
+                f"found {len(rows) - 1 if rows else 0} rows"
+            )
         try:
             episodes = [(int(end), int(n), outcome) for end, n, outcome in rows[1:]]
         except ValueError as err:
@@ -416,6 +469,7 @@ class Checkpoints:
 
 
 # --- files written whole --------------------------------------------------------
+
 
 def write_csv(path: Path, header: list[str], rows) -> None:
     storage.replace_bytes(path, _csv_bytes([header, *rows]))
@@ -433,16 +487,16 @@ def read_json(path: Path) -> Any:
         raise ValueError(f"{path}: not valid JSON ({err})") from None
 
 
-
-
 def open_checkpoint(source: str | Path) -> tuple[taskfile.TaskSpec, Agent, RunOptions]:
     """The task (as the run trained it), the agent and the options of a checkpoint given
     as a run folder, a seed folder or a checkpoint file."""
     path = checkpoint_of(source)
     run = run_of_checkpoint(path)
     if not (run / SETTINGS).is_file():
-        raise FileNotFoundError(f"{path}: no {SETTINGS} in {run}: expected a checkpoint inside a run folder "
-                                f"(RUN/seed_N/{CHECKPOINT}), whose settings say how it was trained")
+        raise FileNotFoundError(
+            f"{path}: no {SETTINGS} in {run}: expected a checkpoint inside a run folder "
+            f"(RUN/seed_N/{CHECKPOINT}), whose settings say how it was trained"
+        )
     options = saved_options(run)
     spec = load_spec(options)
     try:

@@ -25,7 +25,7 @@ CDF entry.
 
 Kernels take pre-drawn uniforms in [0, 1) (numpy's Generator), so the same
 draws give the same actions bit for bit, and work in arrays allocated once
-(``Work``, from ``workspace``).
+(``rrcc.workspace``).
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 
 from rrcc.coding import Coding, active_words
 from rrcc.spaces import GridBox
+from rrcc.workspace import Work, work_buffers, work_for, work_views, workspace  # noqa: F401 (re-exported for the agent)
 
 START_CODES = {"best_random": 0, "previous": 1, "random": 2}
 _FLAT_WIDTH = 1e-12
@@ -64,87 +65,6 @@ class Choice(NamedTuple):
     every conditional's D cells for Gibbs): the max of Q-learning's target."""
 
 
-class Work(NamedTuple):
-    """Work arrays of one decision, views into three buffers allocated once
-    (``work_buffers``) and cut by ``work_views``."""
-
-    v: np.ndarray
-    """(T_a + 1,) the action weights of the state (rrcc.qfunction.action_weights)."""
-    values: np.ndarray
-    """(M,) norm·Q of the random actions."""
-    up: np.ndarray
-    """(T_a,) Boltzmann factor of each action feature (``factors``)."""
-    down: np.ndarray
-    """(T_a,) its inverse."""
-    out: np.ndarray
-    """(D + 1,) the varying part of a conditional over the cells of one dimension."""
-    diff: np.ndarray
-    """(D + 1,) its difference array."""
-    ratio: np.ndarray
-    """(D + 1,) the ratio array of its Boltzmann weights."""
-    scratch: np.ndarray
-    """(D + 1,) a CDF."""
-    words: np.ndarray
-    """(words,) uint64, a feature bit set."""
-    before: np.ndarray
-    """(words,) uint64, AND of the masks of the dimensions already resampled."""
-    others: np.ndarray
-    """(words,) uint64, the features a conditional visits."""
-    after: np.ndarray
-    """(N + 1, words) uint64, AND of the masks of the dimensions after each."""
-    cell: np.ndarray
-    """(N,) int64, a random action."""
-    chain_best: np.ndarray
-    """(N,) int64, the best cell the chain met."""
-    best: np.ndarray
-    """(N,) int64, the best cell met, for callers that do not keep it."""
-    g: np.ndarray
-    """(T_a,) int64, the action features active at a cell."""
-
-
-@numba.njit(cache=True)
-def _layout(n_words: int, ndim: int, t_a: int, size: int, n_random: int) -> tuple[int, int, int]:
-    """Lengths of the float64, uint64 and int64 buffers of a Work."""
-    return (t_a + 1) + n_random + 2 * t_a + 4 * size, (ndim + 4) * n_words, 3 * ndim + t_a
-
-
-def work_buffers(coding: Coding, n_random: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The float64, uint64 and int64 buffers of selections over ``coding``'s cells with
-    M = ``n_random``, for ``work_views`` (three arrays dispatch quicker than a Work)."""
-    n_floats, n_words, n_ints = _layout(*_dims(coding.masks.shape[2], coding.cells, coding.n_features),
-                                        n_random)
-    return np.ones(n_floats), np.zeros(n_words, dtype=np.uint64), np.zeros(n_ints, dtype=np.int64)
-
-
-def _dims(n_words: int, cells: np.ndarray, t_a: int) -> tuple[int, int, int, int]:
-    return n_words, cells.size, t_a, int(cells.max()) + 1
-
-
-@numba.njit(cache=True)
-def work_views(floats: np.ndarray, words: np.ndarray, ints: np.ndarray, n_words: int, ndim: int,
-               t_a: int, size: int, n_random: int) -> Work:
-    """The Work cut from ``work_buffers`` (words per bit set, N, T_a, D + 1, M)."""
-    v, rest = floats[:t_a + 1], floats[t_a + 1:]
-    values, rest = rest[:n_random], rest[n_random:]
-    up, down, rest = rest[:t_a], rest[t_a:2 * t_a], rest[2 * t_a:]
-    return Work(v, values, up, down, rest[:size], rest[size:2 * size], rest[2 * size:3 * size],
-                rest[3 * size:4 * size], words[:n_words], words[n_words:2 * n_words],
-                words[2 * n_words:3 * n_words], words[3 * n_words:].reshape(ndim + 1, n_words),
-                ints[:ndim], ints[ndim:2 * ndim], ints[2 * ndim:3 * ndim], ints[3 * ndim:])
-
-
-def workspace(coding: Coding, n_random: int) -> Work:
-    """Work arrays for selections over ``coding``'s cells with M = ``n_random``."""
-    return _work(coding.masks.shape[2], coding.cells, coding.n_features, n_random)
-
-
-def _work(n_words: int, cells: np.ndarray, t_a: int, n_random: int) -> Work:
-    dims = _dims(n_words, cells, t_a)
-    n_floats, n_u, n_i = _layout(*dims, n_random)
-    buffers = np.ones(n_floats), np.zeros(n_u, dtype=np.uint64), np.zeros(n_i, dtype=np.int64)
-    return work_views(*buffers, *dims, n_random)
-
-
 def draws(method: str, n_random: int, sweeps: int, ndim: int) -> int:
     """Number of uniforms one selection consumes: M·N for the random actions, then
     K·N for the Gibbs conditionals or 1 for the flat draw."""
@@ -155,8 +75,10 @@ def check_flat(box: GridBox, flat_limit: int) -> None:
     """Raise ValueError if flat selection would enumerate more than ``flat_limit`` cells."""
     if box.size > flat_limit:
         shape = "x".join(str(c) for c in box.cells.tolist())
-        raise ValueError(f"flat selection: D^N = {shape} = {box.size:,} action cells exceeds "
-                         f"agent setting 'flat_limit' = {flat_limit:,}; use selection = 'gibbs'")
+        raise ValueError(
+            f"flat selection: D^N = {shape} = {box.size:,} action cells exceeds "
+            f"agent setting 'flat_limit' = {flat_limit:,}; use selection = 'gibbs'"
+        )
 
 
 def start_code(start: str, previous: np.ndarray | None) -> int:
@@ -166,10 +88,22 @@ def start_code(start: str, previous: np.ndarray | None) -> int:
     return START_CODES["random"] if code == 1 and previous is None else code
 
 
-def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: np.ndarray, *,
-           method: str, n_random: int, sweeps: int, temperature: float, width_floor: float = 0.0,
-           start: str = "best_random", previous: np.ndarray | None = None,
-           work: Work | None = None) -> Choice:
+def select(
+    coding: Coding,
+    box: GridBox,
+    v: np.ndarray,
+    norm: float,
+    uniforms: np.ndarray,
+    *,
+    method: str,
+    n_random: int,
+    sweeps: int,
+    temperature: float,
+    width_floor: float = 0.0,
+    start: str = "best_random",
+    previous: np.ndarray | None = None,
+    work: Work | None = None,
+) -> Choice:
     """Select an action for the action weights ``v`` of one state (eqs. 7-8).
 
     ``uniforms`` holds ``draws(method, n_random, sweeps, N)`` numbers in [0, 1).
@@ -185,10 +119,25 @@ def select(coding: Coding, box: GridBox, v: np.ndarray, norm: float, uniforms: n
     code = start_code(start, previous)
     if method == "gibbs" and code == 1:
         cell[:] = previous
-    q, best_q = choose(v, float(norm), coding.masks, coding.sensitive_masks, coding.lo_by_dim,
-                       coding.hi_by_dim, coding.cells, uniforms, method == "flat", int(n_random),
-                       int(sweeps), float(temperature), float(width_floor * norm), code, cell,
-                       best_cell, work if work is not None else workspace(coding, n_random))
+    q, best_q = choose(
+        v,
+        float(norm),
+        coding.masks,
+        coding.sensitive_masks,
+        coding.lo_by_dim,
+        coding.hi_by_dim,
+        coding.cells,
+        uniforms,
+        method == "flat",
+        int(n_random),
+        int(sweeps),
+        float(temperature),
+        float(width_floor * norm),
+        code,
+        cell,
+        best_cell,
+        work if work is not None else workspace(coding, n_random),
+    )
     return Choice(box.centre_of(cell), cell, q, best_q)
 
 
@@ -223,8 +172,16 @@ def raw_value_in(v: np.ndarray, masks: np.ndarray, cell: np.ndarray, words: np.n
 
 
 @numba.njit(cache=True)
-def varying_part(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, n: int, size: int,
-                 others: np.ndarray, out: np.ndarray, diff: np.ndarray) -> int:
+def varying_part(
+    v: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    n: int,
+    size: int,
+    others: np.ndarray,
+    out: np.ndarray,
+    diff: np.ndarray,
+) -> int:
     """The part of norm·Q(a) that changes with a[n]: out[d] (d < size) = Σ v[k] over the
     features k in ``others`` (sensitive to n, active on every other dimension)
     whose interval on n holds d. Returns the first argmax d."""
@@ -240,15 +197,23 @@ def varying_part(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, n: int, size: in
     for d in range(size):
         acc += diff[d]
         out[d] = acc
-        better = acc > top_value   # selects, not branches: the argmax is unpredictable
+        better = acc > top_value  # selects, not branches: the argmax is unpredictable
         top = d if better else top
         top_value = acc if better else top_value
     return top
 
 
 @numba.njit(cache=True)
-def conditional(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
-                hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, n: int) -> np.ndarray:
+def conditional(
+    v: np.ndarray,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    cell: np.ndarray,
+    n: int,
+) -> np.ndarray:
     """norm·Q at ``cell`` with cell[n] set to each d < cells[n], by the Gibbs
     kernel's route (``lo``, ``hi`` are (N, T_a)). For tests and inspection."""
     others = sensitive[n].copy()
@@ -263,8 +228,7 @@ def conditional(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.
 
 
 @numba.njit(cache=True)
-def draw(out: np.ndarray, size: int, scale: float, u: float, top: float,
-         scratch: np.ndarray) -> int:
+def draw(out: np.ndarray, size: int, scale: float, u: float, top: float, scratch: np.ndarray) -> int:
     """Index d < size drawn with P(d) ∝ exp(scale·out[d]) by inverting the CDF at
     ``u``; ``top`` is max(out[:size]), subtracted to keep exp in range."""
     acc = 0.0
@@ -313,10 +277,21 @@ def factors(v: np.ndarray, scale: float, up: np.ndarray, down: np.ndarray) -> bo
 
 
 @numba.njit(cache=True)
-def gibbs_in(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
-             hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, uniforms: np.ndarray,
-             sweeps: int, scale: float, greedy: bool, best_cell: np.ndarray,
-             work: Work) -> tuple[float, float]:
+def gibbs_in(
+    v: np.ndarray,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    cell: np.ndarray,
+    uniforms: np.ndarray,
+    sweeps: int,
+    scale: float,
+    greedy: bool,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float]:
     """K Gibbs sweeps from ``cell``, which ends as the sample; ``best_cell`` ends as
     the best cell met. Greedy takes each conditional's argmax (keeping the current
     cell on ties). Returns (norm·Q of the sample, norm·Q of the best met)."""
@@ -359,7 +334,7 @@ def gibbs_in(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.nda
             for d in range(size):
                 acc += diff[d]
                 out[d] = acc
-                better = acc > top_value   # selects, not branches: the argmax is unpredictable
+                better = acc > top_value  # selects, not branches: the argmax is unpredictable
                 top = d if better else top
                 top_value = acc if better else top_value
             base = total - out[cell[n]]
@@ -381,13 +356,23 @@ def gibbs_in(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.nda
     return total, best
 
 
-def gibbs(v: np.ndarray, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray,
-          hi: np.ndarray, cells: np.ndarray, cell: np.ndarray, uniforms: np.ndarray,
-          sweeps: int, scale: float, greedy: bool, best_cell: np.ndarray) -> tuple[float, float]:
+def gibbs(
+    v: np.ndarray,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    cell: np.ndarray,
+    uniforms: np.ndarray,
+    sweeps: int,
+    scale: float,
+    greedy: bool,
+    best_cell: np.ndarray,
+) -> tuple[float, float]:
     """``gibbs_in`` with its own work arrays (for tests and inspection)."""
-    work = _work(masks.shape[2], cells, v.size - 1, 1)
-    return gibbs_in(v, masks, sensitive, lo, hi, cells, cell, uniforms, sweeps, scale, greedy,
-                    best_cell, work)
+    work = work_for(masks.shape[2], cells, v.size - 1, 1)
+    return gibbs_in(v, masks, sensitive, lo, hi, cells, cell, uniforms, sweeps, scale, greedy, best_cell, work)
 
 
 @numba.njit(cache=True)
@@ -397,8 +382,15 @@ def uniform_cell(u: float, cells: int) -> int:
 
 
 @numba.njit(cache=True)
-def random_stage(v: np.ndarray, masks: np.ndarray, cells: np.ndarray, uniforms: np.ndarray,
-                 n_random: int, best_cell: np.ndarray, work: Work) -> tuple[float, float, float]:
+def random_stage(
+    v: np.ndarray,
+    masks: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float, float]:
     """Q over M uniformly random cells (from uniforms[:M·N]): returns norm·Q of the
     best, and the mean and standard deviation (ddof 0) of norm·Q; ``best_cell``
     ends as the best."""
@@ -439,15 +431,29 @@ def inverse_width(mean: float, std: float, temperature: float, floor: float) -> 
 
 
 @numba.njit(cache=True)
-def choose(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.ndarray,
-           lo: np.ndarray, hi: np.ndarray, cells: np.ndarray, uniforms: np.ndarray, flat: bool,
-           n_random: int, sweeps: int, temperature: float, floor: float, start: int,
-           cell: np.ndarray, best_cell: np.ndarray, work: Work) -> tuple[float, float]:
+def choose(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    flat: bool,
+    n_random: int,
+    sweeps: int,
+    temperature: float,
+    floor: float,
+    start: int,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float]:
     """One selection (eqs. 7-8), flat or Gibbs, in the work arrays ``work``: see
     ``select_gibbs`` and ``select_flat``. Returns (Q of the chosen cell, Q of the best met)."""
     if flat:
-        return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell,
-                     best_cell, work)
+        return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell, best_cell, work)
     ndim = cells.size
     best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
     if start == 0:
@@ -457,25 +463,67 @@ def choose(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.ndarray,
             cell[n] = uniform_cell(uniforms[n], cells[n])
     chain_best = work.chain_best
     scale = inverse_width(mean, std, temperature, floor)
-    _, met = gibbs_in(v, masks, sensitive, lo, hi, cells, cell, uniforms[n_random * ndim:],
-                      sweeps, scale, temperature == 0.0, chain_best, work)
+    _, met = gibbs_in(
+        v,
+        masks,
+        sensitive,
+        lo,
+        hi,
+        cells,
+        cell,
+        uniforms[n_random * ndim :],
+        sweeps,
+        scale,
+        temperature == 0.0,
+        chain_best,
+        work,
+    )
     if met > best:
         best_cell[:] = chain_best
     # Exact sums for the two reported values (the chain's totals are running sums).
-    return (raw_value_in(v, masks, cell, work.words) / norm,
-            raw_value_in(v, masks, best_cell, work.words) / norm)
+    return (raw_value_in(v, masks, cell, work.words) / norm, raw_value_in(v, masks, best_cell, work.words) / norm)
 
 
-def select_gibbs(v: np.ndarray, norm: float, masks: np.ndarray, sensitive: np.ndarray,
-                 lo: np.ndarray, hi: np.ndarray, cells: np.ndarray, uniforms: np.ndarray,
-                 n_random: int, sweeps: int, temperature: float, floor: float, start: int,
-                 cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
+def select_gibbs(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    sweeps: int,
+    temperature: float,
+    floor: float,
+    start: int,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+) -> tuple[float, float]:
     """Random stage, then K Gibbs sweeps from ``start`` (START_CODES; 1 uses ``cell``
     as given), the width at least ``floor`` (norm·Q units). ``cell`` ends as the chosen
     cell, ``best_cell`` as the best met. Returns (Q of the chosen cell, Q of the best met)."""
-    work = _work(masks.shape[2], cells, v.size - 1, n_random)
-    return choose(v, norm, masks, sensitive, lo, hi, cells, uniforms, False, n_random, sweeps,
-                  temperature, floor, start, cell, best_cell, work)
+    work = work_for(masks.shape[2], cells, v.size - 1, n_random)
+    return choose(
+        v,
+        norm,
+        masks,
+        sensitive,
+        lo,
+        hi,
+        cells,
+        uniforms,
+        False,
+        n_random,
+        sweeps,
+        temperature,
+        floor,
+        start,
+        cell,
+        best_cell,
+        work,
+    )
 
 
 @numba.njit(cache=True)
@@ -504,28 +552,52 @@ def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarra
 
 
 @numba.njit(cache=True)
-def _flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray,
-          uniforms: np.ndarray, n_random: int, temperature: float, floor: float,
-          cell: np.ndarray, best_cell: np.ndarray, work: Work) -> tuple[float, float]:
+def _flat(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    temperature: float,
+    floor: float,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float]:
     _, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
     values = all_values(v, masks, cells)
     top = values.argmax()
     chosen = top
     if temperature != 0.0:
-        chosen = draw(values, values.size, inverse_width(mean, std, temperature, floor),
-                      uniforms[n_random * cells.size], values[top], np.empty(values.size))
+        chosen = draw(
+            values,
+            values.size,
+            inverse_width(mean, std, temperature, floor),
+            uniforms[n_random * cells.size],
+            values[top],
+            np.empty(values.size),
+        )
     for n in range(cells.size - 1, -1, -1):
         cell[n], chosen = chosen % cells[n], chosen // cells[n]
         best_cell[n], top = top % cells[n], top // cells[n]
-    return (raw_value_in(v, masks, cell, work.words) / norm,
-            raw_value_in(v, masks, best_cell, work.words) / norm)
+    return (raw_value_in(v, masks, cell, work.words) / norm, raw_value_in(v, masks, best_cell, work.words) / norm)
 
 
-def select_flat(v: np.ndarray, norm: float, masks: np.ndarray, cells: np.ndarray,
-                uniforms: np.ndarray, n_random: int, temperature: float, floor: float,
-                cell: np.ndarray, best_cell: np.ndarray) -> tuple[float, float]:
+def select_flat(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    temperature: float,
+    floor: float,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+) -> tuple[float, float]:
     """Eq. 7 over all cells, width from the M random actions, drawn with
     uniforms[M·N]. ``cell`` ends as the chosen, ``best_cell`` as the argmax.
     Returns (Q of the chosen cell, the max of Q)."""
-    work = _work(masks.shape[2], cells, v.size - 1, n_random)
+    work = work_for(masks.shape[2], cells, v.size - 1, n_random)
     return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell, best_cell, work)

@@ -58,8 +58,7 @@ def joint_inertia(model: mujoco.MjModel, qpos: np.ndarray, dofs: np.ndarray) -> 
     return full[np.ix_(dofs, dofs)]
 
 
-def step_radius(model: mujoco.MjModel, inertia: np.ndarray, dofs: np.ndarray, kp: np.ndarray,
-                kv: np.ndarray) -> float:
+def step_radius(model: mujoco.MjModel, inertia: np.ndarray, dofs: np.ndarray, kp: np.ndarray, kv: np.ndarray) -> float:
     """Spectral radius of one semi-implicit Euler step of M qddot = -K q - (C + D) qdot."""
     h = model.opt.timestep
     integrator = int(model.opt.integrator)
@@ -113,3 +112,96 @@ def set_gains(model: mujoco.MjModel, actuators: np.ndarray, kp: np.ndarray, kv: 
     model.actuator_gainprm[actuators, 0] = kp
     model.actuator_biasprm[actuators, 1] = -kp
     model.actuator_biasprm[actuators, 2] = -kv
+
+
+class UnstableGains(ValueError):
+    """Servo gains that one step of the model's integrator amplifies."""
+
+
+# --- the servos rrcc adds -----------------------------------------------------
+
+
+def add_servos(mj_spec: mujoco.MjSpec, joints: list[str], kp: float, kv: float) -> list[int]:
+    """Add a position servo to each joint that has none; the indices of those joints."""
+    servo_of = {}
+    for act in mj_spec.actuators:
+        if (
+            act.trntype == mujoco.mjtTrn.mjTRN_JOINT
+            and act.biastype == mujoco.mjtBias.mjBIAS_AFFINE
+            and act.biasprm[1] < 0
+            and act.target
+        ):
+            servo_of[act.target] = act.name
+    added = []
+    pristine = mujoco.MjSpec().add_actuator()
+    for i, joint in enumerate(joints):
+        if joint not in servo_of:
+            servo = mj_spec.add_actuator(name=f"rrcc_servo_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            # A new actuator takes the model's actuator defaults, which are meant for its
+            # own motors (a ctrlrange of -1..1 would cap every target at 1 rad).
+            for field in _PRISTINE_FIELDS:
+                if hasattr(pristine, field):
+                    setattr(servo, field, getattr(pristine, field))
+            servo.set_to_position(kp=kp, kv=kv)
+            added.append(i)
+    return added
+
+
+# The fields a new actuator must not take from the model's defaults.
+_PRISTINE_FIELDS = (
+    "gear", "ctrllimited", "ctrlrange", "forcelimited", "forcerange", "actlimited", "actrange", "dyntype",
+    "dynprm", "gaintype", "gainprm", "biastype", "biasprm", "actearly", "actdim", "armature", "damping",
+    "delay", "lengthrange", "inheritrange",
+)  # fmt: skip
+
+
+def servo_of(model: mujoco.MjModel, jid: int) -> int:
+    """The position actuator driving joint ``jid`` (one exists after ``add_servos``)."""
+    for a in range(model.nu):
+        if (
+            int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+            and model.actuator_trnid[a, 0] == jid
+            and int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_AFFINE)
+            and model.actuator_biasprm[a, 1] < 0
+        ):
+            return a
+    raise AssertionError(f"no position servo on joint {jid}")
+
+
+def set_added_gains(
+    model: mujoco.MjModel,
+    actuators: np.ndarray,
+    dofs: np.ndarray,
+    qpos: np.ndarray,
+    given: tuple[float | None, float | None],
+    joints: list[str],
+) -> str:
+    """Set the gains of the servos rrcc added: the task file's, checked for stability, or derived
+    from the joint-space inertia at the initial pose. What was chosen, in words (UnstableGains for
+    given gains that the timestep cannot integrate)."""
+    kp, kv = given
+    if kp is None:
+        gains = derive(model, qpos, dofs)
+        set_gains(model, actuators, gains.kp, gains.kv)
+        return (
+            f"added position servos for {', '.join(joints)} (the model had no position actuator on them), "
+            f"gains from the joint-space inertia at the initial pose for {gains.omega[0]:.3g} rad/s "
+            f"({NATURAL_FREQUENCY_STEPS:g}/timestep), damping ratio {DAMPING_RATIO:g}: "
+            f"kp=[{_numbers(gains.kp)}], kv=[{_numbers(gains.kv)}]"
+        )
+    gains = assess(model, qpos, dofs, kp, kv)
+    if not gains.stable:
+        worst = int(np.argmax(gains.omega))
+        raise UnstableGains(
+            f"expected gains stable at the timestep {model.opt.timestep:g} s, found "
+            f"kp={kp:g}, kv={kv:g}: unstable servo (one step grows by {gains.radius:.3g}; {joints[worst]!r} at "
+            f"{gains.omega[worst]:.3g} rad/s, omega*timestep {gains.omega[worst] * model.opt.timestep:.2g}); "
+            "leave both out to derive them from the model"
+        )
+    return (
+        f"added position servos for {', '.join(joints)} (kp={kp}, kv={kv}): the model had no position actuator on them"
+    )
+
+
+def _numbers(values: np.ndarray) -> str:
+    return ", ".join(f"{v:.3g}" for v in values)

@@ -27,8 +27,12 @@ def field_docs(cls: type) -> dict[str, str]:
     body = ast.parse(inspect.getsource(cls)).body[0].body
     docs = {}
     for node, after in zip(body, body[1:]):
-        if (isinstance(node, ast.AnnAssign) and isinstance(after, ast.Expr)
-                and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str)):
+        if (
+            isinstance(node, ast.AnnAssign)
+            and isinstance(after, ast.Expr)
+            and isinstance(after.value, ast.Constant)
+            and isinstance(after.value.value, str)
+        ):
             docs[node.target.id] = " ".join(after.value.value.split())
     return docs
 
@@ -42,7 +46,8 @@ def _optional(kind: Any) -> tuple[Any, bool]:
     """(the type without None, whether None is allowed)."""
     if isinstance(kind, types.UnionType) or typing.get_origin(kind) is typing.Union:
         args = [a for a in typing.get_args(kind) if a is not type(None)]
-        return (args[0] if len(args) == 1 else typing.Union[tuple(args)]), len(args) < len(typing.get_args(kind))
+        rest = args[0] if len(args) == 1 else typing.Union[tuple(args)]  # noqa: UP007 (built at run time)
+        return rest, len(args) < len(typing.get_args(kind))
     return kind, False
 
 
@@ -59,8 +64,9 @@ def _expected(kind: Any, nullable: bool) -> str:
         text = "integers" if typing.get_args(kind)[0] is int else "numbers"
     else:
         kind = dict if typing.get_origin(kind) is dict else kind
-        text = {int: "an integer", float: "a number", str: "a string", bool: "true or false",
-                dict: "a table"}.get(kind, getattr(kind, "__name__", str(kind)))
+        text = {int: "an integer", float: "a number", str: "a string", bool: "true or false", dict: "a table"}.get(
+            kind, getattr(kind, "__name__", str(kind))
+        )
     return text + (" or none" if nullable else "")
 
 
@@ -82,8 +88,7 @@ def coerce(cls: type, name: str, value: Any, *, source: str, what: str) -> Any:
     try:
         return _convert(kind, nullable, value)
     except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"{source}: {what} {name!r}: expected {_expected(kind, nullable)}, "
-                         f"found {value!r}") from None
+        raise ValueError(f"{source}: {what} {name!r}: expected {_expected(kind, nullable)}, found {value!r}") from None
 
 
 def _convert(kind: Any, nullable: bool, value: Any) -> Any:
@@ -161,12 +166,12 @@ def finite(value: float | None) -> bool:
 
 # --- command-line flags ---------------------------------------------------------
 
+
 def flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
-def add_flags(group, cls: type, *, prefix: str = "", skip: tuple[str, ...] = (),
-              show_defaults: bool = True) -> None:
+def add_flags(group, cls: type, *, prefix: str = "", skip: tuple[str, ...] = (), show_defaults: bool = True) -> None:
     """One ``--flag`` per field of ``cls`` (except ``skip``), help from the field's
     docstring and default; values stay raw strings (None when not given) for
     ``given_flags`` to coerce, so a flag not given never overrides anything."""
@@ -179,8 +184,11 @@ def add_flags(group, cls: type, *, prefix: str = "", skip: tuple[str, ...] = (),
         if show_defaults and field.default is not dataclasses.MISSING and field.default not in (None, ()):
             default = field.default
             help_text += f" (default: {list(default) if isinstance(default, tuple) else default})"
-        kwargs: dict[str, Any] = {"dest": prefix + field.name, "default": None,
-                                  "help": help_text.replace("%", "%%") or None}
+        kwargs: dict[str, Any] = {
+            "dest": prefix + field.name,
+            "default": None,
+            "help": help_text.replace("%", "%%") or None,
+        }
         if kind is bool:
             kwargs["action"] = "store_const"
             kwargs["const"] = True

@@ -26,11 +26,14 @@ class GridBox:
         if cells.size == 1:
             cells = np.full(n, cells[0], dtype=np.int64)
         if not (low.size == high.size == cells.size == n):
-            raise ValueError(f"GridBox: expected {n} values for low, high and cells, "
-                             f"found {low.size}, {high.size}, {cells.size}")
+            raise ValueError(
+                f"GridBox: expected {n} values for low, high and cells, found {low.size}, {high.size}, {cells.size}"
+            )
         if np.any(high <= low) or np.any(cells < 1):
-            raise ValueError(f"GridBox: expected low < high and cells >= 1, found "
-                             f"low={low.tolist()}, high={high.tolist()}, cells={cells.tolist()}")
+            raise ValueError(
+                f"GridBox: expected low < high and cells >= 1, found "
+                f"low={low.tolist()}, high={high.tolist()}, cells={cells.tolist()}"
+            )
         for name, value in (("low", low), ("high", high), ("cells", cells)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -62,8 +65,12 @@ class GridBox:
         return self.low[dim] + (np.arange(self.cells[dim]) + 0.5) * (self.high[dim] - self.low[dim]) / self.cells[dim]
 
     def to_dict(self) -> dict:
-        return {"names": list(self.names), "low": self.low.tolist(),
-                "high": self.high.tolist(), "cells": self.cells.tolist()}
+        return {
+            "names": list(self.names),
+            "low": self.low.tolist(),
+            "high": self.high.tolist(),
+            "cells": self.cells.tolist(),
+        }
 
 
 def as_slice(indices) -> slice | np.ndarray:

@@ -46,15 +46,16 @@ class RunError(Exception):
 class DiskFull(RunError):
     """No space left on the device while writing ``path``."""
 
-    def __init__(self, path: Path, err: OSError, kept: str = "that file was not changed and its temporary "
-                                                             "was removed"):
+    def __init__(self, path: Path, err: OSError, kept: str = "that file was not changed and its temporary was removed"):
         self.path = Path(path)
         try:
             free = f"{shutil.disk_usage(self.path.parent).free:,} bytes free there"
         except OSError:
             free = "free space unknown"
-        super().__init__(f"no space left on the device writing {self.path} ({os.strerror(err.errno)}; {free}): "
-                         f"{kept}; free some space and continue with --resume")
+        super().__init__(
+            f"no space left on the device writing {self.path} ({os.strerror(err.errno)}; {free}): "
+            f"{kept}; free some space and continue with --resume"
+        )
 
 
 _operations = 0
@@ -187,8 +188,10 @@ def lock(folder: Path) -> Iterator[None]:
     except BlockingIOError:
         holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
         os.close(fd)
-        raise RunError(f"{folder} is in use: another rrcc process (pid {holder}) is writing this run "
-                       f"(it holds {path}); wait for it to end, or stop it and continue with --resume") from None
+        raise RunError(
+            f"{folder} is in use: another rrcc process (pid {holder}) is writing this run "
+            f"(it holds {path}); wait for it to end, or stop it and continue with --resume"
+        ) from None
     try:
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)

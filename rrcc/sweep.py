@@ -28,8 +28,9 @@ from rrcc import config, plots, resources, runs, settings, taskfile, train
 from rrcc.runs import RunOptions
 
 AGENT_KEYS = config.FIELD_NAMES
-RUN_KEYS = tuple(f.name for f in dataclasses.fields(RunOptions)
-                 if f.name not in ("task", "out", "seeds", "agent", "rerun_spawn"))
+RUN_KEYS = tuple(
+    f.name for f in dataclasses.fields(RunOptions) if f.name not in ("task", "out", "seeds", "agent", "rerun_spawn")
+)
 META_KEYS = {"sweep": ("description",), "cells": ("name",)}
 LAYOUT = "sweep.json"
 RESULTS_CSV = "results.csv"
@@ -82,6 +83,7 @@ class Sweep:
 
 # --- reading a sweep file ---------------------------------------------------------
 
+
 def load(path: str | Path) -> Sweep:
     """Read and check a sweep file; every cell's settings are validated (agent settings
     against its task's) before anything runs. Raises ``SweepFileError``."""
@@ -94,8 +96,9 @@ def load(path: str | Path) -> Sweep:
         raise SweepFileError(f"{path}: not valid TOML: {err}") from None
     for key in data:
         if key not in ("sweep", "axes", "cells"):
-            raise SweepFileError(f"{path}: unknown table or key {key!r}; expected the tables [sweep], [axes] "
-                                 "and [[cells]]")
+            raise SweepFileError(
+                f"{path}: unknown table or key {key!r}; expected the tables [sweep], [axes] and [[cells]]"
+            )
     base = _table(data.get("sweep", {}), path, "[sweep]")
     description = base.pop("description", "")
     axes = _axes(data.get("axes", {}), path)
@@ -135,27 +138,33 @@ def _value(key: str, value: Any, path: Path, where: str) -> Any:
     kind = config.AgentConfig if key in AGENT_KEYS else RunOptions if key in RUN_KEYS else None
     if kind is not None:
         try:
-            return settings.coerce(kind, key, value, source=source,
-                                   what="agent setting" if kind is config.AgentConfig else "run option")
+            return settings.coerce(
+                kind, key, value, source=source, what="agent setting" if kind is config.AgentConfig else "run option"
+            )
         except ValueError as err:
             raise SweepFileError(str(err)) from None
-    raise SweepFileError(f"{source}: unknown key {key!r} (value {value!r}); expected task, seeds, an agent "
-                         f"setting ({', '.join(AGENT_KEYS)}) or a run option ({', '.join(RUN_KEYS)})")
+    raise SweepFileError(
+        f"{source}: unknown key {key!r} (value {value!r}); expected task, seeds, an agent "
+        f"setting ({', '.join(AGENT_KEYS)}) or a run option ({', '.join(RUN_KEYS)})"
+    )
 
 
 def _task(value: Any, path: Path, where: str) -> str:
     """A bundled task name as it is; a task file (relative to the sweep file) as its absolute path."""
     if not isinstance(value, str) or not value:
-        raise SweepFileError(f"{path}: {where}: task: expected a bundled task name or a task file path, "
-                             f"found {value!r}")
+        raise SweepFileError(
+            f"{path}: {where}: task: expected a bundled task name or a task file path, found {value!r}"
+        )
     if value.endswith(".toml") or "/" in value:
         candidate = path.parent / value
         if not candidate.is_file():
             raise SweepFileError(f"{path}: {where}: task: no task file {value!r} (looked for {candidate})")
         return str(candidate.resolve())
     if value not in resources.bundled_tasks():
-        raise SweepFileError(f"{path}: {where}: task: unknown task {value!r}; bundled: "
-                             f"{', '.join(resources.bundled_tasks())} (or give a task file path)")
+        raise SweepFileError(
+            f"{path}: {where}: task: unknown task {value!r}; bundled: "
+            f"{', '.join(resources.bundled_tasks())} (or give a task file path)"
+        )
     return value
 
 
@@ -163,11 +172,16 @@ def _seeds(value: Any, path: Path, where: str) -> tuple[int, ...]:
     """A count N (seeds 0..N-1) or a list of distinct seeds."""
     if isinstance(value, int) and not isinstance(value, bool) and value >= 1:
         return tuple(range(value))
-    if (isinstance(value, list) and value and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
-                                                  for s in value) and len(set(value)) == len(value)):
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+        and len(set(value)) == len(value)
+    ):
         return tuple(value)
-    raise SweepFileError(f"{path}: {where}: seeds: expected a count >= 1 or a list of distinct seeds >= 0, "
-                         f"found {value!r}")
+    raise SweepFileError(
+        f"{path}: {where}: seeds: expected a count >= 1 or a list of distinct seeds >= 0, found {value!r}"
+    )
 
 
 def _axes(table: Any, path: Path) -> dict[str, list]:
@@ -176,8 +190,9 @@ def _axes(table: Any, path: Path) -> dict[str, list]:
     axes = {}
     for key, values in table.items():
         if key == "seeds":
-            raise SweepFileError(f"{path}: [axes]: seeds is not an axis (every cell trains its seeds); "
-                                 "set seeds in [sweep] or in a cell")
+            raise SweepFileError(
+                f"{path}: [axes]: seeds is not an axis (every cell trains its seeds); set seeds in [sweep] or in a cell"
+            )
         if not isinstance(values, list) or not values:
             raise SweepFileError(f"{path}: [axes] {key}: expected a non-empty list of values, found {values!r}")
         coerced = [_value(key, v, path, f"[axes] {key}") for v in values]
@@ -195,8 +210,9 @@ def _variants(cells: Any, path: Path) -> list[tuple[str | None, dict[str, Any]]]
     for i, table in enumerate(cells):
         name = table.get("name")
         if not isinstance(name, str) or not name or "/" in name or name.startswith("."):
-            raise SweepFileError(f"{path}: [[cells]] number {i + 1}: name: expected a folder name "
-                                 f"(no '/'), found {name!r}")
+            raise SweepFileError(
+                f"{path}: [[cells]] number {i + 1}: name: expected a folder name (no '/'), found {name!r}"
+            )
         if name in (n for n, _ in variants):
             raise SweepFileError(f"{path}: [[cells]] name {name!r}: two cells have this name")
         own = _table(table, path, f"[[cells]] {name!r}")
@@ -240,6 +256,7 @@ def _spec(task: str, motion: str | None) -> taskfile.TaskSpec:
 
 # --- running ----------------------------------------------------------------------
 
+
 def finished(options: RunOptions) -> bool:
     """Whether a unit has its result for its full budget (as ``train_seed`` judges it)."""
     path = runs.seed_dir(options, options.seeds[0]) / "result.json"
@@ -256,9 +273,12 @@ def prepare(sweep: Sweep, out: Path) -> list[RunOptions]:
             runs.check_resume(options, spec)
         else:
             runs.write_settings(options, spec)
-    record = {"sweep": str(sweep.path.resolve()), "description": sweep.description, "varied": list(sweep.varied),
-              "cells": [{"name": c.name, "seeds": list(c.seeds), "values": cell_values(sweep, c)}
-                        for c in sweep.cells]}
+    record = {
+        "sweep": str(sweep.path.resolve()),
+        "description": sweep.description,
+        "varied": list(sweep.varied),
+        "cells": [{"name": c.name, "seeds": list(c.seeds), "values": cell_values(sweep, c)} for c in sweep.cells],
+    }
     runs.write_json(out / LAYOUT, record)
     (out / "sweep.toml").write_bytes(sweep.path.read_bytes())
     return units
@@ -324,26 +344,32 @@ class Status:
         rate = self.rate()
         if rate <= 0:
             return None
-        left = sum(total - self.running.get(u, {}).get("done", 0) for u, total in self.todo.items()
-                   if u not in self.ended)
+        left = sum(
+            total - self.running.get(u, {}).get("done", 0) for u, total in self.todo.items() if u not in self.ended
+        )
         return left / rate
-
 
     def line(self) -> str:
         """One line of progress: cells and units done, the units running, the rate, the ETA."""
         done = len(self.cell_of) - len(self.todo) + len(self.ended)
-        running = ", ".join(f"{self.cell_of[u]} s{r['seed']} {100 * r['done'] // max(r['total'], 1)}%"
-                            for u, r in sorted(self.running.items()))
+        running = ", ".join(
+            f"{self.cell_of[u]} s{r['seed']} {100 * r['done'] // max(r['total'], 1)}%"
+            for u, r in sorted(self.running.items())
+        )
         eta = self.eta_seconds()
-        return (f"cells {self.cells_done()}/{len(set(self.cell_of.values()))} done, units {done}/{len(self.cell_of)}"
-                f", {len(self.running)} running{f' ({running})' if running else ''}, {self.rate():,.0f} decisions/s"
-                f", ETA {'?' if eta is None else _duration(eta)}")
+        return (
+            f"cells {self.cells_done()}/{len(set(self.cell_of.values()))} done, units {done}/{len(self.cell_of)}"
+            f", {len(self.running)} running{f' ({running})' if running else ''}, {self.rate():,.0f} decisions/s"
+            f", ETA {'?' if eta is None else _duration(eta)}"
+        )
 
 
 def _duration(seconds: float) -> str:
     seconds = int(round(seconds))
-    return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m" if seconds >= 3600 else \
-        f"{seconds // 60}m{seconds % 60:02d}s"
+    return (
+        f"{seconds // 3600}h{seconds % 3600 // 60:02d}m" if seconds >= 3600 else f"{seconds // 60}m{seconds % 60:02d}s"
+    )
+
 
 Progress = Callable[[dict, Status], None]
 
@@ -355,8 +381,9 @@ def run(sweep: Sweep, out: str | Path, executor, *, progress: Progress | None = 
     out.mkdir(parents=True, exist_ok=True)
     units = prepare(sweep, out)
     todo = [u for u in units if not finished(u)]
-    status = Status(cell_of={str(u.folder): u.folder.parent.name for u in units},
-                    todo={str(u.folder): u.decisions for u in todo})
+    status = Status(
+        cell_of={str(u.folder): u.folder.parent.name for u in units}, todo={str(u.folder): u.decisions for u in todo}
+    )
 
     def report(message: dict) -> None:
         status.update(message)
@@ -367,8 +394,14 @@ def run(sweep: Sweep, out: str | Path, executor, *, progress: Progress | None = 
         executor.run(todo, report)
     interrupted = [str(u.folder) for u in todo if not finished(u)]
     rows = write_results(sweep, out)
-    return {"units": len(units), "ran": len(todo) - len(interrupted), "skipped": len(units) - len(todo),
-            "interrupted": interrupted, "rows": rows, "out": str(out)}
+    return {
+        "units": len(units),
+        "ran": len(todo) - len(interrupted),
+        "skipped": len(units) - len(todo),
+        "interrupted": interrupted,
+        "rows": rows,
+        "out": str(out),
+    }
 
 
 # --- results ----------------------------------------------------------------------
@@ -384,9 +417,20 @@ METRICS: dict[str, Callable[[dict], float | None]] = {
 }
 """Per-seed figures of a unit's ``result.json`` that ``sweep-plot`` can draw (None: not reached)."""
 
-COLUMNS = ("seeds", "decisions", "greedy_reached", "greedy_median_path", "greedy_longest", "greedy_reach_rate",
-           "sample_reach_rate", "reward_100_mean", "reward_100_sd", "first_goal_median", "wall_seconds",
-           "decisions_per_second")
+COLUMNS = (
+    "seeds",
+    "decisions",
+    "greedy_reached",
+    "greedy_median_path",
+    "greedy_longest",
+    "greedy_reach_rate",
+    "sample_reach_rate",
+    "reward_100_mean",
+    "reward_100_sd",
+    "first_goal_median",
+    "wall_seconds",
+    "decisions_per_second",
+)
 
 
 def cell_results(cell: Cell, out: Path) -> list[dict] | None:
@@ -404,12 +448,15 @@ def row(results: list[dict], decisions: int) -> dict[str, Any]:
     firsts = [r["first_goal"] for r in results if r["first_goal"] is not None]
     samples = [r["sample_reach_rate"] for r in results if r["sample_reach_rate"] is not None]
     return {
-        "seeds": len(results), "decisions": decisions, "greedy_reached": len(lengths),
+        "seeds": len(results),
+        "decisions": decisions,
+        "greedy_reached": len(lengths),
         "greedy_median_path": statistics.median(lengths) if lengths else None,
         "greedy_longest": max(lengths) if lengths else None,
         "greedy_reach_rate": statistics.mean(r["greedy_reach_rate"] for r in results),
         "sample_reach_rate": statistics.mean(samples) if samples else None,
-        "reward_100_mean": statistics.mean(finals), "reward_100_sd": statistics.pstdev(finals),
+        "reward_100_mean": statistics.mean(finals),
+        "reward_100_sd": statistics.pstdev(finals),
         "first_goal_median": statistics.median(firsts) if firsts else None,
         "wall_seconds": statistics.mean(r["wall_seconds"] for r in results),
         "decisions_per_second": statistics.mean(r["decisions_per_second"] or 0.0 for r in results),
@@ -433,8 +480,9 @@ def write_results(sweep: Sweep, out: Path) -> list[dict]:
         summary = train.summarise(options, spec, results)
         if not (out / cell.name / runs.SUMMARY).exists() or runs.read_json(out / cell.name / runs.SUMMARY) != summary:
             runs.write_json(out / cell.name / runs.SUMMARY, summary)
-            plots.learning_curves([(cell.name, summary)], out / cell.name / "curve.png",
-                                  title=f"{cell.name}: {len(results)} seeds")
+            plots.learning_curves(
+                [(cell.name, summary)], out / cell.name / "curve.png", title=f"{cell.name}: {len(results)} seeds"
+            )
         rows.append({"cell": cell.name, **cell_values(sweep, cell), **row(results, options.decisions)})
     header = ["cell", "task", *[k for k in sweep.varied if k != "task"], *COLUMNS]
     runs.write_csv(out / RESULTS_CSV, header, [[_csv(r.get(k)) for k in header] for r in rows])
@@ -452,17 +500,39 @@ def _csv(value: Any) -> Any:
 
 def markdown(header: list[str], rows: list[dict], sweep: Sweep) -> str:
     """The results as a Markdown table, in docs/results.md's form."""
-    names = [*header[:header.index("seeds")], "greedy reaches goal", "median greedy path", "longest",
-             "greedy reach rate", "sampled reach rate", "reward/100 at end", "first goal (median)",
-             "decisions per seed", "wall per seed", "decisions/s"]
-    lines = [f"# {sweep.path.name}" + (f": {sweep.description}" if sweep.description else ""), "",
-             "| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
+    names = [
+        *header[: header.index("seeds")],
+        "greedy reaches goal",
+        "median greedy path",
+        "longest",
+        "greedy reach rate",
+        "sampled reach rate",
+        "reward/100 at end",
+        "first goal (median)",
+        "decisions per seed",
+        "wall per seed",
+        "decisions/s",
+    ]
+    lines = [
+        f"# {sweep.path.name}" + (f": {sweep.description}" if sweep.description else ""),
+        "",
+        "| " + " | ".join(names) + " |",
+        "|" + "---|" * len(names),
+    ]
     for r in rows:
-        own = [_md(r.get(k)) for k in header[:header.index("seeds")]]
-        figures = [f"{r['greedy_reached']}/{r['seeds']}", _md(r["greedy_median_path"]), _md(r["greedy_longest"]),
-                   f"{r['greedy_reach_rate']:.0%}", _percent(r["sample_reach_rate"]),
-                   f"{r['reward_100_mean']:.1f} ± {r['reward_100_sd']:.1f}", _md(r["first_goal_median"]),
-                   f"{r['decisions']:,}", f"{r['wall_seconds']:.0f} s", f"{r['decisions_per_second']:,.0f}"]
+        own = [_md(r.get(k)) for k in header[: header.index("seeds")]]
+        figures = [
+            f"{r['greedy_reached']}/{r['seeds']}",
+            _md(r["greedy_median_path"]),
+            _md(r["greedy_longest"]),
+            f"{r['greedy_reach_rate']:.0%}",
+            _percent(r["sample_reach_rate"]),
+            f"{r['reward_100_mean']:.1f} ± {r['reward_100_sd']:.1f}",
+            _md(r["first_goal_median"]),
+            f"{r['decisions']:,}",
+            f"{r['wall_seconds']:.0f} s",
+            f"{r['decisions_per_second']:,.0f}",
+        ]
         lines.append("| " + " | ".join(own + figures) + " |")
     return "\n".join(lines) + "\n"
 
@@ -480,6 +550,7 @@ def _percent(value: float | None) -> str:
 
 
 # --- sweep-plot -------------------------------------------------------------------
+
 
 def plot(out: str | Path, x: str, y: str, png: str | Path) -> Path:
     """``y`` (a per-seed metric) against the varied setting ``x``: mean ± sd over seeds,
@@ -503,8 +574,9 @@ def plot(out: str | Path, x: str, y: str, png: str | Path) -> Path:
                 value = METRICS[y](runs.read_json(path))
                 if value is not None and math.isfinite(value):
                     points.setdefault(_key(cell["values"][x]), []).append(float(value))
-    series = [(label, sorted(points.items(), key=lambda kv: _order(kv[0]))) for label, points in lines.items()
-              if points]
+    series = [
+        (label, sorted(points.items(), key=lambda kv: _order(kv[0]))) for label, points in lines.items() if points
+    ]
     if not series:
         raise ValueError(f"{out}: no finished unit has a value of {y!r} yet")
     return plots.sweep_lines(series, x, y, png, title=Path(layout["sweep"]).name)

@@ -68,14 +68,20 @@ class Reach(base.Task):
             qpos[spec.state_qpos] = np.clip(qpos[spec.state_qpos] + noise, spec.state.low, spec.state.high)
             if physics.contact_free(qpos):
                 return qpos
-        raise RuntimeError(f"{spec.path}: [initial] jitter={spec.jitter}: found no contact-free initial "
-                           "state in 1000 draws")
+        raise RuntimeError(
+            f"{spec.path}: [initial] jitter={spec.jitter}: found no contact-free initial state in 1000 draws"
+        )
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         """Servo targets of the action joints, within the action box."""
         spec = self._spec
-        return specs.BoundedArray(shape=(spec.action.ndim,), dtype=np.float64,
-                                  minimum=spec.action.low, maximum=spec.action.high, name="joint_targets")
+        return specs.BoundedArray(
+            shape=(spec.action.ndim,),
+            dtype=np.float64,
+            minimum=spec.action.low,
+            maximum=spec.action.high,
+            name="joint_targets",
+        )
 
     def before_step(self, action, physics: Physics) -> None:
         physics.data.ctrl[self._spec.servos] = action

@@ -75,7 +75,7 @@ class TaskSpec:
         its speed times the model's timestep."""
         return np.asarray(self.motion.speed) * self.model.opt.timestep
 
-    def with_motion(self, **changes) -> "TaskSpec":
+    def with_motion(self, **changes) -> TaskSpec:
         """This task with motion settings changed (e.g. ``mode="dynamic"``)."""
         return dataclasses.replace(self, motion=self.motion.replace(**changes))
 
@@ -87,8 +87,11 @@ class _Table:
         if data is None and not required:
             data = {}
         if not isinstance(data, dict):
-            raise TaskFileError(f"{path}: [{name}]: expected a table, found {data!r}"
-                                if data is not None else f"{path}: missing table [{name}]")
+            raise TaskFileError(
+                f"{path}: [{name}]: expected a table, found {data!r}"
+                if data is not None
+                else f"{path}: missing table [{name}]"
+            )
         self.path, self.name, self.data = path, name, dict(data)
         self.asked: list[str] = []  # every key looked for: the valid keys, for "did you mean"
 
@@ -109,16 +112,20 @@ class _Table:
             raise self.error(key, expected or _kind_name(kind), value)
         return value
 
-    def numbers(self, key: str, n: int | None, default: Any = ..., *, check=None,
-                expected: str = "") -> np.ndarray | None:
+    def numbers(
+        self, key: str, n: int | None, default: Any = ..., *, check=None, expected: str = ""
+    ) -> np.ndarray | None:
         """A number (for every dimension) or a list of ``n`` numbers; ``check`` (on the
         array) says which values are allowed, ``expected`` what it allows."""
         value = self.take(key, (int, float, list), default, expected="a number or a list of numbers")
         if value is None:
             return None
         values = value if isinstance(value, list) else [value] * (n or 1)
-        if (any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values)
-                or (n is not None and len(values) != n) or not all(_finite(v) for v in values)):
+        if (
+            any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values)
+            or (n is not None and len(values) != n)
+            or not all(_finite(v) for v in values)
+        ):
             what = f"{n} finite numbers" if n is not None else "finite numbers"
             raise self.error(key, f"a number or a list of {what}", value)
         array = np.asarray(values, dtype=np.float64)
@@ -144,8 +151,9 @@ class _Table:
         for key, value in self.data.items():
             near = _nearest(key, valid)
             if near is not None and key not in valid:
-                raise TaskFileError(f"{self.path}: [{self.name}]: unknown key {key!r} (value {value!r}); "
-                                    f"did you mean {near!r}?")
+                raise TaskFileError(
+                    f"{self.path}: [{self.name}]: unknown key {key!r} (value {value!r}); did you mean {near!r}?"
+                )
 
 
 def _nearest(word: str, valid) -> str | None:
@@ -166,7 +174,14 @@ def _kind_name(kind: type | tuple[type, ...]) -> str:
     kinds = kind if isinstance(kind, tuple) else (kind,)
     if set(kinds) == {int, float}:
         return "a number"
-    names = {int: "an integer", float: "a number", str: "a string", list: "a list", dict: "a table", bool: "true or false"}
+    names = {
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "a table",
+        bool: "true or false",
+    }
     return " or ".join(names.get(k, k.__name__) for k in kinds)
 
 
@@ -188,7 +203,7 @@ def load(name_or_path: str | Path) -> TaskSpec:
     state_names = _joint_names(state_t, "joints", spec_joints)
     action_names = _joint_names(action_t, "joints", spec_joints)
 
-    added = _add_servos(mj_spec, action_names, servo_kp or 1.0, servo_kv or 0.0)
+    added = servo_lib.add_servos(mj_spec, action_names, servo_kp or 1.0, servo_kv or 0.0)
     model = _compile(mj_spec, model_path, path)
     _check_timestep(model, model_path, path)
     state = _grid_box(state_t, state_names, model, "grid")
@@ -203,14 +218,16 @@ def load(name_or_path: str | Path) -> TaskSpec:
     _check_span(motion, action, model, path)
     agent = _agent(_Table(path, "agent", data.get("agent"), required=False))
 
-    servos = np.array([_servo_of(model, _joint_id(model, n)) for n in action_names], dtype=np.int64)
+    servos = np.array([servo_lib.servo_of(model, _joint_id(model, n)) for n in action_names], dtype=np.int64)
     state_qpos, state_dof = _addresses(model, state_names)
     action_qpos, action_dof = _addresses(model, action_names)
     if added:
-        note = _servo_gains(model, servos[added], action_dof[added], initial_qpos, (servo_kp, servo_kv),
-                            [action_names[i] for i in added], f"{path}: [task]")
+        joints = [action_names[i] for i in added]
+        note = _servo_gains(model, servos[added], action_dof[added], initial_qpos, (servo_kp, servo_kv), joints, path)
         if motion.mode == "dynamic":  # kinematic motions never run the servos
             warnings.warn(f"{path}: {note}", stacklevel=_outside_rrcc())
+    # The fields of a TaskSpec in its order: a table reads better than a column.
+    # fmt: off
     return TaskSpec(
         name=path.stem, path=path, model_path=model_path, model=model, state=state, action=action,
         state_qpos=state_qpos, state_dof=state_dof, action_qpos=action_qpos, action_dof=action_dof,
@@ -218,7 +235,9 @@ def load(name_or_path: str | Path) -> TaskSpec:
         goal_low=goal_low, goal_high=goal_high, initial_qpos=initial_qpos, jitter=jitter,
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
-        added_servos=tuple(action_names[i] for i in added), settings=data)
+        added_servos=tuple(action_names[i] for i in added), settings=data,
+    )
+    # fmt: on
 
 
 def _task_table(task: _Table) -> tuple[str, str | None, int, tuple[float | None, float | None]]:
@@ -246,13 +265,16 @@ def _addresses(model: mujoco.MjModel, joints: list[str]) -> tuple[np.ndarray, np
 
 def _given_gains(task: _Table) -> tuple[float | None, float | None]:
     """[task] servo_kp and servo_kv: both, or neither (None, None: derive them from the model)."""
-    servo_kp = task.number("servo_kp", check=lambda v: v > 0, expected="a positive number") \
-        if "servo_kp" in task.data else None
-    servo_kv = task.number("servo_kv", check=lambda v: v >= 0, expected="a number >= 0") \
-        if "servo_kv" in task.data else None
+    servo_kp = (
+        task.number("servo_kp", check=lambda v: v > 0, expected="a positive number")
+        if "servo_kp" in task.data
+        else None
+    )
+    servo_kv = (
+        task.number("servo_kv", check=lambda v: v >= 0, expected="a number >= 0") if "servo_kv" in task.data else None
+    )
     if (servo_kp is None) != (servo_kv is None):
-        raise task.error("servo_kp/servo_kv", "both or neither (neither: derived from the model)",
-                         [servo_kp, servo_kv])
+        raise task.error("servo_kp/servo_kv", "both or neither (neither: derived from the model)", [servo_kp, servo_kv])
     return servo_kp, servo_kv
 
 
@@ -269,9 +291,11 @@ def _read_toml(path: Path) -> dict[str, Any]:
     for key in data:
         if key not in known:
             near = _nearest(key, known)
-            raise TaskFileError(f"{path}: unknown table or key {key!r} (value {data[key]!r}); "
-                                + (f"did you mean [{near}]? " if near else "")
-                                + f"expected the tables {', '.join(sorted(known))}")
+            raise TaskFileError(
+                f"{path}: unknown table or key {key!r} (value {data[key]!r}); "
+                + (f"did you mean [{near}]? " if near else "")
+                + f"expected the tables {', '.join(sorted(known))}"
+            )
     return data
 
 
@@ -289,8 +313,10 @@ def _agent(table: _Table) -> config_lib.AgentConfig:
         if key not in config_lib.FIELD_NAMES:
             near = _nearest(key, config_lib.FIELD_NAMES)
             hint = f"did you mean {near!r}? " if near else ""
-            raise TaskFileError(f"{table.path}: [agent]: unknown key {key!r} (value {value!r}); {hint}the agent's "
-                                f"settings are {', '.join(config_lib.FIELD_NAMES)}")
+            raise TaskFileError(
+                f"{table.path}: [agent]: unknown key {key!r} (value {value!r}); {hint}the agent's "
+                f"settings are {', '.join(config_lib.FIELD_NAMES)}"
+            )
     try:
         return config_lib.from_mapping(table.data, source=f"{table.path}: [agent]")
     except ValueError as err:  # it names the file, the key and the value already
@@ -304,13 +330,19 @@ def _model_path(path: Path, model_name: str, table: _Table, key: str = "model") 
         try:
             return resources.package_file(model_name)
         except FileNotFoundError as err:
-            raise TaskFileError(f"{path}: [task] {key}: expected an MJCF file inside an installed package "
-                                f"('PACKAGE:PATH'), found {model_name!r}: {err}") from None
+            raise TaskFileError(
+                f"{path}: [task] {key}: expected an MJCF file inside an installed package "
+                f"('PACKAGE:PATH'), found {model_name!r}: {err}"
+            ) from None
     for candidate in (path.parent / model_name, resources.bundled_dir("models") / model_name):
         if candidate.is_file():
             return candidate.resolve()
-    raise table.error(key, "an MJCF file, relative to the task file, one of the bundled models or "
-                      "'PACKAGE:PATH' inside an installed package", model_name)
+    raise table.error(
+        key,
+        "an MJCF file, relative to the task file, one of the bundled models or "
+        "'PACKAGE:PATH' inside an installed package",
+        model_name,
+    )
 
 
 SCENE_PREFIX = "scene/"
@@ -341,8 +373,10 @@ def _compile(mj_spec: mujoco.MjSpec, model_path: Path, path: Path) -> mujoco.MjM
 def _check_timestep(model: mujoco.MjModel, model_path: Path, path: Path) -> None:
     timestep = float(model.opt.timestep)
     if not 0 < timestep < math.inf:
-        raise TaskFileError(f"{path}: [task] model {str(model_path)!r}: <option timestep>: expected a positive "
-                            f"number of seconds, found {timestep!r}")
+        raise TaskFileError(
+            f"{path}: [task] model {str(model_path)!r}: <option timestep>: expected a positive "
+            f"number of seconds, found {timestep!r}"
+        )
 
 
 def _check_span(motion: config_lib.Motion, action: GridBox, model: mujoco.MjModel, path: Path) -> None:
@@ -353,9 +387,11 @@ def _check_span(motion: config_lib.Motion, action: GridBox, model: mujoco.MjMode
     slow = np.flatnonzero(speed < least)
     if slow.size:
         i = int(slow[0])
-        raise TaskFileError(f"{path}: [motion] speed: expected speeds at which a motion across each action joint's "
-                            f"range takes at most {config_lib.MAX_STEPS:,} physics steps of {model.opt.timestep:g} s "
-                            f"(at least {least[i]:.6g} for {action.names[i]!r}), found {list(motion.speed)}")
+        raise TaskFileError(
+            f"{path}: [motion] speed: expected speeds at which a motion across each action joint's "
+            f"range takes at most {config_lib.MAX_STEPS:,} physics steps of {model.opt.timestep:g} s "
+            f"(at least {least[i]:.6g} for {action.names[i]!r}), found {list(motion.speed)}"
+        )
 
 
 def _joint_names(table: _Table, key: str, known: list[str]) -> list[str]:
@@ -380,8 +416,12 @@ def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key:
     n = len(names)
     low = table.numbers("low", n, None)
     high = table.numbers("high", n, None)
-    cells = table.numbers(cells_key, n, check=lambda c: (c >= 1) & (c == np.round(c)) & (c <= MAX_CELLS),
-                          expected=f"integers from 1 to {MAX_CELLS:,} (cells per dimension)")
+    cells = table.numbers(
+        cells_key,
+        n,
+        check=lambda c: (c >= 1) & (c == np.round(c)) & (c <= MAX_CELLS),
+        expected=f"integers from 1 to {MAX_CELLS:,} (cells per dimension)",
+    )
     lo_out, hi_out = np.empty(n), np.empty(n)
     for i, name in enumerate(names):
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
@@ -407,8 +447,10 @@ def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key:
 def _goal(table: _Table, model: mujoco.MjModel) -> tuple[str, str, int, np.ndarray, np.ndarray]:
     given = [k for k in POINT_KINDS if k in table.data]
     if len(given) != 1:
-        raise TaskFileError(f"{table.path}: [goal] needs exactly one of {', '.join(POINT_KINDS)} "
-                            f"(the point that must reach the goal), found {given or 'none'}")
+        raise TaskFileError(
+            f"{table.path}: [goal] needs exactly one of {', '.join(POINT_KINDS)} "
+            f"(the point that must reach the goal), found {given or 'none'}"
+        )
     kind = given[0]
     name = table.take(kind, str)
     obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}[kind]
@@ -418,8 +460,9 @@ def _goal(table: _Table, model: mujoco.MjModel) -> tuple[str, str, int, np.ndarr
     low = table.numbers("low", None)
     high = table.numbers("high", None)
     if low.size not in (2, 3) or high.size != low.size or np.any(low >= high):
-        raise table.error("low/high", "two corners of a 2-D (x, y) or 3-D (x, y, z) box, low < high",
-                          [low.tolist(), high.tolist()])
+        raise table.error(
+            "low/high", "two corners of a 2-D (x, y) or 3-D (x, y, z) box, low < high", [low.tolist(), high.tolist()]
+        )
     table.finish()
     return kind, name, pid, low, high
 
@@ -449,8 +492,9 @@ def _initial(table: _Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.n
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         q = qpos[model.jnt_qposadr[jid]]
         if not state.low[i] - 1e-9 <= q <= state.high[i] + 1e-9:
-            raise table.error(f"qpos.{name}", f"a value inside the state range [{state.low[i]:.6g}, "
-                              f"{state.high[i]:.6g}]", float(q))
+            raise table.error(
+                f"qpos.{name}", f"a value inside the state range [{state.low[i]:.6g}, {state.high[i]:.6g}]", float(q)
+            )
     jitter = table.number("jitter", 0.0, check=lambda v: v >= 0, expected="a number >= 0 (rad or m)")
     table.finish()
     return qpos, jitter
@@ -481,8 +525,9 @@ def _collisions(table: _Table, model: mujoco.MjModel, action_names: list[str]):
     robot = moving[model.geom_bodyid]
     obstacle &= ~robot
     if not obstacle.any() and not self_collision:
-        raise TaskFileError(f"{table.path}: [obstacles] names no obstacle geom and turns self_collision off: "
-                            "nothing could ever collide")
+        raise TaskFileError(
+            f"{table.path}: [obstacles] names no obstacle geom and turns self_collision off: nothing could ever collide"
+        )
     pairs = np.zeros((model.ngeom, model.ngeom), dtype=bool)
     pairs[np.ix_(robot, obstacle)] = True
     if self_collision:
@@ -521,78 +566,26 @@ def _motion(table: _Table, n: int) -> config_lib.Motion:
     settle = table.number("settle_velocity", default["settle_velocity"], **positive)
     max_steps = table.take("max_steps", int, default["max_steps"])
     collision = table.take("collision", str, default["collision"])
-    backoff = table.number("backoff", default["backoff"], check=lambda v: v >= 0,
-                           expected="a number >= 0 (rad or m)")
+    backoff = table.number("backoff", default["backoff"], check=lambda v: v >= 0, expected="a number >= 0 (rad or m)")
     table.finish()
     if not 1 <= max_steps <= config_lib.MAX_STEPS:
         raise table.error("max_steps", f"an integer from 1 to {config_lib.MAX_STEPS:,}", max_steps)
     if collision not in rules:
         raise table.error("collision", f"one of {list(rules)}", collision)
-    return config_lib.Motion(speed=tuple(speed.tolist()), mode=mode, tolerance=tolerance, settle_velocity=settle,
-                             max_steps=max_steps, collision=collision, backoff=backoff)
+    return config_lib.Motion(
+        speed=tuple(speed.tolist()),
+        mode=mode,
+        tolerance=tolerance,
+        settle_velocity=settle,
+        max_steps=max_steps,
+        collision=collision,
+        backoff=backoff,
+    )
 
 
-def _add_servos(mj_spec: mujoco.MjSpec, joints: list[str], kp: float, kv: float) -> list[int]:
-    """Add a position servo to each joint that has none; the indices of those joints."""
-    servo_of = {}
-    for act in mj_spec.actuators:
-        if (act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.biastype == mujoco.mjtBias.mjBIAS_AFFINE
-                and act.biasprm[1] < 0 and act.target):
-            servo_of[act.target] = act.name
-    added = []
-    pristine = mujoco.MjSpec().add_actuator()
-    for i, joint in enumerate(joints):
-        if joint not in servo_of:
-            servo = mj_spec.add_actuator(name=f"rrcc_servo_{joint}", target=joint,
-                                         trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            # A new actuator takes the model's actuator defaults, which are meant for its
-            # own motors (a ctrlrange of -1..1 would cap every target at 1 rad).
-            for field in _SERVO_FIELDS:
-                if hasattr(pristine, field):
-                    setattr(servo, field, getattr(pristine, field))
-            servo.set_to_position(kp=kp, kv=kv)
-            added.append(i)
-    return added
-
-
-def _servo_gains(model: mujoco.MjModel, actuators: np.ndarray, dofs: np.ndarray, qpos: np.ndarray,
-                 given: tuple[float | None, float | None], joints: list[str], where: str) -> str:
-    """Set the gains of the servos rrcc added: the task file's, checked for stability, or derived
-    from the joint-space inertia at the initial pose (``rrcc.servos``). What was chosen, in words."""
-    kp, kv = given
-    if kp is None:
-        gains = servo_lib.derive(model, qpos, dofs)
-        servo_lib.set_gains(model, actuators, gains.kp, gains.kv)
-        return (f"added position servos for {', '.join(joints)} (the model had no position actuator on them), "
-                f"gains from the joint-space inertia at the initial pose for {gains.omega[0]:.3g} rad/s "
-                f"({servo_lib.NATURAL_FREQUENCY_STEPS:g}/timestep), damping ratio {servo_lib.DAMPING_RATIO:g}: "
-                f"kp=[{_numbers(gains.kp)}], kv=[{_numbers(gains.kv)}]")
-    gains = servo_lib.assess(model, qpos, dofs, kp, kv)
-    if not gains.stable:
-        worst = int(np.argmax(gains.omega))
-        raise TaskFileError(
-            f"{where} servo_kp/servo_kv: expected gains stable at the timestep {model.opt.timestep:g} s, found "
-            f"kp={kp:g}, kv={kv:g}: unstable servo (one step grows by {gains.radius:.3g}; {joints[worst]!r} at "
-            f"{gains.omega[worst]:.3g} rad/s, omega*timestep {gains.omega[worst] * model.opt.timestep:.2g}); "
-            "leave both out to derive them from the model")
-    return (f"added position servos for {', '.join(joints)} (kp={kp}, kv={kv}): "
-            "the model had no position actuator on them")
-
-
-def _numbers(values: np.ndarray) -> str:
-    return ", ".join(f"{v:.3g}" for v in values)
-
-
-_SERVO_FIELDS = ("gear", "ctrllimited", "ctrlrange", "forcelimited", "forcerange", "actlimited", "actrange",
-                 "dyntype", "dynprm", "gaintype", "gainprm", "biastype", "biasprm", "actearly", "actdim",
-                 "armature", "damping", "delay", "lengthrange", "inheritrange")
-
-
-def _servo_of(model: mujoco.MjModel, jid: int) -> int:
-    """The position actuator driving joint ``jid`` (one exists after ``_add_servos``)."""
-    for a in range(model.nu):
-        if (int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT) and model.actuator_trnid[a, 0] == jid
-                and int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_AFFINE)
-                and model.actuator_biasprm[a, 1] < 0):
-            return a
-    raise AssertionError(f"no position servo on joint {jid}")
+def _servo_gains(model, actuators, dofs, qpos, given, joints, path: Path) -> str:
+    """``rrcc.servos.set_added_gains``, its refusal of unstable gains named as this file's error."""
+    try:
+        return servo_lib.set_added_gains(model, actuators, dofs, qpos, given, joints)
+    except servo_lib.UnstableGains as err:
+        raise TaskFileError(f"{path}: [task] servo_kp/servo_kv: {err}") from None

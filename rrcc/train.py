@@ -35,7 +35,7 @@ import numpy as np
 from rrcc import plots, runs, storage
 from rrcc.agent import Agent
 from rrcc.decisions import DecisionEnvironment
-from rrcc.loop import EnvironmentLoop, LoopState, Logger, evaluate
+from rrcc.loop import EnvironmentLoop, Logger, LoopState, evaluate
 from rrcc.recording import Recorder
 from rrcc.runs import RunOptions
 from rrcc.storage import RunError
@@ -63,6 +63,7 @@ class Stop:
             self.requested, self.signal = True, signum
             if self._on_request is not None:
                 self._on_request(signum)
+
         try:
             for signum in STOP_SIGNALS:
                 self._previous[signum] = signal.signal(signum, request)
@@ -77,8 +78,10 @@ class Stop:
 
 # --- one seed -------------------------------------------------------------------
 
-def train_seed(options: RunOptions, seed: int, *, resume: bool = False, progress: Progress | None = None,
-               stop: Stop | None = None) -> dict:
+
+def train_seed(
+    options: RunOptions, seed: int, *, resume: bool = False, progress: Progress | None = None, stop: Stop | None = None
+) -> dict:
     """Train one seed to ``options.decisions``; its result record (also written to disk),
     or a record saying it was interrupted. ``stop`` is the run's; without one, the seed
     handles Ctrl-C and SIGTERM itself."""
@@ -99,8 +102,9 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False, progress
         checkpoints.start()
     recorder = _recorder(options, spec, seed, resumed=state is not None)
     try:
-        loop = EnvironmentLoop(env, agent, window=options.window, logger=recorder, seed=seed,
-                               state=state, timestep=timestep)
+        loop = EnvironmentLoop(
+            env, agent, window=options.window, logger=recorder, seed=seed, state=state, timestep=timestep
+        )
         if stop is None:
             with Stop() as own:
                 _run_with_checkpoints(loop, options, checkpoints, seed, progress, own)
@@ -120,8 +124,14 @@ def train_seed(options: RunOptions, seed: int, *, resume: bool = False, progress
     return result
 
 
-def _run_with_checkpoints(loop: EnvironmentLoop, options: RunOptions, checkpoints: runs.Checkpoints, seed: int,
-                          progress: Progress | None, stop: Stop) -> None:
+def _run_with_checkpoints(
+    loop: EnvironmentLoop,
+    options: RunOptions,
+    checkpoints: runs.Checkpoints,
+    seed: int,
+    progress: Progress | None,
+    stop: Stop,
+) -> None:
     """The loop to the budget or a stop request, a checkpoint every ``checkpoint_every``
     decisions and at the end, progress at each checkpoint and about once a second. A
     non-finite Q is a RunError naming the decision, before anything is saved."""
@@ -131,9 +141,11 @@ def _run_with_checkpoints(loop: EnvironmentLoop, options: RunOptions, checkpoint
     def tick(state: LoopState) -> None:
         nonlocal last_report
         if not (math.isfinite(agent.last_q) and math.isfinite(agent.last_td)):
-            raise RunError(f"seed {seed}: Q is not finite at decision {state.done} (Q(s, a) = {agent.last_q}, TD "
-                           f"error {agent.last_td}): learning diverged (alpha {agent.config.alpha}); nothing "
-                           f"saved since the checkpoint {checkpoints.path}")
+            raise RunError(
+                f"seed {seed}: Q is not finite at decision {state.done} (Q(s, a) = {agent.last_q}, TD "
+                f"error {agent.last_td}): learning diverged (alpha {agent.config.alpha}); nothing "
+                f"saved since the checkpoint {checkpoints.path}"
+            )
         checkpoint = state.done % options.checkpoint_every == 0
         if checkpoint:
             if isinstance(loop.logger, Recorder):
@@ -149,9 +161,14 @@ def _run_with_checkpoints(loop: EnvironmentLoop, options: RunOptions, checkpoint
 
 
 def _progress(seed: int, state: LoopState, options: RunOptions) -> dict:
-    return {"seed": seed, "done": state.done, "total": options.decisions, "goals": state.goals,
-            "reward_100": state.reward_last(options.window),
-            "decisions_per_second": state.done / state.seconds if state.seconds else 0.0}
+    return {
+        "seed": seed,
+        "done": state.done,
+        "total": options.decisions,
+        "goals": state.goals,
+        "reward_100": state.reward_last(options.window),
+        "decisions_per_second": state.done / state.seconds if state.seconds else 0.0,
+    }
 
 
 def _recorder(options: RunOptions, spec: TaskSpec, seed: int, *, resumed: bool) -> Recorder | None:
@@ -169,8 +186,14 @@ def _recorder(options: RunOptions, spec: TaskSpec, seed: int, *, resumed: bool) 
                 old.unlink()
             path = options.recording(seed, 0)
     try:
-        return Recorder(spec, path, spawn=options.rerun_spawn, episodes_every=options.rerun_every,
-                        recording_name=f"{spec.name} seed {seed}", recording_id=runs.recording_id(options, seed))
+        return Recorder(
+            spec,
+            path,
+            spawn=options.rerun_spawn,
+            episodes_every=options.rerun_every,
+            recording_name=f"{spec.name} seed {seed}",
+            recording_id=runs.recording_id(options, seed),
+        )
     except OSError as err:
         if storage.is_full(err):
             raise storage.DiskFull(path, err, _RECORDING_KEPT) from None
@@ -210,15 +233,20 @@ def _close(recorder: Recorder) -> None:
             raise storage.DiskFull(recorder.path, OSError(errno.ENOSPC, str(err)), _RECORDING_KEPT) from None
         raise RunError(f"recording {recorder.path}: rerun's file writer failed ({err})") from None
 
-def _finish(options: RunOptions, spec: TaskSpec, seed: int, agent: Agent, state: LoopState, folder: Path,
-            logger: Logger | None) -> dict:
+
+def _finish(
+    options: RunOptions, spec: TaskSpec, seed: int, agent: Agent, state: LoopState, folder: Path, logger: Logger | None
+) -> dict:
     """Evaluate the trained agent, write the seed's curve and result (episodes.csv is
     complete: the last checkpoint appended the rest); the result record."""
-    greedy = [evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=seed,
-                       logger=logger if i == 0 else None)
-              for i in range(max(options.eval_episodes, 1))]
-    sampled = [evaluate(agent, spec, temperature=options.eval_temperature, cap=options.eval_cap, seed=seed)
-               for _ in range(options.eval_episodes)]
+    greedy = [
+        evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=seed, logger=logger if i == 0 else None)
+        for i in range(max(options.eval_episodes, 1))
+    ]
+    sampled = [
+        evaluate(agent, spec, temperature=options.eval_temperature, cap=options.eval_cap, seed=seed)
+        for _ in range(options.eval_episodes)
+    ]
     result = {
         "seed": seed,
         "decisions": state.done,
@@ -235,8 +263,11 @@ def _finish(options: RunOptions, spec: TaskSpec, seed: int, agent: Agent, state:
         "wall_seconds": state.seconds,
         "greedy_path": greedy[0]["path"],
     }
-    runs.write_csv(folder / "curve.csv", ["decisions", "reward"],
-                   [((i + 1) * options.window, r) for i, r in enumerate(state.curve)])
+    runs.write_csv(
+        folder / "curve.csv",
+        ["decisions", "reward"],
+        [((i + 1) * options.window, r) for i, r in enumerate(state.curve)],
+    )
     runs.write_json(folder / "result.json", result)
     return result
 
@@ -254,8 +285,10 @@ def median_length(paths: list[dict]) -> float | None:
 
 # --- every seed -----------------------------------------------------------------
 
-def run(options: RunOptions, *, workers: int | None = None, resume: bool = False,
-        progress: Progress | None = None) -> dict:
+
+def run(
+    options: RunOptions, *, workers: int | None = None, resume: bool = False, progress: Progress | None = None
+) -> dict:
     """Train every seed (in ``workers`` processes), then write the summary and plot.
     The run folder is locked meanwhile; RunError if another live process writes it."""
     spec = _check(options, resume)
@@ -275,8 +308,11 @@ def run(options: RunOptions, *, workers: int | None = None, resume: bool = False
             return {"interrupted": interrupted, "out": str(out)}
         summary = summarise(options, spec, results)
         runs.write_json(out / runs.SUMMARY, summary)
-        plots.learning_curves([(f"{summary['coding']} coding", summary)], out / "curve.png",
-                              title=f"{summary['task']}: {len(results)} seeds")
+        plots.learning_curves(
+            [(f"{summary['coding']} coding", summary)],
+            out / "curve.png",
+            title=f"{summary['task']}: {len(results)} seeds",
+        )
     return summary
 
 
@@ -324,8 +360,12 @@ class _Pool:
 
     def _start(self, seed: int) -> None:
         reader, writer = self.context.Pipe(duplex=False)
-        process = self.context.Process(target=_worker, args=(self.options, seed, self.resume, writer, os.getpid()),
-                                       name=f"rrcc seed {seed}", daemon=True)
+        process = self.context.Process(
+            target=_worker,
+            args=(self.options, seed, self.resume, writer, os.getpid()),
+            name=f"rrcc seed {seed}",
+            daemon=True,
+        )
         process.start()
         writer.close()  # the worker holds the only writing end: its death is an EOF here
         self.running[seed] = (process, reader)
@@ -364,8 +404,10 @@ class _Pool:
         code = process.exitcode
         how = f"was killed by {signal.Signals(-code).name}" if code < 0 else f"exited with status {code}"
         done = _checkpointed(self.options, seed)
-        self.failures[seed] = (f"seed {seed}: its worker process (pid {process.pid}) {how} before it finished; "
-                               f"its last checkpoint ({done}) is kept: continue with --resume")
+        self.failures[seed] = (
+            f"seed {seed}: its worker process (pid {process.pid}) {how} before it finished; "
+            f"its last checkpoint ({done}) is kept: continue with --resume"
+        )
 
     def _others(self) -> str:
         finished = [s for s, r in sorted(self.results.items()) if not r.get("interrupted")]
@@ -398,10 +440,8 @@ def _worker(options: RunOptions, seed: int, resume: bool, conn, parent: int) -> 
 def _die_with_parent(parent: int) -> None:
     """Ask the kernel for SIGTERM when the parent dies (Linux); exit now if it already has."""
     if sys.platform.startswith("linux"):
-        try:
+        with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
-        except (OSError, AttributeError):
-            pass
     if os.getppid() != parent:
         os._exit(1)
 

@@ -10,8 +10,7 @@ def _box(cells, low=-1.0, high=1.0):
 
     cells = np.asarray(cells)
     n = cells.size
-    return GridBox(names=tuple(f"q{i}" for i in range(n)), low=np.full(n, low),
-                   high=np.full(n, high), cells=cells)
+    return GridBox(names=tuple(f"q{i}" for i in range(n)), low=np.full(n, low), high=np.full(n, high), cells=cells)
 
 
 def _dense(coding, cell) -> np.ndarray:
@@ -19,8 +18,7 @@ def _dense(coding, cell) -> np.ndarray:
     component j is sensitive to; [f, 1 - f] for the random coding."""
     f = np.zeros(coding.n_features)
     for j in range(coding.n_features):
-        f[j] = all(coding.lo[j, n] <= cell[n] <= coding.hi[j, n]
-                   for n in range(len(cell)) if coding.sensitive[j, n])
+        f[j] = all(coding.lo[j, n] <= cell[n] <= coding.hi[j, n] for n in range(len(cell)) if coding.sensitive[j, n])
     return np.concatenate([f, 1.0 - f]) if coding.kind == "random" else f
 
 

@@ -46,8 +46,9 @@ def segment_distance(p0, p1, q0, q1) -> float:
     p0, p1, q0, q1 = (np.asarray(v, dtype=np.float64) for v in (p0, p1, q0, q1))
     if _cross(p0, p1, q0, q1):
         return 0.0
-    return min(_point_segment(p0, q0, q1), _point_segment(p1, q0, q1),
-               _point_segment(q0, p0, p1), _point_segment(q1, p0, p1))
+    return min(
+        _point_segment(p0, q0, q1), _point_segment(p1, q0, q1), _point_segment(q0, p0, p1), _point_segment(q1, p0, p1)
+    )
 
 
 def segment_polygon_distance(p0, p1, polygon) -> float:
@@ -81,8 +82,9 @@ def chain_clearance(points: np.ndarray, obstacles: dict, radius: float = RADIUS)
 def self_clearance(points: np.ndarray, radius: float = RADIUS) -> float:
     """Smallest gap between the capsules of two non-adjacent links (negative: overlap)."""
     n = len(points) - 1
-    gaps = [segment_distance(points[i], points[i + 1], points[j], points[j + 1])
-            for i in range(n) for j in range(i + 2, n)]
+    gaps = [
+        segment_distance(points[i], points[i + 1], points[j], points[j + 1]) for i in range(n) for j in range(i + 2, n)
+    ]
     return min(gaps) - 2 * radius if gaps else math.inf
 
 
@@ -122,6 +124,8 @@ def _cross(p0, p1, q0, q1) -> bool:
 
 def _inside(p, poly: np.ndarray) -> bool:
     p = np.asarray(p, dtype=np.float64)
-    signs = [np.sign((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]))
-             for a, b in zip(poly, np.roll(poly, -1, axis=0))]
+    signs = [
+        np.sign((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]))
+        for a, b in zip(poly, np.roll(poly, -1, axis=0))
+    ]
     return all(s >= 0 for s in signs) or all(s <= 0 for s in signs)

@@ -15,8 +15,9 @@ SMALL = dict(state_features=30, action_features=30, sensitivity=0.5, sweeps=5, w
 
 
 def fake_env(make_box, state_cells=(10, 10, 10), action_cells=(6, 6, 6), **settings):
-    spec = types.SimpleNamespace(state=make_box(state_cells), action=make_box(action_cells),
-                                 agent=AgentConfig(**{**SMALL, **settings}))
+    spec = types.SimpleNamespace(
+        state=make_box(state_cells), action=make_box(action_cells), agent=AgentConfig(**{**SMALL, **settings})
+    )
     return types.SimpleNamespace(task_spec=spec)
 
 
@@ -35,8 +36,13 @@ def run(agent, steps, seed=0):
         action = agent.select_action(timestep)
         actions.append(action)
         x, r = obs(rng.uniform(-1, 1, ndim)), float(rng.random() < 0.2)
-        timestep = (dm_env.termination(r, x) if i % 7 == 6 else dm_env.truncation(r, x) if i % 11 == 10
-                    else dm_env.transition(r, x))
+        timestep = (
+            dm_env.termination(r, x)
+            if i % 7 == 6
+            else dm_env.truncation(r, x)
+            if i % 11 == 10
+            else dm_env.transition(r, x)
+        )
         agent.observe(action, timestep)
         if timestep.last():
             timestep = dm_env.restart(obs(rng.uniform(-1, 1, ndim)))
@@ -121,7 +127,7 @@ def test_save_load_round_trips_bit_exactly(make_box, tmp_path):
     run(agent, 33)
     x = np.array([0.2, 0.1, -0.9])
     action = agent.select_action(dm_env.restart(obs(x)))
-    agent.observe(action, dm_env.transition(1.0, obs(-x)))   # a choice is now cached for -x
+    agent.observe(action, dm_env.transition(1.0, obs(-x)))  # a choice is now cached for -x
     path = tmp_path / "agent.ckpt"
     agent.save(path)
     assert [p.name for p in tmp_path.iterdir()] == ["agent.ckpt"]
@@ -145,8 +151,11 @@ def test_load_refuses_a_different_environment(make_box, tmp_path):
     path = tmp_path / "a.npz"
     Agent(fake_env(make_box)).save(path)
     other = fake_env(make_box, action_cells=(6, 9, 6))
-    with pytest.raises(ValueError, match=r"a\.npz.*action\.cells: expected \[6, 9, 6\] \(environment\), "
-                                         r"found \[6, 6, 6\] \(file\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"a\.npz.*action\.cells: expected \[6, 9, 6\] \(environment\), "
+        r"found \[6, 6, 6\] \(file\)",
+    ):
         Agent.load(path, other)
     with pytest.raises(ValueError, match=r"state\.names"):
         Agent.load(path, fake_env(make_box, state_cells=(10, 10)))

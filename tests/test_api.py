@@ -13,8 +13,31 @@ def test_python_loop_equals_rrcc_train(tmp_path):
     """`rrcc train rod_maze` and `rrcc.Agent(rrcc.load("rod_maze"))` in an EnvironmentLoop: the
     same seed gives the same curve, annealing included (its span is the task file's)."""
     out = tmp_path / "run"
-    assert cli.main(["train", "rod_maze", "--out", str(out), "--seeds", "3,", "--decisions", "1500", "--window", "50",
-                     "--eval-episodes", "0", "--workers", "1", "--sweeps", "5", "--width-samples", "20"]) == 0
+    assert (
+        cli.main(
+            [
+                "train",
+                "rod_maze",
+                "--out",
+                str(out),
+                "--seeds",
+                "3,",
+                "--decisions",
+                "1500",
+                "--window",
+                "50",
+                "--eval-episodes",
+                "0",
+                "--workers",
+                "1",
+                "--sweeps",
+                "5",
+                "--width-samples",
+                "20",
+            ]
+        )
+        == 0
+    )
     with open(out / "seed_3" / "curve.csv") as fh:
         from_cli = [float(row[1]) for row in list(csv.reader(fh))[1:]]
 

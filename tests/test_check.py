@@ -64,8 +64,19 @@ speed = 3.0
 max_steps = 1000
 """
 FAR = "-0.45 -0.3 0"  # the wall, out of the way of the start and of the goal
-DEFAULTS = dict(timestep=0.002, wall=FAR, wall_contype=1, link_contype=1, armature=0.01, actuators="",
-                gains="", goal_low="[-0.1, 0.45]", goal_high="[0.1, 0.65]", j1=0.0, mode="kinematic")
+DEFAULTS = dict(
+    timestep=0.002,
+    wall=FAR,
+    wall_contype=1,
+    link_contype=1,
+    armature=0.01,
+    actuators="",
+    gains="",
+    goal_low="[-0.1, 0.45]",
+    goal_high="[0.1, 0.65]",
+    j1=0.0,
+    mode="kinematic",
+)
 
 
 def write(tmp_path: Path, **changes) -> Path:
@@ -84,8 +95,13 @@ def load(path: Path) -> taskfile.TaskSpec:
 
 
 def findings(spec, **kwargs) -> list[check.Finding]:
-    return check.run(spec, DecisionEnvironment(spec, seed=0), samples=kwargs.pop("samples", 500),
-                     decisions=kwargs.pop("decisions", 30), **kwargs)
+    return check.run(
+        spec,
+        DecisionEnvironment(spec, seed=0),
+        samples=kwargs.pop("samples", 500),
+        decisions=kwargs.pop("decisions", 30),
+        **kwargs,
+    )
 
 
 def messages(found, level) -> str:
@@ -102,8 +118,11 @@ def test_a_good_task_passes_every_check(tmp_path):
 def test_a_start_in_collision_is_refused_at_load_naming_the_pair_and_depth(tmp_path):
     # The wall's top face at y = +0.008 and link_2's underside at y = -0.02: 2.8 cm deep.
     path = write(tmp_path, wall="0.45 -0.092 0")
-    with pytest.raises(rrcc.TaskFileError, match=r"task.toml: \[initial\]: the initial state is in collision: "
-                                                  r"link_2 touches wall, 2\.8 cm deep"):
+    with pytest.raises(
+        rrcc.TaskFileError,
+        match=r"task.toml: \[initial\]: the initial state is in collision: "
+        r"link_2 touches wall, 2\.8 cm deep",
+    ):
         rrcc.load(path)
     spec = load(path)  # the task file itself is fine; using it is not
     found = check.start_findings(spec)
@@ -112,8 +131,11 @@ def test_a_start_in_collision_is_refused_at_load_naming_the_pair_and_depth(tmp_p
 
 def test_a_start_inside_the_goal_is_refused(tmp_path):
     path = write(tmp_path, j1=math.pi / 2)  # tip at (0, 0.6): inside the goal box
-    with pytest.raises(rrcc.TaskFileError, match=r"the reaching point site 'tip' starts at \(0\.000, 0\.600, "
-                                                  r"0\.000\), inside the goal box"):
+    with pytest.raises(
+        rrcc.TaskFileError,
+        match=r"the reaching point site 'tip' starts at \(0\.000, 0\.600, "
+        r"0\.000\), inside the goal box",
+    ):
         rrcc.load(path)
 
 
@@ -138,8 +160,9 @@ def test_a_link_that_can_touch_nothing_is_named(tmp_path, link_contype):
         assert env.last_decision.outcome == "collision"
         assert check.contact_labels(spec.model, env.last_decision.contacts, spec.robot_geoms) == ["link_1 - wall"]
     else:
-        assert messages(found, "warn") == ("robot geom link_1 can touch nothing (contype 0, conaffinity 0): "
-                                           "it passes through every obstacle")
+        assert messages(found, "warn") == (
+            "robot geom link_1 can touch nothing (contype 0, conaffinity 0): it passes through every obstacle"
+        )
         assert env.last_decision.outcome == "goal"  # and it did: straight through the wall
 
 
@@ -156,8 +179,10 @@ def test_an_unreachable_goal_is_an_error_with_the_nearest_approach(tmp_path):
     found = findings(spec)
     reach = [f for f in found if f.topic == "reach"]
     assert reach[0].level == "error"
-    assert reach[0].message.startswith("0 of 500 random poses in the action box put site 'tip' in the goal box: "
-                                       "the goal looks unreachable; the nearest came to ")
+    assert reach[0].message.startswith(
+        "0 of 500 random poses in the action box put site 'tip' in the goal box: "
+        "the goal looks unreachable; the nearest came to "
+    )
     # the arm reaches 0.6 m at most: the box's nearest corner is sqrt(2) m away
     nearest = float(reach[0].message.split("came to ")[1].split(" m")[0])
     assert math.sqrt(2) - 0.6 <= nearest < math.sqrt(2) - 0.6 + 0.05
@@ -183,8 +208,11 @@ def test_an_unstable_servo_of_the_model_is_an_error_in_dynamic_mode(tmp_path):
 
 def test_unstable_gains_in_the_task_file_are_refused(tmp_path):
     path = write(tmp_path, gains="servo_kp = 100000\nservo_kv = 0", mode="dynamic", armature=0.0)
-    with pytest.raises(rrcc.TaskFileError, match=r"\[task\] servo_kp/servo_kv: expected gains stable at the "
-                                                  r"timestep 0.002 s, found kp=100000, kv=0: unstable servo"):
+    with pytest.raises(
+        rrcc.TaskFileError,
+        match=r"\[task\] servo_kp/servo_kv: expected gains stable at the "
+        r"timestep 0.002 s, found kp=100000, kv=0: unstable servo",
+    ):
         taskfile.load(path)
 
 
@@ -192,6 +220,7 @@ def test_unstable_gains_in_the_task_file_are_refused(tmp_path):
 def test_the_stability_estimate_matches_what_mujoco_does(integrator, tmp_path, monkeypatch):
     """Just below the kp where the estimate crosses 1 MuJoCo settles; just above it blows up."""
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the working folder
+
     def model(kp):
         return mujoco.MjModel.from_xml_string(f"""
 <mujoco><option timestep="0.01" gravity="0 0 0" integrator="{integrator}"/><worldbody><body>
@@ -218,8 +247,11 @@ def test_the_stability_estimate_matches_what_mujoco_does(integrator, tmp_path, m
 
 def test_derived_gains_follow_the_inertia_and_say_so_once_in_dynamic_mode(tmp_path):
     path = write(tmp_path, mode="dynamic")
-    with pytest.warns(UserWarning, match=r"gains from the joint-space inertia at the initial pose for 50 rad/s "
-                                         r"\(0.1/timestep\), damping ratio 1") as record:
+    with pytest.warns(
+        UserWarning,
+        match=r"gains from the joint-space inertia at the initial pose for 50 rad/s "
+        r"\(0.1/timestep\), damping ratio 1",
+    ) as record:
         spec = taskfile.load(path)
     assert len(record) == 1
     # j2 alone: its body's inertia about z, 0.3 kg at 0.15 m (parallel axes), and the armature

@@ -28,7 +28,7 @@ def test_random_features_are_well_formed(make_box):
     assert code.sensitive.any(axis=1).all(), "a feature with no sensitive component was kept"
     full_lo, full_hi = np.zeros(3), box.cells - 1
     assert np.all(np.where(code.sensitive, True, (code.lo == full_lo) & (code.hi == full_hi)))
-    assert np.all((0 <= code.lo) & (code.lo <= code.hi) & (code.hi < box.cells))
+    assert np.all((code.lo >= 0) & (code.lo <= code.hi) & (code.hi < box.cells))
     # p = 0.2 on 3 components, redrawn when none: P(sensitive) = 0.2 / (1 - 0.8^3).
     assert abs(code.sensitive.mean() - 0.2 / (1 - 0.8**3)) < 0.04
 
@@ -59,11 +59,13 @@ def test_point_features_use_the_box_cell(make_box):
     points = np.random.default_rng(5).uniform(-2.5, 3.5, size=(500, 3))
     points[:3] = [box.low, box.high, (box.low + box.high) / 2]
     for x in points:
-        np.testing.assert_array_equal(coding.cell_of(x, box.low.copy(), box.high.copy(), box.cells.copy()),
-                                      box.cell_of(x))
+        np.testing.assert_array_equal(
+            coding.cell_of(x, box.low.copy(), box.high.copy(), box.cells.copy()), box.cell_of(x)
+        )
         np.testing.assert_array_equal(
             coding.active_at_point(code.masks, x, box.low.copy(), box.high.copy(), code.cells),
-            code.active(box.cell_of(x)))
+            code.active(box.cell_of(x)),
+        )
 
 
 def test_features_come_from_the_generator(make_box):
@@ -87,7 +89,7 @@ def test_config_picks_the_coding(make_box):
     assert grid.kind == "grid" and grid.n_features == 24
     one = coding.from_config(box, AgentConfig(coding="grid", grid_action_cells=(6,)), "action", None)
     assert one.n_features == 216
-    with pytest.raises(ValueError, match="grid_state_cells.*expected 1 or 3 values"):
+    with pytest.raises(ValueError, match=r"grid_state_cells.*expected 1 or 3 values"):
         coding.from_config(box, AgentConfig(coding="grid", grid_state_cells=(2, 3)), "state", None)
     rand = coding.from_config(box, AgentConfig(action_features=17), "action", np.random.default_rng(0))
     assert rand.kind == "random" and rand.n_features == 17 and rand.norm == 17

@@ -8,10 +8,10 @@ import unittest
 import dm_env
 import mujoco
 import numpy as np
+import planar
 import pytest
 from dm_env import test_utils
 
-import planar
 import rrcc
 from rrcc import mjkernels, resources, taskfile
 from rrcc.decisions import OUTCOMES, DecisionEnvironment
@@ -36,8 +36,7 @@ def test_specs_and_observations_conform(name):
     n = spec.state.ndim
     observation_spec = env.observation_spec()
     assert set(observation_spec) == {"position", "velocity", "tip"}
-    assert {k: v.shape for k, v in observation_spec.items()} == {"position": (n,), "velocity": (n,),
-                                                                 "tip": (3,)}
+    assert {k: v.shape for k, v in observation_spec.items()} == {"position": (n,), "velocity": (n,), "tip": (3,)}
     assert all(v.dtype == np.float64 for v in observation_spec.values())
     action_spec = env.action_spec()
     assert action_spec.shape == (spec.action.ndim,) and action_spec.dtype == np.float64
@@ -121,8 +120,7 @@ def test_every_model_element_is_named(name):
     joints = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
     actuators = _names(model, mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu)
     sites = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
-    for kind, names in [("geom", geoms), ("body", bodies), ("joint", joints), ("actuator", actuators),
-                        ("site", sites)]:
+    for kind, names in [("geom", geoms), ("body", bodies), ("joint", joints), ("actuator", actuators), ("site", sites)]:
         assert all(names), f"{name}: an unnamed {kind}"
     assert {"wall_left", "wall_right", "wall_bottom", "wall_top", "goal"} <= set(geoms)
     if name.startswith("arm"):
@@ -146,8 +144,9 @@ def test_obstacles_and_robot_geoms_are_resolved(name):
     model = spec.model
     obstacles = {model.geom(g).name for g in spec.obstacle_geoms}
     robot = {model.geom(g).name for g in spec.robot_geoms}
-    assert obstacles == {g for g in _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom)
-                         if g.startswith(("wall_", "obstacle_"))}
+    assert obstacles == {
+        g for g in _names(model, mujoco.mjtObj.mjOBJ_GEOM, model.ngeom) if g.startswith(("wall_", "obstacle_"))
+    }
     assert robot == ({"rod"} if name == "rod_maze" else {f"link_{i}" for i in range(1, int(name[3:]) + 1)})
     assert spec.added_servos == ()
 
@@ -193,8 +192,9 @@ def test_control_environment_steps_and_terminates_in_the_goal(name):
         env.physics.data.ctrl[spec.servos] = q
     timestep = env.step(q)
     assert timestep.last() and timestep.reward == 1.0 and timestep.discount == 0.0
-    np.testing.assert_allclose(timestep.observation["tip"][:2], q[:2] if name == "rod_maze"
-                               else planar.arm_points(q)[-1], atol=1e-3)
+    np.testing.assert_allclose(
+        timestep.observation["tip"][:2], q[:2] if name == "rod_maze" else planar.arm_points(q)[-1], atol=1e-3
+    )
     assert env.step(q).first()  # dm_env: the step after LAST starts a new episode
 
 

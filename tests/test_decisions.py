@@ -6,9 +6,9 @@ import dataclasses
 import functools
 
 import numpy as np
+import planar
 import pytest
 
-import planar
 from rrcc import DecisionEnvironment, cli, resources, taskfile
 from rrcc.decisions import UnstablePhysics
 
@@ -45,8 +45,7 @@ def state(env: DecisionEnvironment) -> np.ndarray:
 
 def contact_names(env: DecisionEnvironment) -> set[tuple[str, str]]:
     model = env.physics.model
-    return {tuple(sorted((model.id2name(a, "geom"), model.id2name(b, "geom"))))
-            for a, b in env.last_decision.contacts}
+    return {tuple(sorted((model.id2name(a, "geom"), model.id2name(b, "geom")))) for a, b in env.last_decision.contacts}
 
 
 def first_contact_fraction(start, end, clearance, resolution=1500) -> float:
@@ -179,8 +178,12 @@ FIXED_MOTIONS = [
     (INITIAL8, INITIAL8 + np.array([0, -30, 0, 0, 0, 0, 0, 0]) * DEG, "arrived", set()),
     (ACROSS_START, ACROSS_END, "collision", {"obstacle_2"}),
     (INITIAL8, INITIAL8 + np.array([60, 0, 0, 0, 0, 0, 0, 0]) * DEG, "collision", {"wall_bottom"}),
-    (np.array([40, 0, 0, 0, 100, 0, 0, 0]) * DEG, np.array([40, 0, 0, 0, 40, 0, 0, 0]) * DEG,
-     "collision", {"wall_top"}),
+    (
+        np.array([40, 0, 0, 0, 100, 0, 0, 0]) * DEG,
+        np.array([40, 0, 0, 0, 40, 0, 0, 0]) * DEG,
+        "collision",
+        {"wall_top"},
+    ),
     (BELOW_GOAL, np.array([130, 0, 0, 0, 100, 0, 0, 0]) * DEG, "collision", {"obstacle_2"}),
     (BELOW_GOAL, np.array([40, 0, 0, 0, 100, 0, 0, 0]) * DEG, "arrived", set()),
     (BELOW_GOAL, AT_GOAL, "goal", set()),
@@ -189,7 +192,7 @@ FIXED_MOTIONS = [
 
 
 def test_both_motion_modes_agree_on_fixed_motions():
-    for start, targets, outcome, touched in FIXED_MOTIONS:  # by closed-form geometry
+    for start, targets, outcome, _touched in FIXED_MOTIONS:  # by closed-form geometry
         line = [start + t * (targets - start) for t in np.linspace(0, 1, 120)]
         assert free(start) and all(free(q) for q in line[:-1]) == (outcome != "collision")
     envs = {mode: make_env(mode=mode) for mode in MODES}
@@ -206,8 +209,9 @@ def test_both_motion_modes_agree_on_fixed_motions():
 def test_same_seed_gives_bit_identical_trajectories(mode, tmp_path):
     task = tmp_path / "jittered.toml"
     text = (resources.bundled_dir("tasks") / "arm4.toml").read_text()
-    task.write_text(text.replace("[initial]\n", "[initial]\njitter = 0.2\n")
-                    .replace('mode = "kinematic"', f'mode = "{mode}"'))
+    task.write_text(
+        text.replace("[initial]\n", "[initial]\njitter = 0.2\n").replace('mode = "kinematic"', f'mode = "{mode}"')
+    )
 
     def rollout(seed: int) -> list[np.ndarray]:
         env = DecisionEnvironment(taskfile.load(task), seed=seed)
@@ -327,8 +331,9 @@ def test_compiled_motions_give_the_reference_loops_decisions(name, mode):
     assert "collision" in outcomes and len(outcomes) >= 2
 
 
-def _two_link_task(folder, *, timestep: float, kp: float, kv: float = 1.0, integrator: str = "Euler"
-                   ) -> taskfile.TaskSpec:
+def _two_link_task(
+    folder, *, timestep: float, kp: float, kv: float = 1.0, integrator: str = "Euler"
+) -> taskfile.TaskSpec:
     """A planar two-link arm with position servos, in dynamic mode: the model's timestep,
     integrator and servo gains as given."""
     (folder / "two.xml").write_text(f"""<mujoco model="two">
@@ -383,13 +388,17 @@ UNSTABLE = [  # (timestep, kp, kv, integrator, what gives it away)
 
 @pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("timestep, kp, kv, integrator, reason", UNSTABLE)
-def test_a_diverging_dynamic_motion_is_an_error_not_a_decision(tmp_path, timestep, kp, kv, integrator, reason,
-                                                               compiled):
+def test_a_diverging_dynamic_motion_is_an_error_not_a_decision(
+    tmp_path, timestep, kp, kv, integrator, reason, compiled
+):
     spec = _two_link_task(tmp_path, timestep=timestep, kp=kp, kv=kv, integrator=integrator)
     env = DecisionEnvironment(spec, seed=0, compiled=compiled)
     env.reset()
-    with pytest.raises(UnstablePhysics, match=rf"two\.toml: the dynamic motion of decision 1 diverged .*{reason}"
-                                              rf".*timestep is {timestep:g} s"):
+    with pytest.raises(
+        UnstablePhysics,
+        match=rf"two\.toml: the dynamic motion of decision 1 diverged .*{reason}"
+        rf".*timestep is {timestep:g} s",
+    ):
         env.step([1.0, -1.0])
     assert env.last_decision is None  # nothing to learn from
 
@@ -406,8 +415,24 @@ def test_the_same_arm_with_sound_numbers_is_stable(tmp_path):
 
 def test_training_on_an_unstable_model_stops_with_an_error_naming_it(tmp_path, capsys):
     _two_link_task(tmp_path, timestep=0.5, kp=100.0)
-    code = cli.main(["train", str(tmp_path / "two.toml"), "--out", str(tmp_path / "run"), "--seeds", "1",
-                     "--workers", "1", "--decisions", "50", "--window", "10", "--eval-episodes", "0"])
+    code = cli.main(
+        [
+            "train",
+            str(tmp_path / "two.toml"),
+            "--out",
+            str(tmp_path / "run"),
+            "--seeds",
+            "1",
+            "--workers",
+            "1",
+            "--decisions",
+            "50",
+            "--window",
+            "10",
+            "--eval-episodes",
+            "0",
+        ]
+    )
     assert code == 2
     err = capsys.readouterr().err
     assert "two.toml: the dynamic motion of decision 1 diverged" in err and "Traceback" not in err

@@ -20,45 +20,77 @@ BAD_TASKS = [
     ("missing model", 'model = "arm3.xml"\n', "", "[task] is missing the key 'model'", None),
     ("missing goal corner", "low = [0.3, 0.8]\n", "", "[goal] is missing the key 'low'", None),
     ("missing reaching point", 'site = "tip"\n', "", "[goal] needs exactly one of site, body, geom", None),
-    ("missing table", "[goal]\nsite = \"tip\"\nlow = [0.3, 0.8]\nhigh = [0.5, 0.9]\n", "",
-     "missing table [goal]", None),
-    ("unknown joint", 'joints = "joint_*"             # theta_1', 'joints = ["joint_1", "elbow"] #',
-     "[state] joints", "'elbow'"),
+    ("missing table", '[goal]\nsite = "tip"\nlow = [0.3, 0.8]\nhigh = [0.5, 0.9]\n', "", "missing table [goal]", None),
+    (
+        "unknown joint",
+        'joints = "joint_*"             # theta_1',
+        'joints = ["joint_1", "elbow"] #',
+        "[state] joints",
+        "'elbow'",
+    ),
     ("unknown site", 'site = "tip"', 'site = "finger"', "[goal] site", "'finger'"),
     ("unknown body", 'site = "tip"', 'body = "hand"', "[goal] body", "'hand'"),
-    ("unknown geom", 'geoms = ["wall_*", "obstacle_*"]', 'geoms = ["wall_*", "pillar_*"]',
-     "[obstacles] geoms", "'pillar_*'"),
+    (
+        "unknown geom",
+        'geoms = ["wall_*", "obstacle_*"]',
+        'geoms = ["wall_*", "pillar_*"]',
+        "[obstacles] geoms",
+        "'pillar_*'",
+    ),
     ("unknown keyframe", "[initial]\n", '[initial]\nkeyframe = "home"\n', "[initial] keyframe", "'home'"),
-    ("unknown initial joint", "qpos = { joint_1 = -2.356194490192345 }", "qpos = { shoulder = 1.0 }",
-     "[initial] qpos.shoulder", "'shoulder'"),
+    (
+        "unknown initial joint",
+        "qpos = { joint_1 = -2.356194490192345 }",
+        "qpos = { shoulder = 1.0 }",
+        "[initial] qpos.shoulder",
+        "'shoulder'",
+    ),
     ("state above the joint limit", "grid = 10 ", "high = 3.0\ngrid = 10 ", "[state] high", "3.0"),
     ("action below the joint limit", "cells = 10 ", "low = [-3.5, 0, 0]\ncells = 10 ", "[action] low", "-3.5"),
     ("empty range", "grid = 10 ", "low = 1.0\nhigh = 0.5\ngrid = 10 ", "[state] low/high", "[1.0, 0.5]"),
-    ("initial state outside the state box", "grid = 10 ", "low = [-2.0, -2.3, -2.3]\ngrid = 10 ",
-     "[initial] qpos.joint_1", "-2.356194490192345"),
-    ("initial state outside the range", "qpos = { joint_1 = -2.356194490192345 }", "qpos = { joint_1 = 3.0 }",
-     "[initial] qpos.joint_1", "3.0"),
+    (
+        "initial state outside the state box",
+        "grid = 10 ",
+        "low = [-2.0, -2.3, -2.3]\ngrid = 10 ",
+        "[initial] qpos.joint_1",
+        "-2.356194490192345",
+    ),
+    (
+        "initial state outside the range",
+        "qpos = { joint_1 = -2.356194490192345 }",
+        "qpos = { joint_1 = 3.0 }",
+        "[initial] qpos.joint_1",
+        "3.0",
+    ),
     ("grid not a number", "grid = 10 ", 'grid = "ten" ', "[state] grid", "'ten'"),
     ("no cells", "cells = 10 ", "cells = 0 ", "[action] cells", "0"),
     ("fractional cells", "cells = 10 ", "cells = 2.5 ", "[action] cells", "2.5"),
     ("cells of the wrong length", "cells = 10 ", "cells = [10, 10] ", "[action] cells", "[10, 10]"),
     ("fractional decisions", "max_decisions = 500", "max_decisions = 1.5", "[task] max_decisions", "1.5"),
-    ("flag not a boolean", "self_collision = true", 'self_collision = "yes"', "[obstacles] self_collision",
-     "'yes'"),
+    ("flag not a boolean", "self_collision = true", 'self_collision = "yes"', "[obstacles] self_collision", "'yes'"),
     ("speed a boolean", "speed = 15.707963267948966", "speed = true", "[motion] speed", "True"),
     ("speed not positive", "speed = 15.707963267948966", "speed = [1, 0, 2]", "[motion] speed", "[1, 0, 2]"),
     ("tolerance not a number", "tolerance = 0.01 ", 'tolerance = "small" ', "[motion] tolerance", "'small'"),
-    ("servo gain negative", "max_decisions = 500", "max_decisions = 500\nservo_kp = -5", "[task] servo_kp",
-     "-5"),
+    ("servo gain negative", "max_decisions = 500", "max_decisions = 500\nservo_kp = -5", "[task] servo_kp", "-5"),
     ("bad motion mode", 'mode = "kinematic"', 'mode = "fast"', "[motion] mode", "'fast'"),
     ("bad collision rule", 'collision = "backoff"', 'collision = "bounce"', "[motion] collision", "'bounce'"),
     ("no steps", "max_steps = 2000", "max_steps = 0", "[motion] max_steps", "0"),
     ("negative backoff", "backoff = 0.1", "backoff = -1", "[motion] backoff", "-1"),
     ("infinite jitter", "[initial]\n", "[initial]\njitter = inf\n", "[initial] jitter", "inf"),
-    ("bad geom group", 'geoms = ["wall_*", "obstacle_*"]', 'geoms = ["wall_*"]\ngroups = [9]',
-     "[obstacles] groups", "9"),
-    ("goal box of four numbers", "low = [0.3, 0.8]", "low = [0.3, 0.8, 0, 1]", "[goal] low/high",
-     "[[0.3, 0.8, 0.0, 1.0], [0.5, 0.9]]"),
+    (
+        "bad geom group",
+        'geoms = ["wall_*", "obstacle_*"]',
+        'geoms = ["wall_*"]\ngroups = [9]',
+        "[obstacles] groups",
+        "9",
+    ),
+    (
+        "goal box of four numbers",
+        "low = [0.3, 0.8]",
+        "low = [0.3, 0.8, 0, 1]",
+        "[goal] low/high",
+        "[[0.3, 0.8, 0.0, 1.0], [0.5, 0.9]]",
+    ),
     ("bad agent value", "alpha = 0.2", 'alpha = "big"', "[agent]: agent setting 'alpha'", "'big'"),
     ("model file missing", 'model = "arm3.xml"', 'model = "nothing.xml"', "[task] model", "'nothing.xml'"),
 ]
@@ -122,16 +154,22 @@ def arm3():
     return env
 
 
-@pytest.mark.parametrize("action, expected", [
-    (np.zeros(2), r"expected joint targets of shape \(3,\) for joint_1, joint_2, joint_3, found shape \(2,\)"),
-    (np.zeros((1, 3)), r"expected joint targets of shape \(3,\) .* found shape \(1, 3\)"),
-    (0.0, r"expected joint targets of shape \(3,\) .* found shape \(\)"),
-    ([0.0, np.nan, 0.0], r"joint target for 'joint_2' is not finite: \[0.0, nan, 0.0\]"),
-    ([0.0, 0.0, -np.inf], r"joint target for 'joint_3' is not finite"),
-    ([3.0, 0.0, 0.0], r"joint target 3.0 for 'joint_1' is outside its range \[-2.356194490192345, "
-                      r"2.356194490192345\]"),
-    ([0.0, -2.4, 0.0], r"joint target -2.4 for 'joint_2' is outside its range"),
-])
+@pytest.mark.parametrize(
+    "action, expected",
+    [
+        (np.zeros(2), r"expected joint targets of shape \(3,\) for joint_1, joint_2, joint_3, found shape \(2,\)"),
+        (np.zeros((1, 3)), r"expected joint targets of shape \(3,\) .* found shape \(1, 3\)"),
+        (0.0, r"expected joint targets of shape \(3,\) .* found shape \(\)"),
+        ([0.0, np.nan, 0.0], r"joint target for 'joint_2' is not finite: \[0.0, nan, 0.0\]"),
+        ([0.0, 0.0, -np.inf], r"joint target for 'joint_3' is not finite"),
+        (
+            [3.0, 0.0, 0.0],
+            r"joint target 3.0 for 'joint_1' is outside its range \[-2.356194490192345, "
+            r"2.356194490192345\]",
+        ),
+        ([0.0, -2.4, 0.0], r"joint target -2.4 for 'joint_2' is outside its range"),
+    ],
+)
 def test_bad_action_is_rejected(arm3, action, expected):
     before = arm3.physics.data.qpos.copy()
     with pytest.raises(ValueError, match=expected):
@@ -148,18 +186,38 @@ def test_action_at_the_joint_limit_is_accepted(arm3):
 # --- numbers that used to escape as tracebacks (OverflowError, MemoryError, ZeroDivisionError) ---
 
 HOSTILE_NUMBERS = [
-    ("speed too small to ever arrive", "speed = 15.707963267948966", "speed = 1e-320", "[motion] speed",
-     "[1e-320, 1e-320, 1e-320]"),
+    (
+        "speed too small to ever arrive",
+        "speed = 15.707963267948966",
+        "speed = 1e-320",
+        "[motion] speed",
+        "[1e-320, 1e-320, 1e-320]",
+    ),
     ("a billion state cells", "grid = 10 ", "grid = 1000000000 ", "[state] grid", "1000000000"),
     ("a billion action cells", "cells = 10 ", "cells = 1000000000 ", "[action] cells", "1000000000"),
     ("cells beyond int64", "grid = 10 ", "grid = 1e30 ", "[state] grid", "1e+30"),
-    ("a trillion steps per motion", "max_steps = 2000", "max_steps = 1000000000000", "[motion] max_steps",
-     "1000000000000"),
+    (
+        "a trillion steps per motion",
+        "max_steps = 2000",
+        "max_steps = 1000000000000",
+        "[motion] max_steps",
+        "1000000000000",
+    ),
     ("no state joints", 'joints = "joint_*"             # theta_1', "joints = []   #", "[state] joints", "[]"),
-    ("an integer too large for a float", "tolerance = 0.01 ", "tolerance = 1" + "0" * 400 + " ",
-     "[motion] tolerance", None),
-    ("infinite agent temperature", "temperature = 0.4 ", "temperature = inf ", "[agent]: agent setting 'temperature'",
-     "inf"),
+    (
+        "an integer too large for a float",
+        "tolerance = 0.01 ",
+        "tolerance = 1" + "0" * 400 + " ",
+        "[motion] tolerance",
+        None,
+    ),
+    (
+        "infinite agent temperature",
+        "temperature = 0.4 ",
+        "temperature = inf ",
+        "[agent]: agent setting 'temperature'",
+        "inf",
+    ),
     ("a diverging step size", "alpha = 0.2", "alpha = 1e300", "[agent]: agent setting 'alpha'", "1e+300"),
 ]
 
@@ -175,8 +233,11 @@ def test_a_model_timestep_that_is_not_positive_is_named(tmp_path, timestep):
     (tmp_path / "arm3.xml").write_text(model.replace('timestep="0.002"', f'timestep="{timestep}"'))
     path = tmp_path / "bad.toml"
     path.write_text(BASE)
-    with pytest.raises(TaskFileError, match=re.escape(f"{path}: [task] model") + ".*<option timestep>: expected a "
-                                             "positive number of seconds, found " + re.escape(str(float(timestep)))):
+    with pytest.raises(
+        TaskFileError,
+        match=re.escape(f"{path}: [task] model") + ".*<option timestep>: expected a "
+        "positive number of seconds, found " + re.escape(str(float(timestep))),
+    ):
         taskfile.load(path)
 
 
@@ -189,8 +250,12 @@ def test_a_task_file_that_is_not_utf8_is_named(tmp_path):
 
 def test_a_jittered_start_in_collision_is_refused_before_a_run_starts(tmp_path, capsys):
     path = tmp_path / "stuck.toml"
-    path.write_text(BASE.replace("qpos = { joint_1 = -2.356194490192345 }",
-                                 "qpos = { joint_1 = -2.35, joint_2 = -2.0258620689655173 }\njitter = 1e-6"))
+    path.write_text(
+        BASE.replace(
+            "qpos = { joint_1 = -2.356194490192345 }",
+            "qpos = { joint_1 = -2.35, joint_2 = -2.0258620689655173 }\njitter = 1e-6",
+        )
+    )
     out = tmp_path / "run"
     assert cli.main(["train", str(path), "--out", str(out), "--decisions", "10", "--window", "5"]) == 2
     err = capsys.readouterr().err

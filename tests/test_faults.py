@@ -22,8 +22,22 @@ import pytest
 
 from rrcc import cli, recording, resources, runs, storage, train
 
-TINY = ["--decisions", "300", "--window", "50", "--eval-episodes", "1", "--eval-cap", "5",
-        "--checkpoint-every", "100", "--sweeps", "5", "--width-samples", "20"]
+TINY = [
+    "--decisions",
+    "300",
+    "--window",
+    "50",
+    "--eval-episodes",
+    "1",
+    "--eval-cap",
+    "5",
+    "--checkpoint-every",
+    "100",
+    "--sweeps",
+    "5",
+    "--width-samples",
+    "20",
+]
 TIMING = ("decisions_per_second", "agent_share", "wall_seconds")
 FORK = multiprocessing.get_context("fork")
 ROOT = Path(cli.__file__).resolve().parents[1]
@@ -48,9 +62,19 @@ def _argv(out: Path, *extra: str, workers: int = 1) -> list[str]:
 
 
 def _options(out: Path, **changes) -> runs.RunOptions:
-    return runs.RunOptions(**{"task": TASK[0], "out": str(out), "decisions": 300, "window": 50, "eval_episodes": 1,
-                              "eval_cap": 5, "checkpoint_every": 100, "agent": {"sweeps": 5, "width_samples": 20},
-                              **changes})
+    return runs.RunOptions(
+        **{
+            "task": TASK[0],
+            "out": str(out),
+            "decisions": 300,
+            "window": 50,
+            "eval_episodes": 1,
+            "eval_cap": 5,
+            "checkpoint_every": 100,
+            "agent": {"sweeps": 5, "width_samples": 20},
+            **changes,
+        }
+    )
 
 
 def _child(argv: list[str], fault: str | None, log_to: str | None) -> None:
@@ -65,6 +89,7 @@ def _child(argv: list[str], fault: str | None, log_to: str | None) -> None:
         def logged(path):
             operations.append(str(path))
             counted(path)
+
         storage.fault_point = logged
     code = cli.main(argv)
     if log_to:
@@ -86,8 +111,13 @@ def _outcome(out: Path, seed: int = 0) -> dict:
     result = json.loads((folder / "result.json").read_text())
     with np.load(folder / "checkpoint.npz") as data:
         weights, rng = data["weights"].copy(), str(data["rng"])
-    return {"curve.csv": (folder / "curve.csv").read_bytes(), "episodes.csv": (folder / "episodes.csv").read_bytes(),
-            "result": {k: v for k, v in result.items() if k not in TIMING}, "weights": weights.tobytes(), "rng": rng}
+    return {
+        "curve.csv": (folder / "curve.csv").read_bytes(),
+        "episodes.csv": (folder / "episodes.csv").read_bytes(),
+        "result": {k: v for k, v in result.items() if k not in TIMING},
+        "weights": weights.tobytes(),
+        "rng": rng,
+    }
 
 
 def _no_temporaries(out: Path) -> None:
@@ -110,7 +140,7 @@ def _checkpoint_operations(reference: dict, n: int) -> list[int]:
     ops = reference["operations"]
     starts = [i for i, p in enumerate(ops) if p.endswith("checkpoint.npz.tmp") and not ops[i - 1].endswith(".tmp")]
     start = starts[n - 1]
-    appended = all(p.endswith("episodes.csv") for p in ops[start - 2:start])
+    appended = all(p.endswith("episodes.csv") for p in ops[start - 2 : start])
     return list(range(start + 1 - 2 * appended, start + 5))
 
 
@@ -160,8 +190,9 @@ def small_disk(tmp_path):
     """A real 2 MB filesystem (tmpfs), or a skip saying why there is none."""
     mount = tmp_path / "disk"
     mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mount)], capture_output=True,
-                          text=True)
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mount)], capture_output=True, text=True
+    )
     if done.returncode != 0:
         pytest.skip(f"cannot mount a small filesystem here: {done.stderr.strip() or done.returncode}")
     yield mount
@@ -204,6 +235,7 @@ def test_sigterm_checkpoints_and_resume_matches(tmp_path, reference):
 
 # --- corrupted checkpoints ------------------------------------------------------
 
+
 def _corrupt_zero(path: Path) -> None:
     path.write_bytes(b"")
 
@@ -229,8 +261,12 @@ def _corrupt_agent_only(path: Path) -> None:
     path.with_suffix(".new").replace(path)
 
 
-CORRUPTIONS = {"zero bytes": _corrupt_zero, "truncated": _corrupt_truncate, "a flipped byte": _corrupt_flip,
-               "no loop state": _corrupt_agent_only}
+CORRUPTIONS = {
+    "zero bytes": _corrupt_zero,
+    "truncated": _corrupt_truncate,
+    "a flipped byte": _corrupt_flip,
+    "no loop state": _corrupt_agent_only,
+}
 
 
 @pytest.fixture(scope="module")
@@ -285,8 +321,20 @@ def test_a_checkpoint_of_another_seed_is_refused(tmp_path, interrupted, capsys):
 def test_a_checkpoint_of_another_task_is_refused(tmp_path, interrupted, capsys):
     out = _copy(interrupted, tmp_path)
     other = tmp_path / "other"
-    options = ["--decisions", "100", "--window", "50", "--eval-episodes", "0", "--sweeps", "5",
-               "--width-samples", "20", "--workers", "1"]
+    options = [
+        "--decisions",
+        "100",
+        "--window",
+        "50",
+        "--eval-episodes",
+        "0",
+        "--sweeps",
+        "5",
+        "--width-samples",
+        "20",
+        "--workers",
+        "1",
+    ]
     mine = tmp_path / "arm3b.toml"
     mine.write_text((out / "task.toml").read_text() + "\n# another task file\n")
     assert cli.main(["train", str(mine), "--out", str(other), *options]) == 0
@@ -306,13 +354,14 @@ def test_a_settings_file_without_options_or_not_json_is_named(tmp_path, interrup
     settings = out / runs.SETTINGS
     settings.write_text(json.dumps({"task": "arm3"}))
     assert cli.main(_argv(out, "--resume")) == 2
-    assert f"{settings}: expected a run's settings with its \"options\" table" in capsys.readouterr().err
+    assert f'{settings}: expected a run\'s settings with its "options" table' in capsys.readouterr().err
     settings.write_text("{not json")
     assert cli.main(["eval", str(out)]) == 2
     assert f"{settings}: not valid JSON" in capsys.readouterr().err
 
 
 # --- processes --------------------------------------------------------------------
+
 
 def _popen(argv: list[str]) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -343,9 +392,26 @@ def _wait_progress(proc: subprocess.Popen, seeds: set[int]) -> None:
             seen.add(int(line.split()[1].rstrip(":")))
 
 
-SLOW_RUN = ["--decisions", "3000", "--window", "100", "--eval-episodes", "1", "--eval-cap", "5",
-            "--checkpoint-every", "1000000", "--seeds", "0,1", "--workers", "2", "--sweeps", "5",
-            "--width-samples", "20"]
+SLOW_RUN = [
+    "--decisions",
+    "3000",
+    "--window",
+    "100",
+    "--eval-episodes",
+    "1",
+    "--eval-cap",
+    "5",
+    "--checkpoint-every",
+    "1000000",
+    "--seeds",
+    "0,1",
+    "--workers",
+    "2",
+    "--sweeps",
+    "5",
+    "--width-samples",
+    "20",
+]
 
 
 @pytest.fixture(scope="module")
@@ -417,6 +483,7 @@ def test_sigterm_to_the_main_process_stops_its_workers_with_checkpoints(tmp_path
 
 
 # --- recordings -------------------------------------------------------------------
+
 
 @pytest.mark.filterwarnings("ignore:RRD file has no footer")  # the segment that was killed
 def test_a_resumed_recording_keeps_what_was_recorded_before(tmp_path, reference):

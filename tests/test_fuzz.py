@@ -62,17 +62,45 @@ def test_the_serialiser_round_trips_the_base_task():
 
 
 SCALARS = st.one_of(
-    st.integers(min_value=-(2**63), max_value=2**63 - 1), st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-(2**63), max_value=2**63 - 1),
+    st.floats(allow_nan=True, allow_infinity=True),
     st.sampled_from([0, 1, -1, 2, 10, 10_000, 10_001, 10**9, 10**12, 0.0, 1e-320, 1e-3, 0.5, 1e30, 1e300]),
     st.text(st.characters(blacklist_categories=("Cs",)), max_size=6),
-    st.sampled_from(["joint_*", "joint_1", "tip", "wall_*", "kinematic", "dynamic", "stop", "random", "grid", "q",
-                     "sarsa", "literal", "flat", "none", ""]),
-    st.booleans())
-VALUES = st.one_of(SCALARS, st.lists(SCALARS, max_size=4),
-                   st.dictionaries(st.sampled_from(["joint_1", "joint_2", "nothing"]), SCALARS, max_size=2))
+    st.sampled_from(
+        [
+            "joint_*",
+            "joint_1",
+            "tip",
+            "wall_*",
+            "kinematic",
+            "dynamic",
+            "stop",
+            "random",
+            "grid",
+            "q",
+            "sarsa",
+            "literal",
+            "flat",
+            "none",
+            "",
+        ]
+    ),
+    st.booleans(),
+)
+VALUES = st.one_of(
+    SCALARS,
+    st.lists(SCALARS, max_size=4),
+    st.dictionaries(st.sampled_from(["joint_1", "joint_2", "nothing"]), SCALARS, max_size=2),
+)
 TABLES = sorted(BASE) + ["extras"]
-EXTRA_KEYS = {"task": ["servo_kp", "servo_kv"], "goal": ["body", "geom"], "initial": ["keyframe", "jitter"],
-              "obstacles": ["groups"], "state": ["low", "high"], "action": ["low", "high"]}
+EXTRA_KEYS = {
+    "task": ["servo_kp", "servo_kv"],
+    "goal": ["body", "geom"],
+    "initial": ["keyframe", "jitter"],
+    "obstacles": ["groups"],
+    "state": ["low", "high"],
+    "action": ["low", "high"],
+}
 KEYS = sorted({k for t in BASE.values() for k in t} | {k for ks in EXTRA_KEYS.values() for k in ks})
 
 
@@ -117,8 +145,11 @@ def test_a_fuzzed_task_file_is_a_task_or_a_named_error(edits, timestep):
             message = str(err)
             assert message.startswith(f"{path}: "), message
             assert re.search(r"\[[a-z_]+\]|not valid TOML|unknown table", message), message  # the table
-            assert re.search(r"found |\(value |missing|needs exactly|not valid TOML|does not (load|compile)|"
-                             r"could ever collide|<option timestep>", message), message  # the value, or what is missing
+            assert re.search(
+                r"found |\(value |missing|needs exactly|not valid TOML|does not (load|compile)|"
+                r"could ever collide|<option timestep>",
+                message,
+            ), message  # the value, or what is missing
             return
         env = rrcc.DecisionEnvironment(spec, seed=0)
         try:
@@ -148,11 +179,22 @@ def test_fuzzed_agent_settings_are_valid_or_name_the_setting(values):
         return
     for name in ("alpha", "temperature", "width_floor", "gamma", "sensitivity"):
         assert math.isfinite(getattr(cfg, name))
-    assert 0 < cfg.alpha and 0 <= cfg.temperature and cfg.width_samples <= config.MAX_WIDTH_SAMPLES
+    assert cfg.alpha > 0 and cfg.temperature >= 0 and cfg.width_samples <= config.MAX_WIDTH_SAMPLES
 
 
-RUN_FIELDS = ["decisions", "seeds", "window", "checkpoint_every", "eval_cap", "eval_episodes", "eval_temperature",
-              "motion", "rerun_every", "agent", "out"]
+RUN_FIELDS = [
+    "decisions",
+    "seeds",
+    "window",
+    "checkpoint_every",
+    "eval_cap",
+    "eval_episodes",
+    "eval_temperature",
+    "motion",
+    "rerun_every",
+    "agent",
+    "out",
+]
 
 
 @FUZZ
@@ -169,12 +211,49 @@ def test_fuzzed_run_options_are_valid_or_name_the_option(values):
     assert all(0 <= s < 2**32 for s in options.seeds) and math.isfinite(options.eval_temperature)
 
 
-FLAG_VALUES = st.one_of(st.sampled_from(["0", "-1", "1", "2", "1e300", "inf", "nan", "-inf", "99999999999", "2.5",
-                                         "abc", "", "none", "0,1", "-1,2", "4294967296,", "3x3", "1e-320"]),
-                        st.text(alphabet="0123456789.,-e", max_size=6))
-FLAGS = ["--alpha", "--temperature", "--temperature-end", "--width-floor", "--gamma", "--sensitivity", "--sweeps",
-         "--width-samples", "--seeds", "--window", "--eval-temperature", "--eval-cap", "--state-features",
-         "--grid-state-cells", "--anneal-decisions", "--checkpoint-every"]
+FLAG_VALUES = st.one_of(
+    st.sampled_from(
+        [
+            "0",
+            "-1",
+            "1",
+            "2",
+            "1e300",
+            "inf",
+            "nan",
+            "-inf",
+            "99999999999",
+            "2.5",
+            "abc",
+            "",
+            "none",
+            "0,1",
+            "-1,2",
+            "4294967296,",
+            "3x3",
+            "1e-320",
+        ]
+    ),
+    st.text(alphabet="0123456789.,-e", max_size=6),
+)
+FLAGS = [
+    "--alpha",
+    "--temperature",
+    "--temperature-end",
+    "--width-floor",
+    "--gamma",
+    "--sensitivity",
+    "--sweeps",
+    "--width-samples",
+    "--seeds",
+    "--window",
+    "--eval-temperature",
+    "--eval-cap",
+    "--state-features",
+    "--grid-state-cells",
+    "--anneal-decisions",
+    "--checkpoint-every",
+]
 
 
 def _number(text: str) -> float | None:
@@ -195,12 +274,44 @@ def test_a_fuzzed_command_line_exits_without_a_traceback(fuzz_folder, capsys, fl
     """`rrcc train` with hostile flag values: exit 0 (a valid tiny run), 1 or 2, and a
     message, never a traceback. Sizes are bounded so that a valid run stays tiny."""
     out = Path(tempfile.mkdtemp(dir=fuzz_folder)) / "run"
-    argv = ["train", "arm3", "--out", str(out), "--decisions", "2", "--window", "1", "--eval-episodes", "0",
-            "--eval-cap", "1", "--workers", "1", "--state-features", "20", "--action-features", "20",
-            "--width-samples", "20", "--sweeps", "2"]
+    argv = [
+        "train",
+        "arm3",
+        "--out",
+        str(out),
+        "--decisions",
+        "2",
+        "--window",
+        "1",
+        "--eval-episodes",
+        "0",
+        "--eval-cap",
+        "1",
+        "--workers",
+        "1",
+        "--state-features",
+        "20",
+        "--action-features",
+        "20",
+        "--width-samples",
+        "20",
+        "--sweeps",
+        "2",
+    ]
     for flag, value in flags:
-        if flag in ("--state-features", "--width-samples", "--sweeps", "--seeds", "--grid-state-cells",
-                    "--eval-cap", "--checkpoint-every") and _number(value) is not None:
+        if (
+            flag
+            in (
+                "--state-features",
+                "--width-samples",
+                "--sweeps",
+                "--seeds",
+                "--grid-state-cells",
+                "--eval-cap",
+                "--checkpoint-every",
+            )
+            and _number(value) is not None
+        ):
             value = value if abs(_number(value)) <= 50 else "99999999999"  # large: only as a refused value
         argv += [f"{flag}={value}"]
     try:

@@ -100,8 +100,10 @@ def test_the_scene_is_sorted_from_the_task_spec_not_from_names(spec):
 def test_the_recorded_scene_has_the_same_parts(spec, tmp_path):
     recording.Recorder(spec, tmp_path / "puck.rrd").close()
     scene = {e for e in recording.read_recording(tmp_path / "puck.rrd").static if e.startswith("/scene/")}
-    assert scene == ({f"/scene/walls/{n}" for n in FENCES} | {"/scene/obstacles/shelf", "/scene/obstacles/wall_decoy",
-                                                               "/scene/fixed/goal", "/scene/goal"})
+    assert scene == (
+        {f"/scene/walls/{n}" for n in FENCES}
+        | {"/scene/obstacles/shelf", "/scene/obstacles/wall_decoy", "/scene/fixed/goal", "/scene/goal"}
+    )
 
 
 def test_a_lone_obstacle_is_no_wall():
@@ -113,9 +115,11 @@ def test_a_lone_obstacle_is_no_wall():
 
 
 def test_geometry_and_drawing_import_neither_rerun_nor_training():
-    code = ("import sys, rrcc.geometry, rrcc.pathplot; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rerun' "
-            "or m in ('rrcc.train', 'rrcc.cli', 'rrcc.recording')))")
+    code = (
+        "import sys, rrcc.geometry, rrcc.pathplot; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rerun' "
+        "or m in ('rrcc.train', 'rrcc.cli', 'rrcc.recording')))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 

@@ -88,8 +88,13 @@ def test_check_env_passes_on_every_bundled_task(name):
 
 def test_the_action_corners_map_to_the_action_box_corners(tmp_path):
     env = puck(tmp_path)
-    corners = {(-1, -1): (0.05, 0.1), (-1, 1): (0.05, 0.9), (1, -1): (0.95, 0.1), (1, 1): (0.95, 0.9),
-               (0, 0): (0.5, 0.5)}
+    corners = {
+        (-1, -1): (0.05, 0.1),
+        (-1, 1): (0.05, 0.9),
+        (1, -1): (0.95, 0.1),
+        (1, 1): (0.95, 0.9),
+        (0, 0): (0.5, 0.5),
+    }
     for action, targets in corners.items():
         np.testing.assert_allclose(env.targets_of(np.array(action, dtype=np.float32)), targets, rtol=0, atol=1e-15)
     # The box's ends exactly, not one rounding past them (rrcc refuses targets outside).
@@ -127,7 +132,7 @@ def test_the_straight_line_to_the_goal_collides(tmp_path):
     env.reset(seed=0)
     observation, reward, terminated, truncated, info = env.step(np.ones(2))
     assert (reward, terminated, truncated, info["outcome"]) == (0.0, False, False, "collision")
-    x, y = (observation + 1) / 2
+    x, _ = (observation + 1) / 2
     assert x + 0.02 < 0.3 + 1e-6  # put back clear of the obstacle's left side
 
 
@@ -166,9 +171,11 @@ def test_reset_seed_draws_the_jitter(tmp_path):
 
 
 def test_rrcc_imports_without_gymnasium_and_rrcc_gym_names_the_extra():
-    code = ("import sys; sys.modules['gymnasium'] = None\n"
-            "import rrcc, rrcc.decisions\n"
-            "try:\n    import rrcc.gym\nexcept ImportError as err:\n    print(err)\n")
+    code = (
+        "import sys; sys.modules['gymnasium'] = None\n"
+        "import rrcc, rrcc.decisions\n"
+        "try:\n    import rrcc.gym\nexcept ImportError as err:\n    print(err)\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "rrcc[gym]" in out and "gymnasium" in out
 

@@ -20,8 +20,9 @@ def _rrcc_imports(tree: ast.AST, module: str) -> set[str]:
     """The rrcc modules a module's top level imports (``from rrcc import x`` counts x when
     x is a module)."""
     names = {_name(p) for p in MODULES}
-    package = module if any(_name(p) == module and p.name == "__init__.py" for p in MODULES) \
-        else module.rpartition(".")[0]
+    package = (
+        module if any(_name(p) == module and p.name == "__init__.py" for p in MODULES) else module.rpartition(".")[0]
+    )
     found = set()
     for node in tree.body:
         if isinstance(node, ast.Import):
@@ -29,7 +30,9 @@ def _rrcc_imports(tree: ast.AST, module: str) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
-                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else []))
+                base = ".".join(
+                    package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else [])
+                )
             if not base.startswith("rrcc"):
                 continue
             for alias in node.names:
@@ -70,7 +73,9 @@ def test_no_rrcc_import_hides_inside_a_function():
     for path in MODULES:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and (_name(path), node.name) != (
-                    "rrcc", "__getattr__"):
+                "rrcc",
+                "__getattr__",
+            ):
                 for inner in ast.walk(node):
                     if isinstance(inner, ast.ImportFrom) and (inner.module or "").startswith("rrcc"):
                         hidden.append(f"{_name(path)}.{node.name} imports {inner.module}")

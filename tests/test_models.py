@@ -9,9 +9,9 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import planar
 import pytest
 
-import planar
 import rrcc
 import rrcc.physics
 from rrcc import cli, resources, taskfile
@@ -74,15 +74,16 @@ def _world_polygon(model: mujoco.MjModel, geom: str) -> np.ndarray:
     mujoco.mj_kinematics(model, data)
     g = model.geom(geom)
     mesh = model.mesh(int(model.geom_dataid[g.id]))
-    local = model.mesh_vert[mesh.vertadr[0]:mesh.vertadr[0] + mesh.vertnum[0]]
+    local = model.mesh_vert[mesh.vertadr[0] : mesh.vertadr[0] + mesh.vertnum[0]]
     world = local @ data.geom_xmat[g.id].reshape(3, 3).T + data.geom_xpos[g.id]
     np.testing.assert_allclose(np.unique(np.round(world[:, 2], 6)), [-0.05, 0.05], atol=_FLOAT32)
     _, first = np.unique(np.round(world[:, :2], 6), axis=0, return_index=True)
     return world[np.sort(first), :2]
 
 
-@pytest.mark.parametrize("model_name, polygons", [("rod_maze.xml", planar.ROD_OBSTACLES),
-                                                  ("arm8.xml", planar.ARM_OBSTACLES)])
+@pytest.mark.parametrize(
+    "model_name, polygons", [("rod_maze.xml", planar.ROD_OBSTACLES), ("arm8.xml", planar.ARM_OBSTACLES)]
+)
 def test_obstacles_are_the_papers_convex_polygons(model_name, polygons):
     model = _compiled(model_name)
     names = [model.geom(g).name for g in range(model.ngeom) if model.geom(g).name.startswith("obstacle_")]
@@ -119,7 +120,7 @@ def test_walls_enclose_the_unit_square(model_name):
 def test_rod_is_a_capsule_of_length_point_four_about_its_centre():
     model = _compiled("rod_maze.xml")
     data = mujoco.MjData(model)
-    for (x, y, theta) in [(0.3, 0.3, 0.5 * np.pi), (0.6, 0.7, 0.3), (0.15, 0.8, 2.9)]:
+    for x, y, theta in [(0.3, 0.3, 0.5 * np.pi), (0.6, 0.7, 0.3), (0.15, 0.8, 2.9)]:
         data.joint("joint_x").qpos[0], data.joint("joint_y").qpos[0] = x, y
         data.joint("joint_theta").qpos[0] = theta
         mujoco.mj_kinematics(model, data)
@@ -176,7 +177,13 @@ def test_physics_queries_name_the_contacts_and_the_goal():
 def test_importing_rrcc_needs_no_display():
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "PYOPENGL_PLATFORM")}
     code = "import os, rrcc; env = rrcc.load('arm3'); env.reset(); print(os.environ['MUJOCO_GL'])"
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120,
-                         cwd=Path(rrcc.__file__).parents[1])
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=Path(rrcc.__file__).parents[1],
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "disable"

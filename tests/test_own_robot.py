@@ -44,8 +44,7 @@ def spec() -> taskfile.TaskSpec:
 
 
 def env_in(spec, mode: str, seed: int = 0) -> DecisionEnvironment:
-    return DecisionEnvironment(dataclasses.replace(spec, motion=dataclasses.replace(spec.motion, mode=mode)),
-                               seed=seed)
+    return DecisionEnvironment(dataclasses.replace(spec, motion=dataclasses.replace(spec.motion, mode=mode)), seed=seed)
 
 
 def names(model, geoms) -> set[str]:
@@ -53,8 +52,11 @@ def names(model, geoms) -> set[str]:
 
 
 def test_loading_adds_servos_and_says_so():
-    with pytest.warns(UserWarning, match="added position servos for shoulder_yaw, shoulder_pitch, elbow, wrist "
-                                         r"\(kp=1000.0, kv=20.0\)") as record:
+    with pytest.warns(
+        UserWarning,
+        match="added position servos for shoulder_yaw, shoulder_pitch, elbow, wrist "
+        r"\(kp=1000.0, kv=20.0\)",
+    ) as record:
         env = rrcc.load(TASK, seed=0)
     assert str(TASK) in str(record[0].message)
     assert record[0].filename == __file__  # the warning points at the caller, not into rrcc
@@ -186,6 +188,7 @@ def test_a_body_can_be_the_reaching_point(tmp_path):
 
 # --- a real robot: dm_control's Kinova Jaco, loaded where dm_control is installed ------------
 
+
 def test_the_jaco_task_loads_the_arm_in_place_with_our_scene_added():
     import dm_control
 
@@ -220,8 +223,11 @@ def test_a_model_in_a_missing_package_is_a_clear_error(tmp_path):
     path = tmp_path / "t.toml"
     text = (Path(__file__).resolve().parents[1] / "tasks" / "jaco.toml").read_text()
     path.write_text(text.replace("dm_control:third_party", "no_such_package_xyz:third_party"))
-    with pytest.raises(taskfile.TaskFileError, match=r"\[task\] model: expected an MJCF file inside an installed "
-                                                      r"package .*no Python package 'no_such_package_xyz'"):
+    with pytest.raises(
+        taskfile.TaskFileError,
+        match=r"\[task\] model: expected an MJCF file inside an installed "
+        r"package .*no Python package 'no_such_package_xyz'",
+    ):
         taskfile.load(path)
     path.write_text(text.replace("jaco_arm.xml", "jaco_leg.xml"))
     with pytest.raises(taskfile.TaskFileError, match=r"has no file 'third_party/kinova/jaco_leg.xml'"):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import planar
 import pytest
 
-import planar
 import rrcc
 from rrcc import cli, pathplot, recording, taskfile
 
@@ -38,7 +38,7 @@ def test_trajectory_of_joins_decisions_at_their_shared_rows():
     assert len(qpos) == sum(len(r.qpos) for r in records) - (len(records) - 1)
     for k, r in enumerate(records):
         np.testing.assert_array_equal(qpos[marks[k]], r.qpos[0])  # each decision starts at its mark
-        np.testing.assert_array_equal(qpos[marks[k]:marks[k] + len(r.qpos)], r.qpos)
+        np.testing.assert_array_equal(qpos[marks[k] : marks[k] + len(r.qpos)], r.qpos)
     np.testing.assert_array_equal(qpos[marks[-1]], records[-1].qpos[-1])
     with pytest.raises(ValueError, match="at least one"):
         pathplot.trajectory_of([])
@@ -71,8 +71,9 @@ def test_the_rod_is_drawn_from_its_capsule(tmp_path):
         assert _same_segments(segments, planar.rod_points(*q)[None])
     assert set(drawn.obstacles) == {*planar.ROD_OBSTACLES, "wall_left", "wall_right", "wall_bottom", "wall_top"}
     for obstacle, polygon in planar.ROD_OBSTACLES.items():
-        assert {tuple(np.round(p, 6)) for p in drawn.obstacles[obstacle]} == \
-            {tuple(np.round(p, 6)) for p in np.asarray(polygon, float)}
+        assert {tuple(np.round(p, 6)) for p in drawn.obstacles[obstacle]} == {
+            tuple(np.round(p, 6)) for p in np.asarray(polygon, float)
+        }
 
 
 def test_bad_rows_are_refused_with_what_was_expected(tmp_path):
@@ -91,8 +92,7 @@ def test_a_recorded_greedy_episode_is_drawn(tmp_path):
         for k, r in enumerate(training):
             rec.log_decision(seed=0, episode=0, decision=k, step_in_episode=k, record=r, q=0.0, td=0.0)
         for k, r in enumerate(greedy):
-            rec.log_decision(seed=0, episode=-1, decision=k, step_in_episode=k, record=r, q=0.0, td=None,
-                             greedy=True)
+            rec.log_decision(seed=0, episode=-1, decision=k, step_in_episode=k, record=r, q=0.0, td=None, greedy=True)
     read = recording.read_recording(path)
     found = read.episode_path()
     qpos, marks = pathplot.trajectory_of(greedy)

@@ -14,10 +14,8 @@ def small_codings(make_box, kind, seed=0):
     rng = np.random.default_rng(seed)
     state, action = make_box([6, 5, 4]), make_box([4, 3])
     if kind == "random":
-        return (coding.random_coding(state, 12, 0.5, rng), coding.random_coding(action, 9, 0.5, rng),
-                state, action)
-    return (coding.grid_coding(state, np.array([2, 3, 2])), coding.grid_coding(action, np.array([2, 2])),
-            state, action)
+        return (coding.random_coding(state, 12, 0.5, rng), coding.random_coding(action, 9, 0.5, rng), state, action)
+    return (coding.grid_coding(state, np.array([2, 3, 2])), coding.grid_coding(action, np.array([2, 2])), state, action)
 
 
 def pairs(state, action, count, seed):
@@ -43,13 +41,14 @@ def test_q_and_updates_equal_dense_eq6_and_eq11(make_box, dense_features, kind):
             expected = dense_q(w, dense_features(sc, s), dense_features(ac, a), norm)
             assert qfunction.value(m, sc.active(s), ac.active(a), norm) == pytest.approx(expected, abs=1e-12)
 
-    every = list(itertools.product(itertools.product(*map(range, state.cells)),
-                                   itertools.product(*map(range, action.cells))))
+    every = list(
+        itertools.product(itertools.product(*map(range, state.cells)), itertools.product(*map(range, action.cells)))
+    )
     assert_same_q(every)
     for step, (s, a) in enumerate(pairs(state, action, 25, seed=3)):
         eta = 0.3 * np.sin(step + 1.0)
-        w += eta * np.outer(dense_features(sc, s), dense_features(ac, a))   # eq. 11, dense
-        qfunction.update(m, sc.active(s), ac.active(a), eta, complement)      # compact
+        w += eta * np.outer(dense_features(sc, s), dense_features(ac, a))  # eq. 11, dense
+        qfunction.update(m, sc.active(s), ac.active(a), eta, complement)  # compact
         assert_same_q(pairs(state, action, 40, seed=step))
     assert_same_q(every)
 
@@ -60,7 +59,9 @@ def test_action_weights_sum_to_q(make_box):
     for s, a in pairs(state, action, 30, seed=5):
         v = qfunction.action_weights(m, sc.active(s))
         norm = float(sc.norm * ac.norm)
-        assert (v[-1] + v[ac.active(a)].sum()) / norm == pytest.approx(qfunction.value(m, sc.active(s), ac.active(a), norm))
+        assert (v[-1] + v[ac.active(a)].sum()) / norm == pytest.approx(
+            qfunction.value(m, sc.active(s), ac.active(a), norm)
+        )
 
 
 @pytest.mark.parametrize("kind", ["random", "grid"])
@@ -101,4 +102,4 @@ def test_too_many_weights_are_refused():
 def test_td_rules_bootstrap_through_the_discount():
     assert q_learning_td(1.0, 0.5, 0.9, 2.0) == pytest.approx(0.5 + 0.9 * 2.0 - 1.0)
     assert sarsa_td(1.0, 0.5, 0.9, -2.0) == pytest.approx(0.5 - 0.9 * 2.0 - 1.0)
-    assert q_learning_td(1.0, 1.0, 0.0, 123.0) == 0.0   # goal: discount 0, nothing bootstrapped
+    assert q_learning_td(1.0, 1.0, 0.0, 123.0) == 0.0  # goal: discount 0, nothing bootstrapped

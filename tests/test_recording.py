@@ -4,9 +4,9 @@ environment's trajectories and against closed-form planar geometry (tests/planar
 from __future__ import annotations
 
 import numpy as np
+import planar
 import pytest
 
-import planar
 import rrcc
 from rrcc import recording, taskfile
 from rrcc.decisions import OUTCOMES
@@ -42,38 +42,65 @@ def arm4_run(tmp_path_factory):
         for episode in range(EPISODES):
             records = _run(env, rng, DECISIONS_PER_EPISODE)
             for k, record in enumerate(records):
-                rec.log_decision(seed=3, episode=episode, decision=decision, step_in_episode=k, record=record,
-                                 q=0.01 * decision, td=-0.001 * decision)
+                rec.log_decision(
+                    seed=3,
+                    episode=episode,
+                    decision=decision,
+                    step_in_episode=k,
+                    record=record,
+                    q=0.01 * decision,
+                    td=-0.001 * decision,
+                )
                 decision += 1
             rec.log_curve(seed=3, decision=decision, reward_100=float(episode), episode_length=len(records))
             episodes.append(records)
         greedy = _run(env, rng, 4)
         for k, record in enumerate(greedy):
-            rec.log_decision(seed=3, episode=-1, decision=k, step_in_episode=k, record=record, q=0.5, td=None,
-                             greedy=True)
+            rec.log_decision(
+                seed=3, episode=-1, decision=k, step_in_episode=k, record=record, q=0.5, td=None, greedy=True
+            )
         other = _run(env, rng, 3)
         for k, record in enumerate(other):
             rec.log_decision(seed=5, episode=0, decision=k, step_in_episode=k, record=record, q=None, td=None)
-    return {"path": path, "spec": spec, "episodes": episodes, "greedy": greedy, "other": other,
-            "read": recording.read_recording(path)}
+    return {
+        "path": path,
+        "spec": spec,
+        "episodes": episodes,
+        "greedy": greedy,
+        "other": other,
+        "read": recording.read_recording(path),
+    }
 
 
 def _trajectory(records) -> np.ndarray:
     """Consecutive decisions' qpos rows without the repeated row at each boundary."""
     rows = [records[0].qpos]
-    rows += [r.qpos[1:] if np.array_equal(r.qpos[0], prev.qpos[-1]) else r.qpos
-             for prev, r in zip(records, records[1:])]
+    rows += [
+        r.qpos[1:] if np.array_equal(r.qpos[0], prev.qpos[-1]) else r.qpos for prev, r in zip(records, records[1:])
+    ]
     return np.vstack(rows)
 
 
 def test_entities_and_timelines_are_there(arm4_run):
     read = arm4_run["read"]
-    for entity in ["/scene/goal", "/scene/walls/wall_left", "/scene/obstacles/obstacle_1",
-                   "/seed_3/train/robot/capsules", "/seed_3/train/qpos", "/seed_3/train/trail/d000",
-                   "/seed_3/train/decisions", "/seed_3/train/scalars/q", "/seed_3/train/scalars/td",
-                   "/seed_3/train/scalars/outcome", "/seed_3/train/log", "/seed_3/greedy/robot/capsules",
-                   "/seed_3/greedy/qpos", "/seed_5/train/qpos", "/curves/seed_3/reward_100",
-                   "/curves/seed_3/episode_length"]:
+    for entity in [
+        "/scene/goal",
+        "/scene/walls/wall_left",
+        "/scene/obstacles/obstacle_1",
+        "/seed_3/train/robot/capsules",
+        "/seed_3/train/qpos",
+        "/seed_3/train/trail/d000",
+        "/seed_3/train/decisions",
+        "/seed_3/train/scalars/q",
+        "/seed_3/train/scalars/td",
+        "/seed_3/train/scalars/outcome",
+        "/seed_3/train/log",
+        "/seed_3/greedy/robot/capsules",
+        "/seed_3/greedy/qpos",
+        "/seed_5/train/qpos",
+        "/curves/seed_3/reward_100",
+        "/curves/seed_3/episode_length",
+    ]:
         assert entity in read.entities, entity
     assert {"sim_time", "decision", "episode"} <= read.timelines
     assert read.seeds == [3, 5]
@@ -103,19 +130,30 @@ def test_scene_holds_every_obstacle_in_its_shape(tmp_path, task, obstacles):
         static = read.static[f"/scene/walls/wall_{side}"]
         centre = np.asarray(static["Transform3D:translation"][0])
         half = np.asarray(static["Boxes3D:half_sizes"][0])
-        inner.append({"left": centre[0] + half[0], "right": centre[0] - half[0],
-                      "bottom": centre[1] + half[1], "top": centre[1] - half[1]}[side])
+        inner.append(
+            {
+                "left": centre[0] + half[0],
+                "right": centre[0] - half[0],
+                "bottom": centre[1] + half[1],
+                "top": centre[1] - half[1],
+            }[side]
+        )
     np.testing.assert_allclose(inner, [0.0, 1.0, 0.0, 1.0], atol=1e-9)
     goal = read.static["/scene/goal"]
-    np.testing.assert_allclose(np.asarray(goal["Boxes3D:centers"][0])[:2],
-                               (spec.goal_low + spec.goal_high) / 2, atol=1e-6)
+    np.testing.assert_allclose(
+        np.asarray(goal["Boxes3D:centers"][0])[:2], (spec.goal_low + spec.goal_high) / 2, atol=1e-6
+    )
 
 
 def _matrix(xyzw) -> np.ndarray:
     x, y, z, w = xyzw
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def test_logged_joint_positions_are_the_environments_trajectory(arm4_run):
@@ -132,7 +170,7 @@ def test_logged_joint_positions_are_the_environments_trajectory(arm4_run):
         for k, r in enumerate(records):
             rows = np.arange(len(r.qpos))
             if e % EVERY == 0:
-                expected.append((clock + rows[1 if k else 0:]) * dt)
+                expected.append((clock + rows[1 if k else 0 :]) * dt)
             clock += r.steps + (r.outcome == "collision")
     np.testing.assert_array_equal(ns, np.concatenate(expected))
     greedy, _ = read.trajectory(seed=3, track="greedy")
@@ -170,8 +208,9 @@ def test_the_episode_filter_keeps_exactly_the_wanted_episodes(arm4_run):
     train = read.decisions(seed=3, track="train")
     assert sorted({d["episode"] for d in train}) == list(range(0, EPISODES, EVERY))
     assert len(train) == sum(len(arm4_run["episodes"][e]) for e in range(0, EPISODES, EVERY))
-    assert [d["outcome"] for d in train] == [r.outcome for e in range(0, EPISODES, EVERY)
-                                             for r in arm4_run["episodes"][e]]
+    assert [d["outcome"] for d in train] == [
+        r.outcome for e in range(0, EPISODES, EVERY) for r in arm4_run["episodes"][e]
+    ]
     greedy = read.decisions(seed=3, track="greedy")
     assert len(greedy) == len(arm4_run["greedy"]) and all(d["greedy"] for d in greedy)
     assert {d["decision"] for d in greedy} == set(range(len(arm4_run["greedy"])))
@@ -226,7 +265,7 @@ def test_step_stride_keeps_first_and_last_rows(tmp_path):
     expected = []
     for k, r in enumerate(records):
         rows = sorted(set(range(0, r.steps + 1, 4)) | {r.steps} | set(range(r.steps + 1, len(r.qpos))))
-        expected.append(r.qpos[rows[1 if k else 0:]])
+        expected.append(r.qpos[rows[1 if k else 0 :]])
     np.testing.assert_array_equal(qpos, np.vstack(expected))
 
 
@@ -248,8 +287,15 @@ def test_settings_are_checked_and_a_missing_viewer_is_a_warning(tmp_path, monkey
     with pytest.warns(UserWarning) as caught:
         nothing = recording.Recorder(spec, None, spawn=True)
     assert any("nothing will be recorded" in str(w.message) for w in caught)
-    nothing.log_decision(seed=0, episode=0, decision=0, step_in_episode=0,  # a no-op, not an error
-                         record=_run(rrcc.load("arm4"), np.random.default_rng(0), 1)[0], q=None, td=None)
+    nothing.log_decision(
+        seed=0,
+        episode=0,
+        decision=0,
+        step_in_episode=0,  # a no-op, not an error
+        record=_run(rrcc.load("arm4"), np.random.default_rng(0), 1)[0],
+        q=None,
+        td=None,
+    )
     nothing.close()
 
 

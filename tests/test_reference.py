@@ -22,11 +22,27 @@ def test_run_equals_the_reference_made_before_the_redesign(tmp_path, name):
     ref = REFERENCE[name]
     opts = ref["options"]
     out = tmp_path / "run"
-    argv = ["train", opts["task"], "--out", str(out), "--seeds", str(opts["seed"]), "--workers", "1",
-            "--decisions", str(opts["decisions"]), "--window", str(opts["window"]),
-            "--eval-episodes", str(opts["eval_episodes"]), "--checkpoint-every", str(opts["checkpoint_every"]),
-            # the runs annealed T over their whole budget
-            "--anneal-decisions", str(opts["decisions"])]
+    argv = [
+        "train",
+        opts["task"],
+        "--out",
+        str(out),
+        "--seeds",
+        str(opts["seed"]),
+        "--workers",
+        "1",
+        "--decisions",
+        str(opts["decisions"]),
+        "--window",
+        str(opts["window"]),
+        "--eval-episodes",
+        str(opts["eval_episodes"]),
+        "--checkpoint-every",
+        str(opts["checkpoint_every"]),
+        # the runs annealed T over their whole budget
+        "--anneal-decisions",
+        str(opts["decisions"]),
+    ]
     argv[argv.index("--seeds") + 1] = f"{opts['seed']},"  # the seed itself, not a count
     for key, value in opts["agent"].items():
         argv += [f"--{key.replace('_', '-')}", str(value)]

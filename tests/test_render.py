@@ -18,7 +18,7 @@ def test_a_planar_task_gets_a_top_view_with_the_goal_over_everything(tmp_path, c
     assert capsys.readouterr().out.strip() == f"wrote {out} (top view)"
     image = mpimg.imread(out)[..., :3]
     # the goal's edge colour (#1a9e3f) is drawn, and the reaching point's red (#d62728)
-    for colour in ((0x1a, 0x9e, 0x3f), (0xd6, 0x27, 0x28)):
+    for colour in ((0x1A, 0x9E, 0x3F), (0xD6, 0x27, 0x28)):
         close = np.all(np.abs(image - np.array(colour) / 255) < 0.02, axis=-1)
         assert close.sum() > 20, colour
 

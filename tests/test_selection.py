@@ -45,8 +45,9 @@ def test_each_conditional_equals_brute_force(make_box, dense_features):
             # Eq. 8 by brute force, against the kernel's draw over a grid of uniforms.
             p = np.exp((line - q.mean()) / (temperature * width))
             scale = 1.0 / (temperature * width * norm)
-            picks = [selection.draw(raw, cells[n], scale, (i + 0.5) / grid, raw.max(), np.empty(6))
-                     for i in range(grid)]
+            picks = [
+                selection.draw(raw, cells[n], scale, (i + 0.5) / grid, raw.max(), np.empty(6)) for i in range(grid)
+            ]
             np.testing.assert_allclose(np.bincount(picks, minlength=cells[n]) / grid, p / p.sum(), atol=2 / grid)
 
 
@@ -73,18 +74,19 @@ def total_variation(samples, p):
 def test_gibbs_samples_follow_the_flat_distribution(make_box, dense_features, cells):
     ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=2)
     flat = q.ravel() * norm
-    scale = 1.0 / (0.5 * flat.std())                     # T = 0.5, width = std of Q
+    scale = 1.0 / (0.5 * flat.std())  # T = 0.5, width = std of Q
     p = np.exp(scale * (flat - flat.max()))
     p /= p.sum()
     rng, chains, bound = np.random.default_rng(3), 20000, 0.04
-    start = np.unravel_index(flat.argmin(), cells)       # far from the mode
+    start = np.unravel_index(flat.argmin(), cells)  # far from the mode
     tv = {}
     for sweeps in (0, 4):
         samples = []
         for _ in range(chains):
             cell = np.array(start, dtype=np.int64)
-            selection.gibbs(v, *gibbs_args(ac), cell, rng.random(sweeps * len(cells)), sweeps, scale,
-                            False, np.empty_like(cell))
+            selection.gibbs(
+                v, *gibbs_args(ac), cell, rng.random(sweeps * len(cells)), sweeps, scale, False, np.empty_like(cell)
+            )
             samples.append(np.ravel_multi_index(tuple(cell), cells))
         tv[sweeps] = total_variation(np.array(samples), p)
     assert p.max() < 0.5, "the test distribution should not be nearly a point mass"
@@ -132,8 +134,9 @@ def test_chain_starts(make_box, dense_features):
     ac, box, v, norm, _ = problem(make_box, dense_features, (6, 6), seed=10)
     u = np.random.default_rng(11).random(selection.draws("gibbs", 8, 0, 2))
     common = dict(method="gibbs", n_random=8, sweeps=0, temperature=0.4)
-    assert selection.select(ac, box, v, norm, u, start="previous", previous=np.array([4, 1]),
-                            **common).cell.tolist() == [4, 1]
+    assert selection.select(
+        ac, box, v, norm, u, start="previous", previous=np.array([4, 1]), **common
+    ).cell.tolist() == [4, 1]
     first = [selection.uniform_cell(u[0], 6), selection.uniform_cell(u[1], 6)]
     assert selection.select(ac, box, v, norm, u, start="random", **common).cell.tolist() == first
     assert selection.select(ac, box, v, norm, u, start="previous", **common).cell.tolist() == first
@@ -147,9 +150,25 @@ def test_zero_width_selects_uniformly(make_box):
     ac = coding.random_coding(box, 20, 0.5, np.random.default_rng(12))
     v, rng = np.zeros(21), np.random.default_rng(13)
     assert selection.inverse_width(0.0, 0.0, 0.4, 0.0) == 0.0
-    picks = [np.ravel_multi_index(tuple(selection.select(
-        ac, box, v, 400.0, rng.random(selection.draws("gibbs", 5, 2, 2)),
-        method="gibbs", n_random=5, sweeps=2, temperature=0.4).cell), (4, 4)) for _ in range(8000)]
+    picks = [
+        np.ravel_multi_index(
+            tuple(
+                selection.select(
+                    ac,
+                    box,
+                    v,
+                    400.0,
+                    rng.random(selection.draws("gibbs", 5, 2, 2)),
+                    method="gibbs",
+                    n_random=5,
+                    sweeps=2,
+                    temperature=0.4,
+                ).cell
+            ),
+            (4, 4),
+        )
+        for _ in range(8000)
+    ]
     assert total_variation(np.array(picks), np.full(16, 1 / 16)) < 0.04
 
 
@@ -176,9 +195,26 @@ def test_width_floor_flattens_a_shrunken_q(make_box, dense_features):
 
     def distribution(weights, floor):
         rng = np.random.default_rng(15)
-        picks = [np.ravel_multi_index(tuple(selection.select(
-            ac, box, weights, norm, rng.random(selection.draws("flat", 20, 0, 2)), method="flat",
-            n_random=20, sweeps=0, temperature=0.4, width_floor=floor).cell), cells) for _ in range(4000)]
+        picks = [
+            np.ravel_multi_index(
+                tuple(
+                    selection.select(
+                        ac,
+                        box,
+                        weights,
+                        norm,
+                        rng.random(selection.draws("flat", 20, 0, 2)),
+                        method="flat",
+                        n_random=20,
+                        sweeps=0,
+                        temperature=0.4,
+                        width_floor=floor,
+                    ).cell
+                ),
+                cells,
+            )
+            for _ in range(4000)
+        ]
         return np.bincount(picks, minlength=25) / 4000
 
     unfloored, shrunk = distribution(v, 0.0), distribution(tiny, 0.0)

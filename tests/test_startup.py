@@ -11,8 +11,9 @@ import pytest
 @pytest.mark.parametrize("delay", [0.5, 1.0, 2.0])  # past Python's own start-up, into the imports
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupt_during_start_up_exits_without_a_traceback(delay, signum):
-    proc = subprocess.Popen([sys.executable, "-m", "rrcc", "tasks"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rrcc", "tasks"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     time.sleep(delay)
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)

@@ -58,8 +58,9 @@ def _unit_files(out: Path) -> dict[str, object]:
         found[key + "/curve.csv"] = (seed_dir / "curve.csv").read_bytes()
         found[key + "/episodes.csv"] = (seed_dir / "episodes.csv").read_bytes()
         with np.load(seed_dir / "checkpoint.npz") as weights:
-            found[key + "/checkpoint"] = {name: weights[name].tobytes() for name in weights.files
-                                          if name != "loop_state"}
+            found[key + "/checkpoint"] = {
+                name: weights[name].tobytes() for name in weights.files if name != "loop_state"
+            }
             loop_state = json.loads(str(weights["loop_state"]))  # the loop's counters, and its timing
             found[key + "/loop_state"] = {k: v for k, v in loop_state.items() if k not in ("seconds", "agent_seconds")}
     return found
@@ -77,8 +78,11 @@ def local_sweep(tmp_path_factory):
 
 # --- the sweep file -----------------------------------------------------------------
 
+
 def test_cells_are_each_variant_crossed_with_the_axes(tmp_path):
-    path = _file(tmp_path, """
+    path = _file(
+        tmp_path,
+        """
 [sweep]
 task = "arm3"
 seeds = [3, 7]
@@ -95,7 +99,8 @@ name = "rod"
 task = "rod_maze"
 seeds = 1
 motion = "dynamic"
-""")
+""",
+    )
     sweep = sweeps.load(path)
     expected = [(v, c, t) for v in ("short", "rod") for c in ("random", "grid") for t in (0.1, 0.2)]
     assert [c.name for c in sweep.cells] == [f"{v},coding={c},temperature_end={t:g}" for v, c, t in expected]
@@ -121,29 +126,43 @@ def test_a_task_file_is_found_beside_the_sweep_file(tmp_path):
     assert [c.name for c in sweep.cells] == ["base"]
 
 
-@pytest.mark.parametrize("text, message", [
-    ("[sweeps]\ntask = 'arm3'\n", "unknown table or key 'sweeps'"),
-    ("[sweep]\ntask = 'arm3'\nalpah = 0.1\n", "[sweep]: unknown key 'alpah' (value 0.1)"),
-    ("[sweep]\ntask = 'arm3'\nalpha = 'big'\n", "[sweep]: agent setting 'alpha': expected a number, found 'big'"),
-    ("[sweep]\ntask = 'arm3'\n[axes]\nalpha = 0.1\n", "[axes] alpha: expected a non-empty list of values, found 0.1"),
-    ("[sweep]\ntask = 'arm3'\n[axes]\nalpha = [0.1, 0.1]\n", "[axes] alpha: expected distinct values"),
-    ("[sweep]\ntask = 'arm3'\n[axes]\nseeds = [1, 2]\n", "seeds is not an axis"),
-    ("[sweep]\ntask = 'arm3'\n[axes]\nwindow = [50, 'x']\n", "[axes] window: run option 'window': expected an integer"),
-    ("[sweep]\ntask = 'arm3'\nseeds = 0\n", "seeds: expected a count >= 1 or a list of distinct seeds"),
-    ("[sweep]\ntask = 'arm3'\ncoding = 'grid'\n[axes]\ncoding = ['random']\n", "'coding' is both in [sweep] and"),
-    ("[[cells]]\nname = 'a'\ntask = 'arm3'\n[[cells]]\nname = 'a'\ntask = 'arm4'\n", "name 'a': two cells"),
-    ("[[cells]]\nname = 'a/b'\ntask = 'arm3'\n", "[[cells]] number 1: name: expected a folder name"),
-    ("[[cells]]\nname = 'a'\ncoding = 'grid'\ntask = 'arm3'\n[axes]\ncoding = ['random']\n",
-     "cell 'a' sets 'coding', which is also an axis"),
-    ("[sweep]\nalpha = 0.1\n", "cell 'base': no task"),
-    ("[sweep]\ntask = 'arm99'\n", "task: unknown task 'arm99'; bundled: arm16, arm3"),
-    ("[sweep]\ntask = 'nowhere/mine.toml'\n", "task: no task file 'nowhere/mine.toml'"),
-    ("[sweep]\ntask = 'arm3'\n[axes]\ntemperature_end = [0.1]\nanneal_decisions = [0, 100]\n",
-     "cell 'temperature_end=0.1,anneal_decisions=0': agent setting 'temperature_end' (0.1) needs a positive 'anneal_decisions'"),
-    ("[sweep]\ntask = 'arm3'\ndecisions = 0\n", "cell 'base': option --decisions: expected an integer >= 1"),
-    ("[sweep]\ntask = 'arm3'\nout = 'x'\n", "unknown key 'out'"),
-    ("[sweep\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[sweeps]\ntask = 'arm3'\n", "unknown table or key 'sweeps'"),
+        ("[sweep]\ntask = 'arm3'\nalpah = 0.1\n", "[sweep]: unknown key 'alpah' (value 0.1)"),
+        ("[sweep]\ntask = 'arm3'\nalpha = 'big'\n", "[sweep]: agent setting 'alpha': expected a number, found 'big'"),
+        (
+            "[sweep]\ntask = 'arm3'\n[axes]\nalpha = 0.1\n",
+            "[axes] alpha: expected a non-empty list of values, found 0.1",
+        ),
+        ("[sweep]\ntask = 'arm3'\n[axes]\nalpha = [0.1, 0.1]\n", "[axes] alpha: expected distinct values"),
+        ("[sweep]\ntask = 'arm3'\n[axes]\nseeds = [1, 2]\n", "seeds is not an axis"),
+        (
+            "[sweep]\ntask = 'arm3'\n[axes]\nwindow = [50, 'x']\n",
+            "[axes] window: run option 'window': expected an integer",
+        ),
+        ("[sweep]\ntask = 'arm3'\nseeds = 0\n", "seeds: expected a count >= 1 or a list of distinct seeds"),
+        ("[sweep]\ntask = 'arm3'\ncoding = 'grid'\n[axes]\ncoding = ['random']\n", "'coding' is both in [sweep] and"),
+        ("[[cells]]\nname = 'a'\ntask = 'arm3'\n[[cells]]\nname = 'a'\ntask = 'arm4'\n", "name 'a': two cells"),
+        ("[[cells]]\nname = 'a/b'\ntask = 'arm3'\n", "[[cells]] number 1: name: expected a folder name"),
+        (
+            "[[cells]]\nname = 'a'\ncoding = 'grid'\ntask = 'arm3'\n[axes]\ncoding = ['random']\n",
+            "cell 'a' sets 'coding', which is also an axis",
+        ),
+        ("[sweep]\nalpha = 0.1\n", "cell 'base': no task"),
+        ("[sweep]\ntask = 'arm99'\n", "task: unknown task 'arm99'; bundled: arm16, arm3"),
+        ("[sweep]\ntask = 'nowhere/mine.toml'\n", "task: no task file 'nowhere/mine.toml'"),
+        (
+            "[sweep]\ntask = 'arm3'\n[axes]\ntemperature_end = [0.1]\nanneal_decisions = [0, 100]\n",
+            "cell 'temperature_end=0.1,anneal_decisions=0': agent setting 'temperature_end' (0.1) "
+            "needs a positive 'anneal_decisions'",
+        ),
+        ("[sweep]\ntask = 'arm3'\ndecisions = 0\n", "cell 'base': option --decisions: expected an integer >= 1"),
+        ("[sweep]\ntask = 'arm3'\nout = 'x'\n", "unknown key 'out'"),
+        ("[sweep\n", "not valid TOML"),
+    ],
+)
 def test_bad_sweep_files_are_named_errors(tmp_path, text, message):
     path = _file(tmp_path, text)
     with pytest.raises(sweeps.SweepFileError) as err:
@@ -161,11 +180,13 @@ def test_cli_reports_a_bad_sweep_file_without_a_traceback(tmp_path, capsys):
 
 # --- a sweep on the local pool -------------------------------------------------------
 
+
 def test_units_are_ordinary_run_folders_and_results_are_their_figures(local_sweep, capsys):
     out, outcome, reports = local_sweep
     assert outcome["ran"] == 4 and outcome["skipped"] == 0 and outcome["interrupted"] == []
     assert sorted(r["unit"] for r in reports if r["event"] == "end") == sorted(
-        str(out / c / f"seed_{s}") for c in ("coding=random", "coding=grid") for s in (0, 1))
+        str(out / c / f"seed_{s}") for c in ("coding=random", "coding=grid") for s in (0, 1)
+    )
     with open(out / sweeps.RESULTS_CSV) as fh:
         rows = list(csv.DictReader(fh))
     assert [r["cell"] for r in rows] == ["coding=random", "coding=grid"]
@@ -186,8 +207,9 @@ def test_units_are_ordinary_run_folders_and_results_are_their_figures(local_swee
     # The ordinary commands read a unit and a cell as they read any run.
     assert cli.main(["eval", str(out / "coding=random" / "seed_1"), "--cap", "5"]) == 0
     png = out.parent / "compare.png"
-    assert cli.main(["compare", str(out / "coding=random"), str(out / "coding=grid" / "seed_0"),
-                     "--out", str(png)]) == 0
+    assert (
+        cli.main(["compare", str(out / "coding=random"), str(out / "coding=grid" / "seed_0"), "--out", str(png)]) == 0
+    )
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert json.loads((out / "coding=grid" / "summary.json").read_text())["coding"] == "grid"
     capsys.readouterr()
@@ -197,8 +219,9 @@ def test_running_a_finished_sweep_again_does_no_work(local_sweep, tmp_path):
     out, _, _ = local_sweep
     before = {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.rglob("*") if p.is_file()}
     reports = []
-    outcome = sweeps.run(sweeps.load(out.parent / "sweep.toml"), out, _Refuse(),
-                         progress=lambda r, s: reports.append(r))
+    outcome = sweeps.run(
+        sweeps.load(out.parent / "sweep.toml"), out, _Refuse(), progress=lambda r, s: reports.append(r)
+    )
     assert outcome["ran"] == 0 and outcome["skipped"] == 4 and reports == []
     after = {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.rglob("*") if p.is_file()}
     changed = {p.name for p in after if after[p] != before.get(p)}
@@ -244,7 +267,9 @@ def test_sigterm_stops_the_sweep_cleanly_and_running_it_again_finishes_it(local_
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err.decode()
     assert b"Continue with the same command" in err
-    stopped = [d for d in out.glob("*/seed_*/seed_*") if (d / "checkpoint.npz").exists() and not (d / "result.json").exists()]
+    stopped = [
+        d for d in out.glob("*/seed_*/seed_*") if (d / "checkpoint.npz").exists() and not (d / "result.json").exists()
+    ]
     assert stopped, "no unit was stopped at a checkpoint"
     again = subprocess.run(command, capture_output=True, timeout=300)
     assert again.returncode == 0, again.stderr.decode()
@@ -253,12 +278,14 @@ def test_sigterm_stops_the_sweep_cleanly_and_running_it_again_finishes_it(local_
 
 # --- Ray ---------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def ray_cluster():
     """A real Ray cluster on this machine, started in this process with 2 CPUs, once per module."""
     ray = pytest.importorskip("ray")
-    ray.init(address="local", num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024 ** 2,
-             log_to_driver=False)
+    ray.init(
+        address="local", num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024**2, log_to_driver=False
+    )
     yield ray
     ray.shutdown()
 
@@ -281,20 +308,28 @@ def test_a_ray_worker_killed_mid_unit_is_retried_from_its_checkpoint(ray_cluster
         reports.append(report)
         if report["event"] == "start":
             starts.append(report)
-        elif (report["event"] == "progress" and not victim and report["done"] >= 200
-              and report["done"] < report["total"]):
+        elif (
+            report["event"] == "progress" and not victim and report["done"] >= 200 and report["done"] < report["total"]
+        ):
             victim.update(report)
             os.kill(report["pid"], signal.SIGKILL)
 
     one = TINY.replace("seeds = 2", "seeds = 1").replace('coding = ["random", "grid"]', 'coding = ["random"]')
-    outcome = sweeps.run(sweeps.load(_file(tmp_path, one)), out, executors.RayCluster("local", retries=2),
-                         progress=kill_first_checkpointed)
+    outcome = sweeps.run(
+        sweeps.load(_file(tmp_path, one)),
+        out,
+        executors.RayCluster("local", retries=2),
+        progress=kill_first_checkpointed,
+    )
     assert victim, "no unit was caught between its first checkpoint and its end"
     again = [s for s in starts if s["unit"] == victim["unit"]]
     assert len(again) == 2 and again[1]["pid"] != victim["pid"]  # run again, by another worker process
     # ... from its checkpoint: a run from scratch would report its first checkpoint (200) again.
-    assert all(r["done"] > 200 for r in reports if r["unit"] == victim["unit"] and r.get("pid") == again[1]["pid"]
-               and r["event"] == "progress")
+    assert all(
+        r["done"] > 200
+        for r in reports
+        if r["unit"] == victim["unit"] and r.get("pid") == again[1]["pid"] and r["event"] == "progress"
+    )
     assert outcome["ran"] == 1 and outcome["interrupted"] == []
     local = {k: v for k, v in _unit_files(local_sweep[0]).items() if k.startswith("coding=random/seed_0/")}
     assert len(local) == 5 and _unit_files(out) == local
@@ -303,9 +338,32 @@ def test_a_ray_worker_killed_mid_unit_is_retried_from_its_checkpoint(ray_cluster
 def test_a_unit_is_the_seed_rrcc_train_trains(local_sweep, tmp_path, capsys):
     """`rrcc train` with the cell's settings gives each seed the unit's curve and weights."""
     out = tmp_path / "train"
-    flags = ["--decisions", "1000", "--window", "100", "--checkpoint-every", "200", "--eval-episodes", "2",
-             "--eval-cap", "10", "--sweeps", "5", "--width-samples", "20", "--state-features", "50",
-             "--action-features", "50", "--coding", "random", "--seeds", "2", "--workers", "1"]
+    flags = [
+        "--decisions",
+        "1000",
+        "--window",
+        "100",
+        "--checkpoint-every",
+        "200",
+        "--eval-episodes",
+        "2",
+        "--eval-cap",
+        "10",
+        "--sweeps",
+        "5",
+        "--width-samples",
+        "20",
+        "--state-features",
+        "50",
+        "--action-features",
+        "50",
+        "--coding",
+        "random",
+        "--seeds",
+        "2",
+        "--workers",
+        "1",
+    ]
     assert cli.main(["train", "rod_maze", "--out", str(out), *flags]) == 0
     capsys.readouterr()
     units = _unit_files(local_sweep[0])
@@ -318,8 +376,9 @@ def test_a_unit_is_the_seed_rrcc_train_trains(local_sweep, tmp_path, capsys):
 
 def test_the_docs_sweep_files_load_and_the_readme_shows_one(tmp_path):
     root = Path(__file__).resolve().parents[1]
-    loaded = {p.stem: sweeps.load(p) for p in sorted((root / "docs" / "experiments").glob("*.toml"))
-              if p.stem != "arm8_paper"}
+    loaded = {
+        p.stem: sweeps.load(p) for p in sorted((root / "docs" / "experiments").glob("*.toml")) if p.stem != "arm8_paper"
+    }
     assert len(loaded["paper"].units(tmp_path)) == 80 and len(loaded["ablations"].cells) == 8
     readme = (root / "README.md").read_text()
     shown = readme.split("`docs/experiments/temperature.toml`:\n\n```toml\n", 1)[1].split("```", 1)[0]

@@ -15,8 +15,24 @@ import pytest
 
 from rrcc import cli, plots, resources, runs, train
 
-TINY = ["--decisions", "300", "--window", "50", "--eval-episodes", "2", "--eval-cap", "10",
-        "--checkpoint-every", "100", "--workers", "1", "--sweeps", "5", "--width-samples", "20"]
+TINY = [
+    "--decisions",
+    "300",
+    "--window",
+    "50",
+    "--eval-episodes",
+    "2",
+    "--eval-cap",
+    "10",
+    "--checkpoint-every",
+    "100",
+    "--workers",
+    "1",
+    "--sweeps",
+    "5",
+    "--width-samples",
+    "20",
+]
 
 
 def _train(tmp_path: Path, name: str, *extra: str) -> Path:
@@ -65,8 +81,10 @@ def test_same_seed_same_result(tmp_path):
     b = json.loads((_train(tmp_path, "b") / "seed_0" / "result.json").read_text())
     for key in ("curve", "first_goal", "goals", "episodes", "greedy_path_length", "greedy_path"):
         assert a[key] == b[key]
-    with np.load(tmp_path / "a" / "seed_0" / "checkpoint.npz") as wa, \
-            np.load(tmp_path / "b" / "seed_0" / "checkpoint.npz") as wb:
+    with (
+        np.load(tmp_path / "a" / "seed_0" / "checkpoint.npz") as wa,
+        np.load(tmp_path / "b" / "seed_0" / "checkpoint.npz") as wb,
+    ):
         assert wa.files == wb.files
         for name in wa.files:
             if name == "loop_state":  # the same but for the time it took
@@ -84,8 +102,16 @@ def test_resume_equals_uninterrupted(tmp_path):
     whole = json.loads((_train(tmp_path, "whole") / "seed_0" / "result.json").read_text())
     part = tmp_path / "part"
     args = ["train", "arm3", "--out", str(part), *TINY]
-    options = runs.RunOptions(task="arm3", out=str(part), decisions=300, window=50, eval_episodes=2,
-                              eval_cap=10, checkpoint_every=100, agent={"sweeps": 5, "width_samples": 20})
+    options = runs.RunOptions(
+        task="arm3",
+        out=str(part),
+        decisions=300,
+        window=50,
+        eval_episodes=2,
+        eval_cap=10,
+        checkpoint_every=100,
+        agent={"sweeps": 5, "width_samples": 20},
+    )
     spec = train._check(options, resume=False)
     part.mkdir()
     runs.write_settings(options, spec)
@@ -106,14 +132,28 @@ def test_resume_equals_uninterrupted(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_checkpoints_and_resume_matches(tmp_path):
     """A real SIGINT to a real `rrcc train` process, then --resume."""
-    common = ["--decisions", "20000", "--window", "100", "--eval-episodes", "1", "--workers", "1",
-              "--checkpoint-every", "1000000"]
+    common = [
+        "--decisions",
+        "20000",
+        "--window",
+        "100",
+        "--eval-episodes",
+        "1",
+        "--workers",
+        "1",
+        "--checkpoint-every",
+        "1000000",
+    ]
     whole = tmp_path / "whole"
     assert cli.main(["train", "arm3", "--out", str(whole), *common]) == 0
     part = tmp_path / "part"
     env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parents[1])}
-    proc = subprocess.Popen([sys.executable, "-m", "rrcc.cli", "train", "arm3", "--out", str(part), *common],
-                            stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rrcc.cli", "train", "arm3", "--out", str(part), *common],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     first = proc.stderr.readline()  # the first progress line: training is under way
     assert first.startswith("seed 0: "), first
     proc.send_signal(signal.SIGINT)
@@ -140,16 +180,19 @@ def test_parallel_workers_match_serial(tmp_path):
     assert [s["curve"] for s in a["seeds"]] == [s["curve"] for s in b["seeds"]]
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--seeds", "abc"], "--seeds"),
-    (["--seeds", "0"], "--seeds"),
-    (["--alpha", "-1"], "alpha"),
-    (["--coding", "hexagons"], "hexagons"),
-    (["--sweeps", "2.5"], "sweeps"),
-    (["--decisions", "0"], "--decisions"),
-    (["--workers", "0"], "--workers"),
-    (["--selection", "flat", "--flat-limit", "10"], "flat_limit"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--seeds", "abc"], "--seeds"),
+        (["--seeds", "0"], "--seeds"),
+        (["--alpha", "-1"], "alpha"),
+        (["--coding", "hexagons"], "hexagons"),
+        (["--sweeps", "2.5"], "sweeps"),
+        (["--decisions", "0"], "--decisions"),
+        (["--workers", "0"], "--workers"),
+        (["--selection", "flat", "--flat-limit", "10"], "flat_limit"),
+    ],
+)
 def test_bad_option_values_are_named(tmp_path, capsys, args, message):
     assert cli.main(["train", "arm3", "--out", str(tmp_path / "x"), *args]) == 2
     err = capsys.readouterr().err
@@ -215,8 +258,7 @@ def test_resume_takes_the_run_settings(tmp_path, capsys):
     args = ["train", "arm3", "--out", str(part), *TINY, *constant]
     args[args.index("--decisions") + 1] = "150"
     assert cli.main(args) == 0
-    assert cli.main(["train", "arm3", "--out", str(part), "--resume", "--decisions", "300",
-                     "--workers", "1"]) == 0
+    assert cli.main(["train", "arm3", "--out", str(part), "--resume", "--decisions", "300", "--workers", "1"]) == 0
     resumed = json.loads((part / "seed_0" / "result.json").read_text())
     assert resumed["curve"] == whole["curve"] and resumed["greedy_path"] == whole["greedy_path"]
     assert cli.main(["train", "arm4", "--out", str(part), "--resume"]) == 2
@@ -249,16 +291,19 @@ def test_a_task_file_given_by_relative_path_is_found_from_elsewhere(tmp_path, mo
     assert "path length:" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--seeds", "99999999999"], "option --seeds: option 'seeds': expected a count from 1 to 10,000"),
-    (["--seeds=-1,2"], "option --seeds: expected integers from 0 to 2^32 - 1, found -1"),
-    (["--seeds", "4294967296,"], "option --seeds: expected integers from 0 to 2^32 - 1, found 4294967296"),
-    (["--window", "500"], "option --window: expected at most --decisions (300)"),
-    (["--alpha", "inf"], "agent setting 'alpha': expected a number in (0, 2]"),
-    (["--temperature", "inf"], "agent setting 'temperature': expected a finite number >= 0, found inf"),
-    (["--eval-temperature", "inf"], "option --eval-temperature: expected a finite number >= 0, found inf"),
-    (["--width-floor", "inf"], "agent setting 'width_floor': expected a finite number >= 0, found inf"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--seeds", "99999999999"], "option --seeds: option 'seeds': expected a count from 1 to 10,000"),
+        (["--seeds=-1,2"], "option --seeds: expected integers from 0 to 2^32 - 1, found -1"),
+        (["--seeds", "4294967296,"], "option --seeds: expected integers from 0 to 2^32 - 1, found 4294967296"),
+        (["--window", "500"], "option --window: expected at most --decisions (300)"),
+        (["--alpha", "inf"], "agent setting 'alpha': expected a number in (0, 2]"),
+        (["--temperature", "inf"], "agent setting 'temperature': expected a finite number >= 0, found inf"),
+        (["--eval-temperature", "inf"], "option --eval-temperature: expected a finite number >= 0, found inf"),
+        (["--width-floor", "inf"], "agent setting 'width_floor': expected a finite number >= 0, found inf"),
+    ],
+)
 def test_hostile_option_values_are_named(tmp_path, capsys, args, message):
     assert cli.main(["train", "arm3", "--out", str(tmp_path / "x"), *TINY, *args]) == 2
     err = capsys.readouterr().err
@@ -276,12 +321,15 @@ def test_an_out_that_is_a_file_is_named(tmp_path, capsys):
     assert file.read_text() == "mine"
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["demo", "arm3", "--decisions", "-1"], "option --decisions: expected an integer >= 1, found -1"),
-    (["eval", "RUN", "--cap", "0"], "option --cap: expected an integer >= 1, found 0"),
-    (["eval", "RUN", "--temperature", "inf"], "option --temperature: expected a finite number >= 0"),
-    (["plot-path", "RUN", "--cap", "0"], "option --cap: expected an integer >= 1, found 0"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["demo", "arm3", "--decisions", "-1"], "option --decisions: expected an integer >= 1, found -1"),
+        (["eval", "RUN", "--cap", "0"], "option --cap: expected an integer >= 1, found 0"),
+        (["eval", "RUN", "--temperature", "inf"], "option --temperature: expected a finite number >= 0"),
+        (["plot-path", "RUN", "--cap", "0"], "option --cap: expected an integer >= 1, found 0"),
+    ],
+)
 def test_bad_flags_of_other_commands_are_named(tmp_path, capsys, argv, message):
     argv = [str(tmp_path) if a == "RUN" else a for a in argv]
     assert cli.main(argv) == 2

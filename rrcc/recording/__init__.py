@@ -56,5 +56,14 @@ from rrcc.recording.reader import Column, RecordedPath, Recording, read_recordin
 from rrcc.recording.viewer import review, viewer_command
 from rrcc.recording.writer import Recorder
 
-__all__ = ["TRACKS", "Column", "RecordedPath", "Recorder", "Recording", "blueprint", "read_recording", "review",
-           "viewer_command"]
+__all__ = [
+    "TRACKS",
+    "Column",
+    "RecordedPath",
+    "Recorder",
+    "Recording",
+    "blueprint",
+    "read_recording",
+    "review",
+    "viewer_command",
+]

@@ -129,7 +129,7 @@ class Recording:
 
     @property
     def seeds(self) -> list[int]:
-        return sorted({int(e.split("/")[1][len("seed_"):]) for e in self.entities if e.startswith("/seed_")})
+        return sorted({int(e.split("/")[1][len("seed_") :]) for e in self.entities if e.startswith("/seed_")})
 
     def decisions(self, *, seed: int, track: str = "train") -> list[dict]:
         """Each logged decision's record (episode, step_in_episode, decision, steps, outcome,
@@ -140,8 +140,10 @@ class Recording:
             return []
         columns = {k: self.column(entity, k) for k in keys}
         start = next(iter(columns.values())).times["sim_time"]
-        return [{"sim_time": int(start[i]), **{k.split(":")[-1]: _scalar(c.values[i]) for k, c in columns.items()}}
-                for i in range(len(start))]
+        return [
+            {"sim_time": int(start[i]), **{k.split(":")[-1]: _scalar(c.values[i]) for k, c in columns.items()}}
+            for i in range(len(start))
+        ]
 
     def trajectory(self, *, seed: int, track: str = "train") -> tuple[np.ndarray, np.ndarray]:
         """All logged qpos rows of a track (n, nq) and their ``sim_time`` in nanoseconds."""
@@ -165,8 +167,9 @@ class Recording:
         try:
             chosen = logged[episode]
         except IndexError:
-            raise ValueError(f"{self.path}: seed {seed} logged {len(logged)} {track} episodes, "
-                             f"found episode={episode}") from None
+            raise ValueError(
+                f"{self.path}: seed {seed} logged {len(logged)} {track} episodes, found episode={episode}"
+            ) from None
         mine = [r for r in records if r["track_episode"] == chosen]
         later = [r["sim_time"] for r in records if r["track_episode"] > chosen]
         qpos, ns = self.trajectory(seed=seed, track=track)
@@ -174,9 +177,17 @@ class Recording:
         qpos, ns = qpos[inside], ns[inside]
         starts = np.searchsorted(ns, [r["sim_time"] for r in mine], side="right") - 1
         props = self.properties
-        return RecordedPath(seed=seed, track=track, episode=int(mine[0]["episode"]), outcome=str(mine[-1]["outcome"]),
-                            qpos=qpos, decision_rows=np.append(starts, len(qpos) - 1), sim_time=ns * 1e-9,
-                            task=str(props.get("task", "")), task_file=str(props.get("task_file", "")))
+        return RecordedPath(
+            seed=seed,
+            track=track,
+            episode=int(mine[0]["episode"]),
+            outcome=str(mine[-1]["outcome"]),
+            qpos=qpos,
+            decision_rows=np.append(starts, len(qpos) - 1),
+            sim_time=ns * 1e-9,
+            task=str(props.get("task", "")),
+            task_file=str(props.get("task_file", "")),
+        )
 
 
 def read_recording(path: str | Path) -> Recording:

@@ -57,8 +57,11 @@ def review(paths: Sequence[str | Path], *, spawn: bool = True) -> None:
     otherwise in the foreground until the viewer is closed."""
     command = viewer_command(paths)
     if no_display():
-        warnings.warn("review: no display here; run `rerun --web-viewer FILE.rrd` and open the printed address, "
-                      "or copy the .rrd files to a machine with a display", stacklevel=2)
+        warnings.warn(
+            "review: no display here; run `rerun --web-viewer FILE.rrd` and open the printed address, "
+            "or copy the .rrd files to a machine with a display",
+            stacklevel=2,
+        )
     if spawn:
         subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     else:

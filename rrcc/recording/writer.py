@@ -38,9 +38,11 @@ def _trail_style(g: int) -> dict[tuple[bool, bool], tuple[np.ndarray, np.ndarray
     for greedy in (False, True):
         dark, accent = (_rgba32(c) for c in _TRAIL_COLOURS[TRACKS[greedy]])
         style[greedy, False] = (np.full(g, 2), np.full(g, dark, np.uint32), np.full(g, 0.004))
-        style[greedy, True] = (np.r_[np.full(g, 2), 0, np.full(g, 2)],
-                               np.r_[np.full(g, dark, np.uint32), np.uint32(accent), np.full(g, dark, np.uint32)],
-                               np.r_[np.full(g, 0.004), 0.002, np.full(g, 0.004)])
+        style[greedy, True] = (
+            np.r_[np.full(g, 2), 0, np.full(g, 2)],
+            np.r_[np.full(g, dark, np.uint32), np.uint32(accent), np.full(g, dark, np.uint32)],
+            np.r_[np.full(g, 0.004), 0.002, np.full(g, 0.004)],
+        )
     return style
 
 
@@ -73,17 +75,30 @@ class _Track:
 class Recorder:
     """Logs a task's scene once, then decisions and learning curves, to a rerun recording."""
 
-    def __init__(self, spec: TaskSpec, path: str | Path | None = None, *, spawn: bool = False,
-                 episodes_every: int = 50, step_stride: int = 1, recording_name: str | None = None,
-                 application_id: str = "rrcc", greedy: bool = True, trail: int = 100,
-                 recording_id: str | None = None):
+    def __init__(
+        self,
+        spec: TaskSpec,
+        path: str | Path | None = None,
+        *,
+        spawn: bool = False,
+        episodes_every: int = 50,
+        step_stride: int = 1,
+        recording_name: str | None = None,
+        application_id: str = "rrcc",
+        greedy: bool = True,
+        trail: int = 100,
+        recording_id: str | None = None,
+    ):
         """Write an .rrd at ``path`` and/or stream to a spawned viewer (``spawn``; a viewer that
         cannot be started is a warning). Log every ``episodes_every``-th training episode
         (0: none) and, when ``greedy``, every greedy evaluation; every ``step_stride``-th
         physics step of each logged decision (always its first and last); keep the last
         ``trail`` decisions of an episode drawn."""
-        for name, value, low in (("episodes_every", episodes_every, 0), ("step_stride", step_stride, 1),
-                                 ("trail", trail, 1)):
+        for name, value, low in (
+            ("episodes_every", episodes_every, 0),
+            ("step_stride", step_stride, 1),
+            ("trail", trail, 1),
+        ):
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"Recorder: expected {name} an integer >= {low}, found {value!r}")
         if path is None and not spawn:
@@ -106,14 +121,27 @@ class Recorder:
         if self._closed:
             warnings.warn("Recorder: no viewer and no file: nothing will be recorded", stacklevel=2)
             return
-        if recording_name:
-            self._rec.send_recording_name(recording_name)
-        self._rec.send_property("rrcc", rr.AnyValues(
-            task=spec.name, task_file=str(spec.path), model_file=str(spec.model_path),
-            timestep=float(spec.model.opt.timestep), episodes_every=episodes_every, step_stride=step_stride,
-            robot_geoms=self._names))
+        self._send_properties(recording_name)
         self._log_scene()
         self._rec.send_blueprint(blueprint(spec, []))
+
+    def _send_properties(self, recording_name: str | None) -> None:
+        """The recording's name and what the reader needs to know of the task and the logging."""
+        spec = self.spec
+        if recording_name:
+            self._rec.send_recording_name(recording_name)
+        self._rec.send_property(
+            "rrcc",
+            rr.AnyValues(
+                task=spec.name,
+                task_file=str(spec.path),
+                model_file=str(spec.model_path),
+                timestep=float(spec.model.opt.timestep),
+                episodes_every=self.episodes_every,
+                step_stride=self.step_stride,
+                robot_geoms=self._names,
+            ),
+        )
 
     def _open_sinks(self, spawn: bool) -> bool:
         """Point the stream at the file and/or a spawned viewer; False when there is neither."""
@@ -148,16 +176,25 @@ class Recorder:
                     continue
                 quat = np.empty(4)
                 mujoco.mju_mat2Quat(quat, data.geom_xmat[g])
-                rec.log(f"scene/{part}/{geometry.geom_name(model, g)}", shape,
-                        rr.Transform3D(translation=data.geom_xpos[g], quaternion=xyzw(quat)), static=True)
+                rec.log(
+                    f"scene/{part}/{geometry.geom_name(model, g)}",
+                    shape,
+                    rr.Transform3D(translation=data.geom_xpos[g], quaternion=xyzw(quat)),
+                    static=True,
+                )
         low, high = spec.goal_low.astype(float), spec.goal_high.astype(float)
         if low.size == 2:  # a 2-D goal box: draw it as thick as its marker geom (or the robot)
             marker = scene.goal_markers[0] if len(scene.goal_markers) else -1
             half = model.geom_aabb[marker, 5] if marker >= 0 else 0.05
             z = data.geom_xpos[marker, 2] if marker >= 0 else 0.0
             low, high = np.append(low, z - half), np.append(high, z + half)
-        rec.log("scene/goal", rr.Boxes3D(mins=[low[:3]], sizes=[(high - low)[:3]], labels=["goal"],
-                                         colors=[rgba8(_GOAL_RGBA)], fill_mode="solid"), static=True)
+        rec.log(
+            "scene/goal",
+            rr.Boxes3D(
+                mins=[low[:3]], sizes=[(high - low)[:3]], labels=["goal"], colors=[rgba8(_GOAL_RGBA)], fill_mode="solid"
+            ),
+            static=True,
+        )
 
     def _track(self, seed: int, greedy: bool, ns: int, decision: int, episode: int) -> _Track:
         key = (seed, TRACKS[greedy])
@@ -169,12 +206,20 @@ class Recorder:
         # has no pose, and a shape without one would stand at the world origin.
         self._set_time(ns, decision, episode)
         for group in self._groups:
-            self._rec.log(f"{track.root}/robot/{group.entity}",
-                          group.shape(self.spec.model, self._kin.geoms, self._names, _GREEDY_RGBA if greedy else None))
+            self._rec.log(
+                f"{track.root}/robot/{group.entity}",
+                group.shape(self.spec.model, self._kin.geoms, self._names, _GREEDY_RGBA if greedy else None),
+            )
         self._rec.log(f"{track.root}/qpos", rr.SeriesLines(names=_qpos_names(self.spec.model)), static=True)
-        self._rec.log(f"{track.root}/scalars/outcome",
-                      rr.SeriesPoints(names=["outcome: " + ", ".join(f"{i} {o}" for i, o in enumerate(OUTCOMES))],
-                                      markers=["circle"], marker_sizes=[2.0]), static=True)
+        self._rec.log(
+            f"{track.root}/scalars/outcome",
+            rr.SeriesPoints(
+                names=["outcome: " + ", ".join(f"{i} {o}" for i, o in enumerate(OUTCOMES))],
+                markers=["circle"],
+                marker_sizes=[2.0],
+            ),
+            static=True,
+        )
         return track
 
     def _seed(self, seed: int) -> _Seed:
@@ -182,14 +227,23 @@ class Recorder:
         if state is None:
             state = self._seeds[seed] = _Seed()
             self._rec.log(f"curves/seed_{seed}/reward_100", rr.SeriesLines(names=[f"seed {seed}"]), static=True)
-            self._rec.log(f"curves/seed_{seed}/episode_length", rr.SeriesLines(names=[f"seed {seed}"]),
-                          static=True)
+            self._rec.log(f"curves/seed_{seed}/episode_length", rr.SeriesLines(names=[f"seed {seed}"]), static=True)
             self._rec.send_blueprint(blueprint(self.spec, sorted(self._seeds)))
         return state
 
     # --- decisions --------------------------------------------------------
-    def log_decision(self, *, seed: int, episode: int, decision: int, step_in_episode: int, record: Decision,
-                     q: float | None, td: float | None, greedy: bool = False) -> None:
+    def log_decision(
+        self,
+        *,
+        seed: int,
+        episode: int,
+        decision: int,
+        step_in_episode: int,
+        record: Decision,
+        q: float | None,
+        td: float | None,
+        greedy: bool = False,
+    ) -> None:
         """Log one decision (if its episode is wanted; otherwise only advance the seed's clock):
         the robot at every ``step_stride``-th physics step, its decision point and the reaching
         point's path into the trail, and its outcome, Q of the chosen action and TD error."""
@@ -209,8 +263,9 @@ class Recorder:
             track.episodes += 1
             self._set_time(ns[0], decision_t, episode)
             self._rec.log(f"{track.root}/trail", rr.Clear(recursive=True))
-        self._buffer_decision(track, record, rows, ns, decision_t, greedy=greedy,
-                              info=(episode, step_in_episode, decision), q=q, td=td)
+        self._buffer_decision(
+            track, record, rows, ns, decision_t, greedy=greedy, info=(episode, step_in_episode, decision), q=q, td=td
+        )
         if track.rows >= self.flush_rows:
             self._flush(track)
 
@@ -236,8 +291,19 @@ class Recorder:
             rows = np.append(rows, steps + 1)
         return rows
 
-    def _buffer_decision(self, track: _Track, record: Decision, rows: np.ndarray, ns: np.ndarray, decision_t: int,
-                         *, greedy: bool, info: tuple[int, int, int], q: float | None, td: float | None) -> None:
+    def _buffer_decision(
+        self,
+        track: _Track,
+        record: Decision,
+        rows: np.ndarray,
+        ns: np.ndarray,
+        decision_t: int,
+        *,
+        greedy: bool,
+        info: tuple[int, int, int],
+        q: float | None,
+        td: float | None,
+    ) -> None:
         """Buffer one wanted decision's rows: poses and qpos, its record at its start, its
         scalars and log line at its end, and its trail drawings."""
         episode, step_in_episode, decision = info
@@ -248,15 +314,25 @@ class Recorder:
         if not first and track.last_qpos is not None and np.array_equal(qpos[0], track.last_qpos):
             keep = 1  # the previous decision's last row, already logged at this very time
         at_start, at_end = (int(ns[0]), decision_t, episode), (int(ns[-1]), decision_t, episode)
-        track.steps.append(((ns[keep:], decision_t, episode), poses.xpos[keep:], poses.xmat[keep:],
-                            poses.body_quat[keep:], qpos[keep:]))
+        track.steps.append(
+            (
+                (ns[keep:], decision_t, episode),
+                poses.xpos[keep:],
+                poses.xmat[keep:],
+                poses.body_quat[keep:],
+                qpos[keep:],
+            )
+        )
         track.rows += len(rows) - keep
-        track.starts.append((at_start, (episode, step_in_episode, decision, steps, record.outcome, greedy,
-                                        track.episodes - 1)))
+        track.starts.append(
+            (at_start, (episode, step_in_episode, decision, steps, record.outcome, greedy, track.episodes - 1))
+        )
         q_text = "" if q is None else f", Q {q:.4f}"
         td_text = "" if td is None else f", TD {td:+.4f}"
-        text = (f"episode {episode} decision {step_in_episode} ({TRACKS[greedy]}): {record.outcome} "
-                f"after {steps} steps{q_text}{td_text}")
+        text = (
+            f"episode {episode} decision {step_in_episode} ({TRACKS[greedy]}): {record.outcome} "
+            f"after {steps} steps{q_text}{td_text}"
+        )
         track.ends.append((at_end, q, td, OUTCOMES.index(record.outcome), steps, text))
         k = step_in_episode % self.trail
         if first:  # the decision point, while the decision runs (later ones: the previous slot's end)
@@ -264,8 +340,9 @@ class Recorder:
         self._add_trail(track, k, at_end, poses, greedy, path=True)
         track.last_qpos = record.qpos[-1]
 
-    def _add_trail(self, track: _Track, slot: int, at: tuple, poses: geometry.Poses, greedy: bool, *,
-                   path: bool) -> None:
+    def _add_trail(
+        self, track: _Track, slot: int, at: tuple, poses: geometry.Poses, greedy: bool, *, path: bool
+    ) -> None:
         """Buffer one drawing of a trail slot: the robot at the decision's start as segments and,
         with ``path``, the reaching point's path and the robot where the decision left it."""
         rows = [0, len(poses.xpos) - 1] if path else [0]
@@ -273,7 +350,7 @@ class Recorder:
         g = len(self._axes)
         lengths, colours, radii = self._trail_style[greedy, path]
         if path:
-            points = np.vstack([ends[:2 * g], poses.point, ends[2 * g:]])
+            points = np.vstack([ends[: 2 * g], poses.point, ends[2 * g :]])
             lengths = lengths.copy()
             lengths[g] = len(poses.point)
         else:
@@ -304,19 +381,34 @@ class Recorder:
         xmat = np.concatenate([x for _, _, x, _, _ in track.steps])
         quat = geometry.quat_mul(np.concatenate([x for _, _, _, x, _ in track.steps]), self._kin.geom_quat)
         for group in self._groups:
-            self._rec.send_columns(f"{track.root}/robot/{group.entity}", indexes=times,
-                                   columns=group.pose_columns(self.spec.model, self._kin.geoms, xpos, xmat, quat))
-        self._rec.send_columns(f"{track.root}/qpos", indexes=times, columns=rr.Scalars.columns(
-            scalars=np.concatenate([x for *_, x in track.steps])))
+            self._rec.send_columns(
+                f"{track.root}/robot/{group.entity}",
+                indexes=times,
+                columns=group.pose_columns(self.spec.model, self._kin.geoms, xpos, xmat, quat),
+            )
+        self._rec.send_columns(
+            f"{track.root}/qpos",
+            indexes=times,
+            columns=rr.Scalars.columns(scalars=np.concatenate([x for *_, x in track.steps])),
+        )
 
     def _send_starts(self, track: _Track) -> None:
         """Each buffered decision's record, at its start."""
         times = self._time_columns(*_join_times([t for t, _ in track.starts]))
         info = list(zip(*(i for _, i in track.starts)))
-        self._rec.send_columns(f"{track.root}/decisions", indexes=times, columns=rr.AnyValues.columns(
-            episode=np.array(info[0], np.int64), step_in_episode=np.array(info[1], np.int64),
-            decision=np.array(info[2], np.int64), steps=np.array(info[3], np.int64),
-            outcome=list(info[4]), greedy=np.array(info[5], bool), track_episode=np.array(info[6], np.int64)))
+        self._rec.send_columns(
+            f"{track.root}/decisions",
+            indexes=times,
+            columns=rr.AnyValues.columns(
+                episode=np.array(info[0], np.int64),
+                step_in_episode=np.array(info[1], np.int64),
+                decision=np.array(info[2], np.int64),
+                steps=np.array(info[3], np.int64),
+                outcome=list(info[4]),
+                greedy=np.array(info[5], bool),
+                track_episode=np.array(info[6], np.int64),
+            ),
+        )
 
     def _send_ends(self, track: _Track) -> None:
         """Each buffered decision's scalars (those given) and log line, at its end."""
@@ -325,19 +417,26 @@ class Recorder:
             given = np.array([e[column] is not None for e in track.ends])
             if given.any():
                 values = np.array([e[column] for e in track.ends if e[column] is not None], dtype=np.float64)
-                self._rec.send_columns(f"{track.root}/scalars/{name}",
-                                       indexes=self._time_columns(ns[given], decision[given], episode[given]),
-                                       columns=rr.Scalars.columns(scalars=values))
-        self._rec.send_columns(f"{track.root}/log", indexes=self._time_columns(ns, decision, episode),
-                               columns=rr.TextLog.columns(text=[e[5] for e in track.ends]))
+                self._rec.send_columns(
+                    f"{track.root}/scalars/{name}",
+                    indexes=self._time_columns(ns[given], decision[given], episode[given]),
+                    columns=rr.Scalars.columns(scalars=values),
+                )
+        self._rec.send_columns(
+            f"{track.root}/log",
+            indexes=self._time_columns(ns, decision, episode),
+            columns=rr.TextLog.columns(text=[e[5] for e in track.ends]),
+        )
 
     @staticmethod
     def _time_columns(ns, decision, episode) -> list[rr.TimeColumn]:
         """The three timelines' columns for rows at ``ns`` (scalars broadcast)."""
         ns = np.atleast_1d(np.asarray(ns, dtype=np.int64))
-        return [rr.TimeColumn("sim_time", duration=ns.astype("timedelta64[ns]")),
-                rr.TimeColumn("decision", sequence=np.broadcast_to(np.asarray(decision, np.int64), ns.shape)),
-                rr.TimeColumn("episode", sequence=np.broadcast_to(np.asarray(episode, np.int64), ns.shape))]
+        return [
+            rr.TimeColumn("sim_time", duration=ns.astype("timedelta64[ns]")),
+            rr.TimeColumn("decision", sequence=np.broadcast_to(np.asarray(decision, np.int64), ns.shape)),
+            rr.TimeColumn("episode", sequence=np.broadcast_to(np.asarray(episode, np.int64), ns.shape)),
+        ]
 
     def _set_time(self, ns: int, decision: int, episode: int) -> None:
         self._rec.set_time("sim_time", duration=np.timedelta64(int(ns), "ns"))
@@ -386,8 +485,11 @@ def _join_times(times: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     """Concatenate (ns, decision, episode) entries (ns a scalar or an array) into three row arrays."""
     ns = [np.atleast_1d(np.asarray(t[0], dtype=np.int64)) for t in times]
     sizes = [len(n) for n in ns]
-    return (np.concatenate(ns), np.repeat([t[1] for t in times], sizes).astype(np.int64),
-            np.repeat([t[2] for t in times], sizes).astype(np.int64))
+    return (
+        np.concatenate(ns),
+        np.repeat([t[1] for t in times], sizes).astype(np.int64),
+        np.repeat([t[2] for t in times], sizes).astype(np.int64),
+    )
 
 
 class _Arrow:
@@ -415,9 +517,11 @@ def _strip_columns(drawings: list[tuple]) -> list[rr.ComponentColumn]:
     colours = pa.array(np.concatenate([d[3] for d in drawings]).astype(np.uint32), pa.uint32())
     radii = pa.array(np.concatenate([d[4] for d in drawings]).astype(np.float32))
     per_row = [len(d[2]) for d in drawings]
-    return [rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), _Arrow(strips), lengths=per_row),
-            rr.ComponentColumn(rr.LineStrips3D.descriptor_colors(), _Arrow(colours), lengths=per_row),
-            rr.ComponentColumn(rr.LineStrips3D.descriptor_radii(), _Arrow(radii), lengths=per_row)]
+    return [
+        rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), _Arrow(strips), lengths=per_row),
+        rr.ComponentColumn(rr.LineStrips3D.descriptor_colors(), _Arrow(colours), lengths=per_row),
+        rr.ComponentColumn(rr.LineStrips3D.descriptor_radii(), _Arrow(radii), lengths=per_row),
+    ]
 
 
 def _qpos_names(model: mujoco.MjModel) -> list[str]:
