@@ -14,6 +14,10 @@ Speed: a decision is one compiled call (``_decide``: the state's features, the
 action weights, the selection and, from ``observe``, the update of the
 previous decision) on work arrays allocated once per agent, after one
 ``rng.random(out=...)`` for the selection's uniforms (benchmarks/bench_agent.py).
+
+Replay (``replay`` > 0, rrcc.replay): after each real update, ``observe`` stores the
+transition and makes ``replay`` more updates on stored ones, drawn from the action
+stream; with ``replay`` = 0 nothing is stored or drawn, and every run is as before.
 """
 
 from __future__ import annotations
@@ -25,11 +29,10 @@ import os
 import numba
 import numpy as np
 
-from rrcc import coding, qfunction, selection
+from rrcc import coding, qfunction, replay, selection
 from rrcc.config import AgentConfig, from_mapping
 from rrcc.selection import Choice
 from rrcc.spaces import GridBox
-from rrcc.td import q_learning_td, sarsa_td
 
 FORMAT = "rrcc-agent-1"
 
@@ -91,6 +94,10 @@ class Agent:
         agent._pending = None   # (state features, Choice) awaiting its outcome
         agent._next = None      # (observation, state features, Choice) chosen in s'
         agent._previous = None  # cell of the last decision, for chain_start "previous"
+        agent._best = np.zeros(action.ndim, dtype=np.int64)  # best cell met by the last selection
+        agent.buffer = (replay.Buffer(config.replay_capacity, state.ndim, action.ndim)
+                        if config.replay else None)
+        agent._pending_state = None  # s of the pending decision, for the replay buffer
         return agent
 
     # -- values and selection, no learning ------------------------------------------
@@ -150,7 +157,7 @@ class Agent:
         action, f = np.empty(self._ndim), np.empty(self._n_state, dtype=np.int64)
         learn = learn_f is not None
         count, q, best_q, q_tm1, error = _decide(
-            x, f, cell, action, self.rng.random(out=self._uniforms), self.weights, float(temperature),
+            x, f, cell, self._best, action, self.rng.random(out=self._uniforms), self.weights, float(temperature),
             code, learn, learn_f if learn else _NO_FEATURES, learn_cell if learn else cell, r_t,
             discount_t, *self._static)
         if learn:
@@ -175,6 +182,8 @@ class Agent:
         self._next = None
         self._pending = (f, chosen)
         self._previous = chosen.cell
+        if self.buffer is not None:
+            self._pending_state = obs.copy()
         return chosen.action
 
     def observe(self, action: np.ndarray, next_timestep) -> None:
@@ -201,9 +210,26 @@ class Agent:
                                          r_t, discount_t)
             if not last:
                 self._next = (obs.copy(), f_t, chosen_t)
+            next_cell = chosen_t.cell if cfg.rule == "sarsa" else self._best
         else:
             self.learn(f, cell, r_t, discount_t, 0.0)
+            next_cell = None
         self._pending = None
+        if self.buffer is not None:
+            self.buffer.add(self._pending_state, cell, r_t, discount_t, _position(next_timestep), next_cell)
+            # Drawn uniformly with replacement from the action stream.
+            self.replay(self.rng.integers(0, self.buffer.size, cfg.replay))
+
+    def replay(self, picks: np.ndarray) -> None:
+        """The TD updates of the replay buffer's transitions ``picks`` (row indices), in
+        order, q_t read at the stored cell of s' (rrcc.replay); the decision count and
+        ``last_td`` stay as they are."""
+        buf, cfg, sc = self.buffer, self.config, self.state_coding
+        picks = np.asarray(picks, dtype=np.int64)
+        replay.replay(self.weights, picks, buf.states, buf.cells, buf.rewards, buf.discounts,
+                      buf.next_states, buf.next_cells, self._low, self._high, sc.masks, sc.cells,
+                      self.action_coding.masks, self._norm, cfg.rule == "sarsa", cfg.alpha,
+                      cfg.update == "literal", sc.complement)
 
     def learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float,
               q_t: float) -> float:
@@ -212,7 +238,7 @@ class Agent:
         in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
         cfg = self.config
         g = coding.active_at_cell(self.action_coding.masks, np.asarray(cell, dtype=np.int64))
-        q_tm1, error = _learn(self.weights, features, g, float(r_t), float(discount_t), float(q_t),
+        q_tm1, error = replay.td_update(self.weights, features, g, float(r_t), float(discount_t), float(q_t),
                               cfg.rule == "sarsa", cfg.alpha, self._norm, cfg.update == "literal",
                               self.state_coding.complement)
         self.decisions += 1
@@ -223,7 +249,7 @@ class Agent:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the agent to one .npz file at ``path`` (no pickle): settings, spaces,
-        features, weights, RNG state, decision count and any pending choice."""
+        features, weights, RNG state, decision count, any pending choice and the replay buffer."""
         arrays = {"format": np.array(FORMAT),
                   "config": np.array(json.dumps(self.config.to_dict())),
                   "state_space": np.array(json.dumps(self.state_space.to_dict())),
@@ -237,6 +263,10 @@ class Agent:
             arrays["previous_cell"] = self._previous
         if self._pending is not None:
             arrays.update(_choice_arrays("pending_", *self._pending))
+        if self.buffer is not None:
+            arrays.update(self.buffer.to_arrays())
+            if self._pending_state is not None:
+                arrays["pending_state"] = self._pending_state
         if self._next is not None:
             arrays["next_observation"] = self._next[0]
             arrays.update(_choice_arrays("next_", *self._next[1:]))
@@ -270,6 +300,9 @@ class Agent:
                               np.array(arrays["weights"]), np.random.Generator(bit_generator),
                               int(arrays["decisions"]))
         agent._previous = arrays.get("previous_cell")
+        if agent.buffer is not None and "replay_added" in arrays:
+            agent.buffer.load_arrays(arrays)
+            agent._pending_state = arrays.get("pending_state")
         if "pending_cell" in arrays:
             agent._pending = _choice_from(arrays, "pending_", agent.action_space)
         if "next_cell" in arrays:
@@ -315,19 +348,7 @@ _NO_FEATURES = np.zeros(0, dtype=np.int64)
 
 
 @numba.njit(cache=True)
-def _learn(w: np.ndarray, f: np.ndarray, g: np.ndarray, r_t: float, discount_t: float, q_t: float,
-           sarsa: bool, alpha: float, norm: float, literal: bool,
-           complement: bool) -> tuple[float, float]:
-    """Eqs. 9-11 in place on ``w`` for the active state features ``f`` and action
-    features ``g``: returns (Q(s, a) before the update, the TD error)."""
-    q_tm1 = qfunction.value(w, f, g, norm)
-    error = sarsa_td(q_tm1, r_t, discount_t, q_t) if sarsa else q_learning_td(q_tm1, r_t, discount_t, q_t)
-    qfunction.update(w, f, g, qfunction.eta(alpha, error, norm, literal), complement)
-    return q_tm1, error
-
-
-@numba.njit(cache=True)
-def _decide(x: np.ndarray, f: np.ndarray, cell: np.ndarray, action: np.ndarray,
+def _decide(x: np.ndarray, f: np.ndarray, cell: np.ndarray, best_cell: np.ndarray, action: np.ndarray,
             uniforms: np.ndarray, w: np.ndarray, temperature: float, start: int, learn: bool,
             learn_f: np.ndarray, learn_cell: np.ndarray, r_t: float, discount_t: float,
             low: np.ndarray, high: np.ndarray, state_masks: np.ndarray, state_cells: np.ndarray,
@@ -337,7 +358,8 @@ def _decide(x: np.ndarray, f: np.ndarray, cell: np.ndarray, action: np.ndarray,
             complement: bool, floats: np.ndarray, words: np.ndarray,
             ints: np.ndarray) -> tuple[int, float, float, float, float]:
     """One decision in state ``x``: its active features into ``f``, then the selection
-    into ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it),
+    into ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it) and
+    the best cell met into ``best_cell``,
     then, if ``learn``, eqs. 9-11 for (``learn_f``, ``learn_cell``) with q_t the best
     Q met (Q-learning) or the chosen Q (SARSA), on the weights before this update.
     The arguments from ``low`` on are Agent._static. Returns (number of features,
@@ -349,11 +371,12 @@ def _decide(x: np.ndarray, f: np.ndarray, cell: np.ndarray, action: np.ndarray,
     qfunction.action_weights_into(w, f[:count], work.v)
     q, best_q = selection.choose(work.v, norm, masks, sensitive, lo, hi, cells, uniforms, flat,
                                  n_random, sweeps, temperature, floor, start, cell, work.best, work)
+    best_cell[:] = work.best
     for n in range(cell.size):
         action[n] = action_low[n] + (cell[n] + 0.5) * (action_high[n] - action_low[n]) / cells[n]
     q_tm1, error = np.nan, np.nan
     if learn:
         g = work.g[:coding.active_into(masks, learn_cell, work.words, work.g)]
-        q_tm1, error = _learn(w, learn_f, g, r_t, discount_t, best_q if not sarsa else q, sarsa,
+        q_tm1, error = replay.td_update(w, learn_f, g, r_t, discount_t, best_q if not sarsa else q, sarsa,
                               alpha, norm, literal, complement)
     return count, q, best_q, q_tm1, error

@@ -66,6 +66,10 @@ class AgentConfig:
     """'normalised': one update moves Q(s,a) by alpha·td; 'literal': eq. 11 as printed (alpha·td/(T_s·T_a))."""
     flat_limit: int = 2_000_000
     """Flat selection refuses action spaces with more than this many cells."""
+    replay: int = 0
+    """Experience replay: TD updates on stored past decisions (drawn uniformly) after each real one (0: none, the paper's). Exact in kinematic mode, where a decision is deterministic; the max in s' is read at the best cell the search in s' met when the decision was made (rrcc.replay)."""
+    replay_capacity: int = 20000
+    """Replay buffer: the last this many decisions are kept (with ``replay`` > 0)."""
 
     def __post_init__(self) -> None:
         for name in ("coding", "selection", "rule", "update", "chain_start"):
@@ -86,6 +90,8 @@ class AgentConfig:
         _check(self.width_floor >= 0.0, "width_floor", "a number >= 0", self.width_floor)
         _check(self.width_samples >= 2, "width_samples", "an integer >= 2", self.width_samples)
         _check(self.flat_limit >= 1, "flat_limit", "a positive integer", self.flat_limit)
+        _check(self.replay >= 0, "replay", "an integer >= 0", self.replay)
+        _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)
         for name in ("grid_state_cells", "grid_action_cells"):
             cells = getattr(self, name)
             _check(len(cells) >= 1 and all(int(c) >= 1 for c in cells), name,
