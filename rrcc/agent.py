@@ -96,7 +96,8 @@ class Agent:
         agent._previous = None  # cell of the last decision, for chain_start "previous"
         agent._best = np.zeros(action.ndim, dtype=np.int64)  # best cell met by the last selection
         agent.buffer = (replay.Buffer(config.replay_capacity, state.ndim, action.ndim)
-                        if config.replay else None)
+                        if config.replay or config.replay_backward else None)
+        agent._episode_start = 0     # buffer.added when the episode began
         agent._pending_state = None  # s of the pending decision, for the replay buffer
         return agent
 
@@ -170,6 +171,8 @@ class Agent:
     def observe_first(self, timestep) -> None:
         """Start an episode: forget any choice made for the previous one."""
         self._pending = self._next = None
+        if self.buffer is not None:
+            self._episode_start = self.buffer.added
 
     def select_action(self, timestep) -> np.ndarray:
         """Joint targets (cell centres, float64, shape (N_action,)) for the timestep's
@@ -217,8 +220,11 @@ class Agent:
         self._pending = None
         if self.buffer is not None:
             self.buffer.add(self._pending_state, cell, r_t, discount_t, _position(next_timestep), next_cell)
-            # Drawn uniformly with replacement from the action stream.
-            self.replay(self.rng.integers(0, self.buffer.size, cfg.replay))
+            if cfg.replay:
+                # Drawn uniformly with replacement from the action stream.
+                self.replay(self.rng.integers(0, self.buffer.size, cfg.replay))
+            if cfg.replay_backward and last and discount_t == 0.0:
+                self.replay(np.tile(self.buffer.episode_rows(self._episode_start), cfg.replay_backward))
 
     def replay(self, picks: np.ndarray) -> None:
         """The TD updates of the replay buffer's transitions ``picks`` (row indices), in
@@ -265,6 +271,7 @@ class Agent:
             arrays.update(_choice_arrays("pending_", *self._pending))
         if self.buffer is not None:
             arrays.update(self.buffer.to_arrays())
+            arrays["replay_episode_start"] = np.array(self._episode_start, dtype=np.int64)
             if self._pending_state is not None:
                 arrays["pending_state"] = self._pending_state
         if self._next is not None:
@@ -302,6 +309,7 @@ class Agent:
         agent._previous = arrays.get("previous_cell")
         if agent.buffer is not None and "replay_added" in arrays:
             agent.buffer.load_arrays(arrays)
+            agent._episode_start = int(arrays["replay_episode_start"])
             agent._pending_state = arrays.get("pending_state")
         if "pending_cell" in arrays:
             agent._pending = _choice_from(arrays, "pending_", agent.action_space)

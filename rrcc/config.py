@@ -68,8 +68,10 @@ class AgentConfig:
     """Flat selection refuses action spaces with more than this many cells."""
     replay: int = 0
     """Experience replay: TD updates on stored past decisions (drawn uniformly) after each real one (0: none, the paper's). Exact in kinematic mode, where a decision is deterministic; the max in s' is read at the best cell the search in s' met when the decision was made (rrcc.replay)."""
+    replay_backward: int = 0
+    """Backward replay: when an episode ends in the goal (discount 0), its decisions are replayed from the last to the first this many times (0: never), so the goal's reward reaches the start of the path in one pass (rrcc.replay)."""
     replay_capacity: int = 20000
-    """Replay buffer: the last this many decisions are kept (with ``replay`` > 0)."""
+    """Replay buffer: the last this many decisions are kept (with ``replay`` or ``replay_backward`` > 0)."""
 
     def __post_init__(self) -> None:
         for name in ("coding", "selection", "rule", "update", "chain_start"):
@@ -91,6 +93,7 @@ class AgentConfig:
         _check(self.width_samples >= 2, "width_samples", "an integer >= 2", self.width_samples)
         _check(self.flat_limit >= 1, "flat_limit", "a positive integer", self.flat_limit)
         _check(self.replay >= 0, "replay", "an integer >= 0", self.replay)
+        _check(self.replay_backward >= 0, "replay_backward", "an integer >= 0", self.replay_backward)
         _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)
         for name in ("grid_state_cells", "grid_action_cells"):
             cells = getattr(self, name)

@@ -1,4 +1,5 @@
-"""Experience replay: past decisions learnt from again, k times per real decision.
+"""Experience replay: past decisions learnt from again, k times per real decision, and
+an episode that ended in the goal replayed from its last decision back to its first.
 
 In the kinematic motion mode a decision is deterministic, so a stored transition
 (s, a, r, discount, s') is exactly what the environment would give again; replaying
@@ -14,6 +15,10 @@ current weights. That is the same approximation of the max the online update
 makes (the best Q met), with the search's result reused: a lower bound on the max
 of the current Q, close to it while the weights change little between the decision
 and its replays.
+
+Backward replay (Lin 1992's "lessons" replayed in reverse) carries the goal's reward
+down the whole path at once: each update reads s' after the update of the decision
+that followed it.
 
 States are stored, not their features (N floats, not up to T_s indices): the
 features are recomputed (~2 µs) so that a buffer of 10^5 arm16 transitions fits in
@@ -57,6 +62,12 @@ class Buffer:
         self.rewards[i], self.discounts[i] = r_t, discount_t
         self.added += 1
         self.size = min(self.size + 1, self.capacity)
+
+    def episode_rows(self, start: int) -> np.ndarray:
+        """Rows of the transitions added since ``added`` was ``start``, newest first
+        (those still held)."""
+        first = max(start, self.added - self.size)
+        return np.arange(self.added - 1, first - 1, -1, dtype=np.int64) % self.capacity
 
     def to_arrays(self, prefix: str = "replay_") -> dict[str, np.ndarray]:
         """The held rows and the counters, for an .npz file."""

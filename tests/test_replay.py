@@ -114,3 +114,37 @@ def test_replay_changes_learning_and_zero_is_the_agent_without_it(make_box):
     again = Agent(fake_env(make_box), seed=4)
     run(again, 60, seed=2)
     assert not np.array_equal(replaying.weights, again.weights)
+
+
+def test_episode_rows_are_the_episode_newest_first_across_the_ring():
+    buf = Buffer(4, 1, 1)
+    for i in range(6):
+        buf.add(np.array([i]), np.array([0]), 0.0, 0.9, np.array([i]), np.array([0]))
+    np.testing.assert_array_equal(buf.states[buf.episode_rows(3), 0], [5, 4, 3])
+    np.testing.assert_array_equal(buf.states[buf.episode_rows(0), 0], [5, 4, 3, 2])   # 0, 1 overwritten
+
+
+def test_a_goal_episode_is_replayed_backwards_as_its_online_updates_in_reverse(make_box):
+    """Three decisions, the third into the goal: backward replay twice is, update for
+    update, ``learn`` on (3, 2, 1, 3, 2, 1) with q_t read at the stored best cell of s'."""
+    agent = Agent(fake_env(make_box, replay_backward=2), seed=3)
+    twin = Agent(fake_env(make_box), seed=3)
+    rng = np.random.default_rng(5)
+    timestep = dm_env.restart(obs(rng.uniform(-1, 1, 3)))
+    agent.observe_first(timestep)
+    for i in range(3):
+        action = agent.select_action(timestep)
+        x = obs(rng.uniform(-1, 1, 3))
+        timestep = dm_env.termination(1.0, x) if i == 2 else dm_env.transition(0.0, x)
+        if i == 2:
+            twin.weights[:] = agent.weights     # as they are before the last decision's updates
+        agent.observe(action, timestep)
+    buf = agent.buffer
+    assert buf.size == 3 and buf.discounts[2] == 0.0 and buf.rewards[2] == 1.0
+    twin.learn(twin.features(buf.states[2]), buf.cells[2], 1.0, 0.0, 0.0)   # the online update
+    for i in [2, 1, 0, 2, 1, 0]:
+        q_t = 0.0
+        if buf.discounts[i]:
+            q_t = twin.q_value(buf.next_states[i], twin.action_space.centre_of(buf.next_cells[i]))
+        twin.learn(twin.features(buf.states[i]), buf.cells[i], buf.rewards[i], buf.discounts[i], q_t)
+    np.testing.assert_array_equal(agent.weights, twin.weights)
