@@ -2,7 +2,8 @@
 # Every run behind docs/results.md, in the order they were made. Each `rrcc train`
 # trains 10 seeds (5 for the arm8 ablations) in parallel processes and writes
 # runs/<name>/ (summary.json, curve.png, per-seed CSVs and checkpoints).
-# On this project's 2-core machine the whole script takes about 25 minutes.
+# On this project's 2-core machine the whole script takes about 25 minutes, and the
+# 15k/100k block (fewer decisions) about 25 more under load.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 runs=${RUNS:-runs}
@@ -30,6 +31,23 @@ train arm8-literal    arm8 --seeds 5 --decisions 40000 --update literal
 train arm8-dynamic    arm8 --seeds 5 --decisions 40000 --motion dynamic
 train rod_maze-floor  rod_maze --seeds 10 --decisions 30000 --width-floor 0.01
 
+# Fewer decisions: 15,000-decision arm8 runs (4 seeds each unless named -10), the
+# levers of AgentConfig alone and together (docs/results.md, "Learning in fewer decisions").
+train arm8-15k                     arm8 --seeds 4 --decisions 15000
+train arm8-15k-anneal15k           arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000
+train arm8-15k-anneal10k           arm8 --seeds 4 --decisions 15000 --anneal-decisions 10000
+train arm8-15k-fast-10             arm8 --seeds 10 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05
+train arm8-15k-fast10k             arm8 --seeds 4 --decisions 15000 --anneal-decisions 10000 --temperature-end 0.05
+train arm8-15k-replay2             arm8 --seeds 4 --decisions 15000 --replay 2
+train arm8-15k-replay16            arm8 --seeds 4 --decisions 15000 --replay 16
+train arm8-15k-replay16-anneal15k  arm8 --seeds 4 --decisions 15000 --replay 16 --anneal-decisions 15000
+train arm8-15k-backward            arm8 --seeds 4 --decisions 15000 --replay-backward 1
+train arm8-15k-backward-anneal15k  arm8 --seeds 4 --decisions 15000 --replay-backward 1 --anneal-decisions 15000
+train arm8-15k-fast-replay1        arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --replay 1
+# arm16, one seed each: the schedule over the whole 100k budget, and p halved for twice the joints.
+train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05
+train arm16-100k-fast-p015         arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15
+
 # Plots for docs/results.md.
 mkdir -p docs/img
 for t in rod_maze arm3 arm4 arm8; do
@@ -43,3 +61,7 @@ python docs/experiments/table.py "$runs"/rod_maze "$runs"/rod_maze-grid "$runs"/
   "$runs"/arm4 "$runs"/arm4-grid "$runs"/arm8 "$runs"/arm8-grid "$runs"/arm8-paper "$runs"/arm8-no-floor \
   "$runs"/arm8-constant-T "$runs"/arm8-stop "$runs"/arm8-sarsa "$runs"/arm8-literal "$runs"/arm8-dynamic \
   "$runs"/rod_maze-floor
+python docs/experiments/table.py "$runs"/arm8-15k "$runs"/arm8-15k-anneal15k "$runs"/arm8-15k-anneal10k \
+  "$runs"/arm8-15k-fast-10 "$runs"/arm8-15k-fast10k "$runs"/arm8-15k-replay2 "$runs"/arm8-15k-replay16 \
+  "$runs"/arm8-15k-replay16-anneal15k "$runs"/arm8-15k-backward "$runs"/arm8-15k-backward-anneal15k \
+  "$runs"/arm8-15k-fast-replay1 "$runs"/arm16-100k-fast "$runs"/arm16-100k-fast-p015
