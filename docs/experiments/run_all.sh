@@ -44,8 +44,9 @@ train arm8-15k-replay16-anneal15k  arm8 --seeds 4 --decisions 15000 --replay 16 
 train arm8-15k-backward            arm8 --seeds 4 --decisions 15000 --replay-backward 1
 train arm8-15k-backward-anneal15k  arm8 --seeds 4 --decisions 15000 --replay-backward 1 --anneal-decisions 15000
 train arm8-15k-fast-replay1        arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --replay 1
-# arm16, one seed each: the schedule over the whole 100k budget, and p halved for twice the joints.
-train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05
+# arm16, one seed each: the schedule over the whole 100k budget with arm8's p = 0.3, and p halved
+# for twice the joints (tasks/arm16.toml's settings since these runs).
+train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.3
 train arm16-100k-fast-p015         arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15
 
 # Plots for docs/results.md.
