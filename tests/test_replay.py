@@ -7,10 +7,10 @@ import itertools
 import dm_env
 import numpy as np
 import pytest
+from test_agent import fake_env, obs, run
 
 from rrcc.agent import Agent
 from rrcc.replay import Buffer
-from test_agent import fake_env, obs, run
 
 
 def _filled(make_box, **settings):
