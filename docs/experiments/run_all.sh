@@ -64,6 +64,7 @@ python docs/experiments/table.py "$runs"/rod_maze "$runs"/rod_maze-grid "$runs"/
   "$runs"/arm8-constant-T "$runs"/arm8-stop "$runs"/arm8-sarsa "$runs"/arm8-literal "$runs"/arm8-dynamic \
   "$runs"/rod_maze-floor
 python docs/experiments/table.py "$runs"/arm8-15k "$runs"/arm8-15k-anneal15k "$runs"/arm8-15k-anneal10k \
-  "$runs"/arm8-15k-fast-10 "$runs"/arm8-15k-fast-p015-10 "$runs"/arm8-15k-fast10k "$runs"/arm8-15k-replay2 "$runs"/arm8-15k-replay16 \
+  "$runs"/arm8-15k-fast-10 "$runs"/arm8-15k-fast-p015-10 "$runs"/arm8-15k-fast10k "$runs"/arm8-15k-replay2 \
+  "$runs"/arm8-15k-replay16 \
   "$runs"/arm8-15k-replay16-anneal15k "$runs"/arm8-15k-backward "$runs"/arm8-15k-backward-anneal15k \
   "$runs"/arm8-15k-fast-replay1 "$runs"/arm16-100k-fast "$runs"/arm16-100k-fast-p015
