@@ -50,6 +50,9 @@ train arm8-15k-fast-replay1        arm8 --seeds 4 --decisions 15000 --anneal-dec
 train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.3
 train arm16-100k-fast-p015         arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15
 train arm16-100k-seed1             arm16 --seeds 1, --decisions 100000
+train arm32-200k-fast-p0075        arm32 --seeds 1 --decisions 200000 --anneal-decisions 200000 --temperature-end 0.05 --sensitivity 0.075
+train rod_maze-10k-anneal10k       rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000
+train rod_maze-10k-fast            rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --temperature-end 0.05
 
 # Plots for docs/results.md.
 mkdir -p docs/img
@@ -68,4 +71,5 @@ python docs/experiments/table.py "$runs"/arm8-15k "$runs"/arm8-15k-anneal15k "$r
   "$runs"/arm8-15k-fast-10 "$runs"/arm8-15k-fast-p015-10 "$runs"/arm8-15k-fast10k "$runs"/arm8-15k-replay2 \
   "$runs"/arm8-15k-replay16 \
   "$runs"/arm8-15k-replay16-anneal15k "$runs"/arm8-15k-backward "$runs"/arm8-15k-backward-anneal15k \
-  "$runs"/arm8-15k-fast-replay1 "$runs"/arm16-100k-fast "$runs"/arm16-100k-fast-p015 "$runs"/arm16-100k-seed1
+  "$runs"/arm8-15k-fast-replay1 "$runs"/arm16-100k-fast "$runs"/arm16-100k-fast-p015 "$runs"/arm16-100k-seed1 \
+  "$runs"/arm32-200k-fast-p0075 "$runs"/rod_maze-10k-anneal10k "$runs"/rod_maze-10k-fast
