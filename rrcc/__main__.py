@@ -5,6 +5,7 @@ moment; a Ctrl-C (or SIGTERM) in that moment ends the command quietly (exit 130)
 instead of with tracebacks from inside those libraries.
 """
 
+import os
 import signal
 import sys
 
@@ -30,8 +31,10 @@ def main() -> int:
     except (KeyboardInterrupt, ImportError) as err:
         if not _caused_by_interrupt(err):
             raise
-        print("rrcc: interrupted while starting", file=sys.stderr)
-        return 130
+        print("rrcc: interrupted while starting", file=sys.stderr, flush=True)
+        # Half-imported libraries may run exit handlers that trip over their own state
+        # (seen: a second KeyboardInterrupt at shutdown): leave without them.
+        os._exit(130)
     finally:
         signal.signal(signal.SIGTERM, previous)
     return cli.main()

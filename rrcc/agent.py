@@ -14,6 +14,10 @@ Speed: a decision is one compiled call (``_decide``: the state's features, the
 action weights, the selection and, from ``observe``, the update of the
 previous decision) on work arrays allocated once per agent, after one
 ``rng.random(out=...)`` for the selection's uniforms (benchmarks/bench_agent.py).
+
+Replay (``replay`` > 0, rrcc.replay): after each real update, ``observe`` stores the
+transition and makes ``replay`` more updates on stored ones, drawn from the action
+stream; with ``replay`` = 0 nothing is stored or drawn, and every run is as before.
 """
 
 from __future__ import annotations
@@ -25,11 +29,10 @@ import os
 import numba
 import numpy as np
 
-from rrcc import coding, qfunction, selection
+from rrcc import coding, qfunction, replay, selection, workspace
 from rrcc.config import AgentConfig, from_mapping
 from rrcc.selection import Choice
 from rrcc.spaces import GridBox
-from rrcc.td import q_learning_td, sarsa_td
 
 FORMAT = "rrcc-agent-1"
 
@@ -45,24 +48,24 @@ class Agent:
         self.__dict__.update(other.__dict__)
 
     @classmethod
-    def from_spaces(cls, state: GridBox, action: GridBox, config: AgentConfig,
-                    seed: int = 0) -> "Agent":
+    def from_spaces(cls, state: GridBox, action: GridBox, config: AgentConfig, seed: int = 0) -> Agent:
         """An agent for the given state and action grids, its features drawn from ``seed``."""
         feature_seed, action_seed = np.random.SeedSequence(seed).spawn(2)
-        qfunction.check_size(coding.feature_count(state, config, "state"),
-                             coding.feature_count(action, config, "action"))
+        qfunction.check_size(
+            coding.feature_count(state, config, "state"), coding.feature_count(action, config, "action")
+        )
         if config.selection == "flat":
             selection.check_flat(action, config.flat_limit)
         draw = np.random.default_rng(feature_seed)
         state_coding = coding.from_config(state, config, "state", draw)
         action_coding = coding.from_config(action, config, "action", draw)
         weights = qfunction.zeros(state_coding.n_features, action_coding.n_features)
-        return cls._assemble(state, action, config, state_coding, action_coding, weights,
-                             np.random.default_rng(action_seed))
+        return cls._assemble(
+            state, action, config, state_coding, action_coding, weights, np.random.default_rng(action_seed)
+        )
 
     @classmethod
-    def _assemble(cls, state, action, config, state_coding, action_coding, weights, rng,
-                  decisions: int = 0) -> "Agent":
+    def _assemble(cls, state, action, config, state_coding, action_coding, weights, rng, decisions: int = 0) -> Agent:
         agent = cls.__new__(cls)
         agent.config = config
         agent.state_space, agent.action_space = state, action
@@ -75,22 +78,46 @@ class Agent:
         agent._norm = float(state_coding.norm * action_coding.norm)
         # Writeable copies of the box bounds: numba dispatches read-only arrays slowly.
         agent._low, agent._high = state.low.copy(), state.high.copy()
-        agent._work = selection.workspace(action_coding, config.width_samples)
-        agent._uniforms = np.empty(selection.draws(config.selection, config.width_samples,
-                                                   config.sweeps, action.ndim))
+        agent._work = workspace.workspace(action_coding, config.width_samples)
+        agent._uniforms = np.empty(selection.draws(config.selection, config.width_samples, config.sweeps, action.ndim))
         agent._ndim, agent._n_state = action.ndim, state_coding.n_features
         agent._start_code = selection.START_CODES[config.chain_start]
         # What _decide reads besides the decision's own arguments, in its order.
         sc, ac = state_coding, action_coding
-        agent._static = (agent._low, agent._high, sc.masks, sc.cells, agent._norm, ac.masks,
-                         ac.sensitive_masks, ac.lo_by_dim, ac.hi_by_dim, ac.cells,
-                         action.low.copy(), action.high.copy(), config.selection == "flat",
-                         config.width_samples, config.sweeps, float(config.width_floor * agent._norm),
-                         config.rule == "sarsa", config.alpha, config.update == "literal",
-                         sc.complement, *selection.work_buffers(ac, config.width_samples))
-        agent._pending = None   # (state features, Choice) awaiting its outcome
-        agent._next = None      # (observation, state features, Choice) chosen in s'
+        agent._static = (
+            agent._low,
+            agent._high,
+            sc.masks,
+            sc.cells,
+            agent._norm,
+            ac.masks,
+            ac.sensitive_masks,
+            ac.lo_by_dim,
+            ac.hi_by_dim,
+            ac.cells,
+            action.low.copy(),
+            action.high.copy(),
+            config.selection == "flat",
+            config.width_samples,
+            config.sweeps,
+            float(config.width_floor * agent._norm),
+            config.rule == "sarsa",
+            config.alpha,
+            config.update == "literal",
+            sc.complement,
+            *workspace.work_buffers(ac, config.width_samples),
+        )
+        agent._pending = None  # (state features, Choice) awaiting its outcome
+        agent._next = None  # (observation, state features, Choice) chosen in s'
         agent._previous = None  # cell of the last decision, for chain_start "previous"
+        agent._best = np.zeros(action.ndim, dtype=np.int64)  # best cell met by the last selection
+        agent.buffer = (
+            replay.Buffer(config.replay_capacity, state.ndim, action.ndim)
+            if config.replay or config.replay_backward
+            else None
+        )
+        agent._episode_start = 0  # buffer.added when the episode began
+        agent._pending_state = None  # s of the pending decision, for the replay buffer
         return agent
 
     # -- values and selection, no learning ------------------------------------------
@@ -104,8 +131,7 @@ class Agent:
         x = np.ascontiguousarray(state, dtype=np.float64)
         if x.shape != self._low.shape:
             box = self.state_space
-            raise ValueError(f"agent state: expected shape ({box.ndim},) for {list(box.names)}, "
-                             f"found {x.shape}")
+            raise ValueError(f"agent state: expected shape ({box.ndim},) for {list(box.names)}, found {x.shape}")
         return x
 
     def q_value(self, state: np.ndarray, action: np.ndarray) -> float:
@@ -127,22 +153,38 @@ class Agent:
         if temperature is None:
             temperature = cfg.temperature_at(self.decisions)
         v = qfunction.action_weights(self.weights, features)
-        return selection.select(self.action_coding, self.action_space, v, self._norm,
-                                self.rng.random(out=self._uniforms), method=cfg.selection,
-                                n_random=cfg.width_samples, sweeps=cfg.sweeps,
-                                temperature=temperature, width_floor=cfg.width_floor,
-                                start=cfg.chain_start, previous=self._previous, work=self._work)
+        return selection.select(
+            self.action_coding,
+            self.action_space,
+            v,
+            self._norm,
+            self.rng.random(out=self._uniforms),
+            method=cfg.selection,
+            n_random=cfg.width_samples,
+            sweeps=cfg.sweeps,
+            temperature=temperature,
+            width_floor=cfg.width_floor,
+            start=cfg.chain_start,
+            previous=self._previous,
+            work=self._work,
+        )
 
-    def _decide(self, state: np.ndarray, temperature: float, learn_f: np.ndarray | None = None,
-                learn_cell: np.ndarray | None = None, r_t: float = 0.0,
-                discount_t: float = 0.0) -> tuple[np.ndarray, Choice]:
+    def _decide(
+        self,
+        state: np.ndarray,
+        temperature: float,
+        learn_f: np.ndarray | None = None,
+        learn_cell: np.ndarray | None = None,
+        r_t: float = 0.0,
+        discount_t: float = 0.0,
+    ) -> tuple[np.ndarray, Choice]:
         """(active features, choice) in ``state``, as ``select(features(state))`` does,
         in one compiled call; given the features ``learn_f`` and ``learn_cell`` of the
         previous decision, its reward and discount, then ``learn`` on it with the
         choice's Q as q_t. Python work here is per decision: keep it short."""
         x = np.ascontiguousarray(state, dtype=np.float64)
         if x.shape != self._low.shape:
-            self._state_array(x)   # raises
+            self._state_array(x)  # raises
         previous, code = self._previous, self._start_code
         if code == 1 and previous is None:
             code = 2
@@ -150,9 +192,22 @@ class Agent:
         action, f = np.empty(self._ndim), np.empty(self._n_state, dtype=np.int64)
         learn = learn_f is not None
         count, q, best_q, q_tm1, error = _decide(
-            x, f, cell, action, self.rng.random(out=self._uniforms), self.weights, float(temperature),
-            code, learn, learn_f if learn else _NO_FEATURES, learn_cell if learn else cell, r_t,
-            discount_t, *self._static)
+            x,
+            f,
+            cell,
+            self._best,
+            action,
+            self.rng.random(out=self._uniforms),
+            self.weights,
+            float(temperature),
+            code,
+            learn,
+            learn_f if learn else _NO_FEATURES,
+            learn_cell if learn else cell,
+            r_t,
+            discount_t,
+            *self._static,
+        )
         if learn:
             self.decisions += 1
             self.last_td, self.last_q = error, q_tm1
@@ -163,6 +218,8 @@ class Agent:
     def observe_first(self, timestep) -> None:
         """Start an episode: forget any choice made for the previous one."""
         self._pending = self._next = None
+        if self.buffer is not None:
+            self._episode_start = self.buffer.added
 
     def select_action(self, timestep) -> np.ndarray:
         """Joint targets (cell centres, float64, shape (N_action,)) for the timestep's
@@ -175,6 +232,8 @@ class Agent:
         self._next = None
         self._pending = (f, chosen)
         self._previous = chosen.cell
+        if self.buffer is not None:
+            self._pending_state = obs.copy()
         return chosen.action
 
     def observe(self, action: np.ndarray, next_timestep) -> None:
@@ -197,24 +256,68 @@ class Agent:
             # Select in s' and learn on (s, a) in one call: the max Q met in s' (or,
             # for SARSA, the chosen Q) is q_t.
             obs = _position(next_timestep)
-            f_t, chosen_t = self._decide(obs, cfg.temperature_at(self.decisions + 1), f, cell,
-                                         r_t, discount_t)
+            f_t, chosen_t = self._decide(obs, cfg.temperature_at(self.decisions + 1), f, cell, r_t, discount_t)
             if not last:
                 self._next = (obs.copy(), f_t, chosen_t)
+            next_cell = chosen_t.cell if cfg.rule == "sarsa" else self._best
         else:
             self.learn(f, cell, r_t, discount_t, 0.0)
+            next_cell = None
         self._pending = None
+        if self.buffer is not None:
+            self.buffer.add(self._pending_state, cell, r_t, discount_t, _position(next_timestep), next_cell)
+            if cfg.replay:
+                # Drawn uniformly with replacement from the action stream.
+                self.replay(self.rng.integers(0, self.buffer.size, cfg.replay))
+            if cfg.replay_backward and last and discount_t == 0.0:
+                self.replay(np.tile(self.buffer.episode_rows(self._episode_start), cfg.replay_backward))
 
-    def learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float,
-              q_t: float) -> float:
+    def replay(self, picks: np.ndarray) -> None:
+        """The TD updates of the replay buffer's transitions ``picks`` (row indices), in
+        order, q_t read at the stored cell of s' (rrcc.replay); the decision count and
+        ``last_td`` stay as they are."""
+        buf, cfg, sc = self.buffer, self.config, self.state_coding
+        picks = np.asarray(picks, dtype=np.int64)
+        replay.replay(
+            self.weights,
+            picks,
+            buf.states,
+            buf.cells,
+            buf.rewards,
+            buf.discounts,
+            buf.next_states,
+            buf.next_cells,
+            self._low,
+            self._high,
+            sc.masks,
+            sc.cells,
+            self.action_coding.masks,
+            self._norm,
+            cfg.rule == "sarsa",
+            cfg.alpha,
+            cfg.update == "literal",
+            sc.complement,
+        )
+
+    def learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float, q_t: float) -> float:
         """One TD update of Q(s, a) (eqs. 9-11) for the active state ``features`` and
         the action ``cell``; ``q_t`` is the max (Q-learning) or the chosen Q (SARSA)
         in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
         cfg = self.config
         g = coding.active_at_cell(self.action_coding.masks, np.asarray(cell, dtype=np.int64))
-        q_tm1, error = _learn(self.weights, features, g, float(r_t), float(discount_t), float(q_t),
-                              cfg.rule == "sarsa", cfg.alpha, self._norm, cfg.update == "literal",
-                              self.state_coding.complement)
+        q_tm1, error = replay.td_update(
+            self.weights,
+            features,
+            g,
+            float(r_t),
+            float(discount_t),
+            float(q_t),
+            cfg.rule == "sarsa",
+            cfg.alpha,
+            self._norm,
+            cfg.update == "literal",
+            self.state_coding.complement,
+        )
         self.decisions += 1
         self.last_td, self.last_q = error, q_tm1
         return error
@@ -223,20 +326,27 @@ class Agent:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the agent to one .npz file at ``path`` (no pickle): settings, spaces,
-        features, weights, RNG state, decision count and any pending choice."""
-        arrays = {"format": np.array(FORMAT),
-                  "config": np.array(json.dumps(self.config.to_dict())),
-                  "state_space": np.array(json.dumps(self.state_space.to_dict())),
-                  "action_space": np.array(json.dumps(self.action_space.to_dict())),
-                  "weights": self.weights,
-                  "rng": np.array(json.dumps(self.rng.bit_generator.state)),
-                  "decisions": np.array(self.decisions, dtype=np.int64),
-                  **self.state_coding.to_arrays("state_"),
-                  **self.action_coding.to_arrays("action_")}
+        features, weights, RNG state, decision count, any pending choice and the replay buffer."""
+        arrays = {
+            "format": np.array(FORMAT),
+            "config": np.array(json.dumps(self.config.to_dict())),
+            "state_space": np.array(json.dumps(self.state_space.to_dict())),
+            "action_space": np.array(json.dumps(self.action_space.to_dict())),
+            "weights": self.weights,
+            "rng": np.array(json.dumps(self.rng.bit_generator.state)),
+            "decisions": np.array(self.decisions, dtype=np.int64),
+            **self.state_coding.to_arrays("state_"),
+            **self.action_coding.to_arrays("action_"),
+        }
         if self._previous is not None:
             arrays["previous_cell"] = self._previous
         if self._pending is not None:
             arrays.update(_choice_arrays("pending_", *self._pending))
+        if self.buffer is not None:
+            arrays.update(self.buffer.to_arrays())
+            arrays["replay_episode_start"] = np.array(self._episode_start, dtype=np.int64)
+            if self._pending_state is not None:
+                arrays["pending_state"] = self._pending_state
         if self._next is not None:
             arrays["next_observation"] = self._next[0]
             arrays.update(_choice_arrays("next_", *self._next[1:]))
@@ -244,15 +354,16 @@ class Agent:
             np.savez(fh, **arrays)
 
     @classmethod
-    def load(cls, path: str | os.PathLike, env=None) -> "Agent":
+    def load(cls, path: str | os.PathLike, env=None) -> Agent:
         """The agent saved at ``path``, bit for bit. With ``env``, its state and action
         spaces must match the saved ones (ValueError naming the fields otherwise);
         the saved settings are used, not the env's task defaults."""
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}
         if str(arrays.get("format", "")) != FORMAT:
-            raise ValueError(f"{path}: expected an rrcc agent file ({FORMAT}), "
-                             f"found format {str(arrays.get('format', 'none'))!r}")
+            raise ValueError(
+                f"{path}: expected an rrcc agent file ({FORMAT}), found format {str(arrays.get('format', 'none'))!r}"
+            )
         spaces = {side: _box(json.loads(str(arrays[f"{side}_space"]))) for side in ("state", "action")}
         if env is not None:
             _check_spaces(path, spaces["state"], env.task_spec.state, "state")
@@ -264,12 +375,23 @@ class Agent:
         codings = [coding.Coding.from_arrays(arrays, side) for side in ("state_", "action_")]
         shape = tuple(c.n_features + 2 for c in codings)
         if arrays["weights"].shape != shape:
-            raise ValueError(f"{path}: weights: expected shape {shape} for the saved features, "
-                             f"found {arrays['weights'].shape}")
-        agent = cls._assemble(spaces["state"], spaces["action"], config, *codings,
-                              np.array(arrays["weights"]), np.random.Generator(bit_generator),
-                              int(arrays["decisions"]))
+            raise ValueError(
+                f"{path}: weights: expected shape {shape} for the saved features, found {arrays['weights'].shape}"
+            )
+        agent = cls._assemble(
+            spaces["state"],
+            spaces["action"],
+            config,
+            *codings,
+            np.array(arrays["weights"]),
+            np.random.Generator(bit_generator),
+            int(arrays["decisions"]),
+        )
         agent._previous = arrays.get("previous_cell")
+        if agent.buffer is not None and "replay_added" in arrays:
+            agent.buffer.load_arrays(arrays)
+            agent._episode_start = int(arrays["replay_episode_start"])
+            agent._pending_state = arrays.get("pending_state")
         if "pending_cell" in arrays:
             agent._pending = _choice_from(arrays, "pending_", agent.action_space)
         if "next_cell" in arrays:
@@ -287,8 +409,7 @@ def _position(timestep) -> np.ndarray:
 
 
 def _choice_arrays(prefix: str, f: np.ndarray, chosen: Choice) -> dict[str, np.ndarray]:
-    return {prefix + "features": f, prefix + "cell": chosen.cell,
-            prefix + "q": np.array([chosen.q, chosen.best_q])}
+    return {prefix + "features": f, prefix + "cell": chosen.cell, prefix + "q": np.array([chosen.q, chosen.best_q])}
 
 
 def _choice_from(arrays, prefix: str, box: GridBox) -> tuple[np.ndarray, Choice]:
@@ -298,15 +419,19 @@ def _choice_from(arrays, prefix: str, box: GridBox) -> tuple[np.ndarray, Choice]
 
 
 def _box(d: dict) -> GridBox:
-    return GridBox(names=tuple(d["names"]), low=np.array(d["low"]), high=np.array(d["high"]),
-                   cells=np.array(d["cells"]))
+    return GridBox(
+        names=tuple(d["names"]), low=np.array(d["low"]), high=np.array(d["high"]), cells=np.array(d["cells"])
+    )
 
 
 def _check_spaces(path, saved: GridBox, env_box: GridBox, side: str) -> None:
     """Raise ValueError naming every field where the env's ``side`` space differs."""
     found, expected = saved.to_dict(), env_box.to_dict()
-    wrong = [f"{side}.{name}: expected {expected[name]} (environment), found {found[name]} (file)"
-             for name in ("names", "low", "high", "cells") if found[name] != expected[name]]
+    wrong = [
+        f"{side}.{name}: expected {expected[name]} (environment), found {found[name]} (file)"
+        for name in ("names", "low", "high", "cells")
+        if found[name] != expected[name]
+    ]
     if wrong:
         raise ValueError(f"{path}: agent does not fit the environment's {side} space: " + "; ".join(wrong))
 
@@ -315,45 +440,82 @@ _NO_FEATURES = np.zeros(0, dtype=np.int64)
 
 
 @numba.njit(cache=True)
-def _learn(w: np.ndarray, f: np.ndarray, g: np.ndarray, r_t: float, discount_t: float, q_t: float,
-           sarsa: bool, alpha: float, norm: float, literal: bool,
-           complement: bool) -> tuple[float, float]:
-    """Eqs. 9-11 in place on ``w`` for the active state features ``f`` and action
-    features ``g``: returns (Q(s, a) before the update, the TD error)."""
-    q_tm1 = qfunction.value(w, f, g, norm)
-    error = sarsa_td(q_tm1, r_t, discount_t, q_t) if sarsa else q_learning_td(q_tm1, r_t, discount_t, q_t)
-    qfunction.update(w, f, g, qfunction.eta(alpha, error, norm, literal), complement)
-    return q_tm1, error
-
-
-@numba.njit(cache=True)
-def _decide(x: np.ndarray, f: np.ndarray, cell: np.ndarray, action: np.ndarray,
-            uniforms: np.ndarray, w: np.ndarray, temperature: float, start: int, learn: bool,
-            learn_f: np.ndarray, learn_cell: np.ndarray, r_t: float, discount_t: float,
-            low: np.ndarray, high: np.ndarray, state_masks: np.ndarray, state_cells: np.ndarray,
-            norm: float, masks: np.ndarray, sensitive: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-            cells: np.ndarray, action_low: np.ndarray, action_high: np.ndarray, flat: bool,
-            n_random: int, sweeps: int, floor: float, sarsa: bool, alpha: float, literal: bool,
-            complement: bool, floats: np.ndarray, words: np.ndarray,
-            ints: np.ndarray) -> tuple[int, float, float, float, float]:
+def _decide(
+    x: np.ndarray,
+    f: np.ndarray,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+    action: np.ndarray,
+    uniforms: np.ndarray,
+    w: np.ndarray,
+    temperature: float,
+    start: int,
+    learn: bool,
+    learn_f: np.ndarray,
+    learn_cell: np.ndarray,
+    r_t: float,
+    discount_t: float,
+    low: np.ndarray,
+    high: np.ndarray,
+    state_masks: np.ndarray,
+    state_cells: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    action_low: np.ndarray,
+    action_high: np.ndarray,
+    flat: bool,
+    n_random: int,
+    sweeps: int,
+    floor: float,
+    sarsa: bool,
+    alpha: float,
+    literal: bool,
+    complement: bool,
+    floats: np.ndarray,
+    words: np.ndarray,
+    ints: np.ndarray,
+) -> tuple[int, float, float, float, float]:
     """One decision in state ``x``: its active features into ``f``, then the selection
-    into ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it),
+    into ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it) and
+    the best cell met into ``best_cell``,
     then, if ``learn``, eqs. 9-11 for (``learn_f``, ``learn_cell``) with q_t the best
     Q met (Q-learning) or the chosen Q (SARSA), on the weights before this update.
     The arguments from ``low`` on are Agent._static. Returns (number of features,
     Q chosen, best Q met, Q(s, a) before the update, TD error)."""
-    work = selection.work_views(floats, words, ints, masks.shape[2], cells.size, lo.shape[1],
-                                cells.max() + 1, n_random)
+    work = workspace.work_views(floats, words, ints, masks.shape[2], cells.size, lo.shape[1], cells.max() + 1, n_random)
     state_cell = coding.cell_of(x, low, high, state_cells)
     count = coding.active_into(state_masks, state_cell, np.empty(state_masks.shape[2], dtype=np.uint64), f)
     qfunction.action_weights_into(w, f[:count], work.v)
-    q, best_q = selection.choose(work.v, norm, masks, sensitive, lo, hi, cells, uniforms, flat,
-                                 n_random, sweeps, temperature, floor, start, cell, work.best, work)
+    q, best_q = selection.choose(
+        work.v,
+        norm,
+        masks,
+        sensitive,
+        lo,
+        hi,
+        cells,
+        uniforms,
+        flat,
+        n_random,
+        sweeps,
+        temperature,
+        floor,
+        start,
+        cell,
+        work.best,
+        work,
+    )
+    best_cell[:] = work.best
     for n in range(cell.size):
         action[n] = action_low[n] + (cell[n] + 0.5) * (action_high[n] - action_low[n]) / cells[n]
     q_tm1, error = np.nan, np.nan
     if learn:
-        g = work.g[:coding.active_into(masks, learn_cell, work.words, work.g)]
-        q_tm1, error = _learn(w, learn_f, g, r_t, discount_t, best_q if not sarsa else q, sarsa,
-                              alpha, norm, literal, complement)
+        g = work.g[: coding.active_into(masks, learn_cell, work.words, work.g)]
+        q_tm1, error = replay.td_update(
+            w, learn_f, g, r_t, discount_t, best_q if not sarsa else q, sarsa, alpha, norm, literal, complement
+        )
     return count, q, best_q, q_tm1, error

@@ -62,7 +62,8 @@ class AgentConfig:
     temperature_end: float | None = None
     """If set, T is annealed linearly to this value over ``anneal_decisions``."""
     anneal_decisions: int = 0
-    """Decisions over which T goes linearly from ``temperature`` to ``temperature_end`` (needed with ``temperature_end``); T stays at ``temperature_end`` after them."""
+    """Decisions over which T goes linearly from ``temperature`` to ``temperature_end`` (needed with
+    ``temperature_end``); T stays at ``temperature_end`` after them."""
     selection: Selection = "gibbs"
     """Gibbs sampling (eq. 8) or flat enumeration of all D^N action cells (eq. 7)."""
     sweeps: int = 40
@@ -70,7 +71,9 @@ class AgentConfig:
     width_samples: int = 200
     """M: random actions whose Q mean and standard deviation set offset and width."""
     width_floor: float = 0.0
-    """Least width of eq. 7, in Q units (0: none, the paper's). The width is the spread of Q over the M random actions, so selection ignores the scale of Q; with a floor, Q differences far below it no longer decide the action, and an agent whose Q has shrunk towards 0 explores again instead of repeating one action."""
+    """Least width of eq. 7, in Q units (0: none, the paper's). The width is the spread of Q over the M random actions,
+    so selection ignores the scale of Q; with a floor, Q differences far below it no longer decide the action, and
+    an agent whose Q has shrunk towards 0 explores again instead of repeating one action."""
     chain_start: ChainStart = "best_random"
     """Where the Gibbs chain starts: the best of the M random actions, the previous action, or a random one."""
     rule: Rule = "q"
@@ -79,37 +82,72 @@ class AgentConfig:
     """'normalised': one update moves Q(s,a) by alpha·td; 'literal': eq. 11 as printed (alpha·td/(T_s·T_a))."""
     flat_limit: int = 2_000_000
     """Flat selection refuses action spaces with more than this many cells."""
+    replay: int = 0
+    """Experience replay: TD updates on stored past decisions (drawn uniformly) after each real one (0: none, the
+    paper's). Exact in kinematic mode, where a decision is deterministic; the max in s' is read at the best cell the
+    search in s' met when the decision was made (rrcc.replay)."""
+    replay_backward: int = 0
+    """Backward replay: when an episode ends in the goal (discount 0), its decisions are replayed from the last to the
+    first this many times (0: never), so the goal's reward reaches the start of the path in one pass (rrcc.replay)."""
+    replay_capacity: int = 20000
+    """Replay buffer: the last this many decisions are kept (with ``replay`` or ``replay_backward`` > 0)."""
 
     def __post_init__(self) -> None:
         for name in ("coding", "selection", "rule", "update", "chain_start"):
             options = settings.choices(AgentConfig, name)
             _check(getattr(self, name) in options, name, f"one of {list(options)}", getattr(self, name))
         for name in ("state_features", "action_features"):
-            _check(1 <= getattr(self, name) <= MAX_FEATURES, name, f"an integer from 1 to {MAX_FEATURES:,}",
-                   getattr(self, name))
+            _check(
+                1 <= getattr(self, name) <= MAX_FEATURES,
+                name,
+                f"an integer from 1 to {MAX_FEATURES:,}",
+                getattr(self, name),
+            )
         _check(0.0 < self.sensitivity <= 1.0, "sensitivity", "a probability in (0, 1]", self.sensitivity)
         if self.update == "normalised":
-            _check(0.0 < self.alpha <= MAX_ALPHA, "alpha", f"a number in (0, {MAX_ALPHA:g}] (one update moves Q "
-                   f"by alpha x td: beyond {MAX_ALPHA:g}, repeating it makes the error grow)", self.alpha)
+            _check(
+                0.0 < self.alpha <= MAX_ALPHA,
+                "alpha",
+                f"a number in (0, {MAX_ALPHA:g}] (one update moves Q "
+                f"by alpha x td: beyond {MAX_ALPHA:g}, repeating it makes the error grow)",
+                self.alpha,
+            )
         else:
             _check(0.0 < self.alpha < math.inf, "alpha", "a finite positive number", self.alpha)
         _check(0.0 <= self.gamma <= 1.0, "gamma", "a number in [0, 1]", self.gamma)
         _check(0.0 <= self.temperature < math.inf, "temperature", "a finite number >= 0", self.temperature)
-        _check(self.temperature_end is None or 0.0 <= self.temperature_end < math.inf,
-               "temperature_end", "a finite number >= 0 or none", self.temperature_end)
+        _check(
+            self.temperature_end is None or 0.0 <= self.temperature_end < math.inf,
+            "temperature_end",
+            "a finite number >= 0 or none",
+            self.temperature_end,
+        )
         _check(self.anneal_decisions >= 0, "anneal_decisions", "an integer >= 0", self.anneal_decisions)
         if self.temperature_end is not None and self.anneal_decisions <= 0:
-            raise ValueError(f"agent setting 'temperature_end' ({self.temperature_end!r}) needs a positive "
-                             f"'anneal_decisions' to anneal over, found anneal_decisions = {self.anneal_decisions!r}")
+            raise ValueError(
+                f"agent setting 'temperature_end' ({self.temperature_end!r}) needs a positive "
+                f"'anneal_decisions' to anneal over, found anneal_decisions = {self.anneal_decisions!r}"
+            )
         _check(0 <= self.sweeps <= MAX_SWEEPS, "sweeps", f"an integer from 0 to {MAX_SWEEPS:,}", self.sweeps)
         _check(0.0 <= self.width_floor < math.inf, "width_floor", "a finite number >= 0", self.width_floor)
-        _check(2 <= self.width_samples <= MAX_WIDTH_SAMPLES, "width_samples",
-               f"an integer from 2 to {MAX_WIDTH_SAMPLES:,}", self.width_samples)
+        _check(
+            2 <= self.width_samples <= MAX_WIDTH_SAMPLES,
+            "width_samples",
+            f"an integer from 2 to {MAX_WIDTH_SAMPLES:,}",
+            self.width_samples,
+        )
         _check(self.flat_limit >= 1, "flat_limit", "a positive integer", self.flat_limit)
+        _check(self.replay >= 0, "replay", "an integer >= 0", self.replay)
+        _check(self.replay_backward >= 0, "replay_backward", "an integer >= 0", self.replay_backward)
+        _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)
         for name in ("grid_state_cells", "grid_action_cells"):
             cells = getattr(self, name)
-            _check(len(cells) >= 1 and all(1 <= int(c) <= MAX_CELLS for c in cells), name,
-                   f"integers from 1 to {MAX_CELLS:,}", cells)
+            _check(
+                len(cells) >= 1 and all(1 <= int(c) <= MAX_CELLS for c in cells),
+                name,
+                f"integers from 1 to {MAX_CELLS:,}",
+                cells,
+            )
 
     def temperature_at(self, decision: int) -> float:
         """The temperature T in force at the given decision index (0-based)."""
@@ -118,7 +156,7 @@ class AgentConfig:
         frac = min(decision / self.anneal_decisions, 1.0)
         return self.temperature + frac * (self.temperature_end - self.temperature)
 
-    def replace(self, **changes: Any) -> "AgentConfig":
+    def replace(self, **changes: Any) -> AgentConfig:
         """A copy with the given settings changed (validated, unknown names rejected)."""
         return from_mapping({**dataclasses.asdict(self), **changes}, source="overrides")
 
@@ -154,9 +192,11 @@ class Motion:
     """How one decision's macro-motion is simulated (a task file's ``[motion]`` table)."""
 
     speed: tuple[float, ...]
-    """Largest speed of each action joint (rad/s or m/s; one value for all, or one each): a joint moves at most speed x timestep per physics step."""
+    """Largest speed of each action joint (rad/s or m/s; one value for all, or one each): a joint moves at most speed x
+    timestep per physics step."""
     mode: MotionMode = "dynamic"
-    """'kinematic': qpos set along the line, mj_kinematics + mj_collision per step (the paper's model); 'dynamic': position servos tracking the line under MuJoCo's dynamics."""
+    """'kinematic': qpos set along the line, mj_kinematics + mj_collision per step (the paper's model); 'dynamic':
+    position servos tracking the line under MuJoCo's dynamics."""
     tolerance: float = 0.01
     """Dynamic mode: a motion has arrived when every joint is this close to its target (rad or m) ..."""
     settle_velocity: float = 0.05
@@ -164,7 +204,8 @@ class Motion:
     max_steps: int = 2000
     """Physics steps after which a motion ends as 'timeout'."""
     collision: CollisionRule = "backoff"
-    """After a collision: 'backoff' puts the robot back ``backoff`` further along its path, 'stop' at the last contact-free step."""
+    """After a collision: 'backoff' puts the robot back ``backoff`` further along its path, 'stop' at the last contact-
+    free step."""
     backoff: float = 0.1
     """How far the robot backs off after a collision, on the joint that moved most (rad or m)."""
 
@@ -173,17 +214,34 @@ class Motion:
         object.__setattr__(self, "speed", speed)
         for name in ("mode", "collision"):
             options = settings.choices(Motion, name)
-            settings.check(getattr(self, name) in options, "motion setting", name, f"one of {list(options)}",
-                           getattr(self, name))
-        settings.check(len(speed) >= 1 and all(0 < v < math.inf for v in speed), "motion setting", "speed",
-                       "finite positive speeds (rad/s or m/s)", list(speed))
+            settings.check(
+                getattr(self, name) in options, "motion setting", name, f"one of {list(options)}", getattr(self, name)
+            )
+        settings.check(
+            len(speed) >= 1 and all(0 < v < math.inf for v in speed),
+            "motion setting",
+            "speed",
+            "finite positive speeds (rad/s or m/s)",
+            list(speed),
+        )
         for name in ("tolerance", "settle_velocity"):
-            settings.check(0 < getattr(self, name) < math.inf, "motion setting", name, "a finite positive number",
-                           getattr(self, name))
-        settings.check(isinstance(self.max_steps, int) and 1 <= self.max_steps <= MAX_STEPS, "motion setting",
-                       "max_steps", f"an integer from 1 to {MAX_STEPS:,}", self.max_steps)
-        settings.check(0 <= self.backoff < math.inf, "motion setting", "backoff", "a finite number >= 0 (rad or m)",
-                       self.backoff)
+            settings.check(
+                0 < getattr(self, name) < math.inf,
+                "motion setting",
+                name,
+                "a finite positive number",
+                getattr(self, name),
+            )
+        settings.check(
+            isinstance(self.max_steps, int) and 1 <= self.max_steps <= MAX_STEPS,
+            "motion setting",
+            "max_steps",
+            f"an integer from 1 to {MAX_STEPS:,}",
+            self.max_steps,
+        )
+        settings.check(
+            0 <= self.backoff < math.inf, "motion setting", "backoff", "a finite number >= 0 (rad or m)", self.backoff
+        )
 
-    def replace(self, **changes: Any) -> "Motion":
+    def replace(self, **changes: Any) -> Motion:
         return dataclasses.replace(self, **changes)

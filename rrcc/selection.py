@@ -39,7 +39,7 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 
 from rrcc.coding import Coding, active_words
 from rrcc.spaces import GridBox
-from rrcc.workspace import Work, work_buffers, work_for, work_views, workspace  # noqa: F401 (re-exported for the agent)
+from rrcc.workspace import Work, work_for, workspace
 
 START_CODES = {"best_random": 0, "previous": 1, "random": 2}
 _FLAT_WIDTH = 1e-12

@@ -5,12 +5,38 @@
 # (finished units are skipped, interrupted ones continue from their checkpoints).
 # On this project's 2-core machine the whole script takes about 25 minutes;
 # add --ray HEAD:6379 to the two sweeps to run them on a Ray cluster instead.
+# The 15k/100k block (fewer decisions; docs/results.md, "Learning in fewer decisions")
+# takes about 25 minutes more under load.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 runs=${RUNS:-runs}
+train() { name=$1; shift; [ -f "$runs/$name/summary.json" ] || rrcc train "$@" --out "$runs/$name"; }
 
 rrcc sweep docs/experiments/paper.toml --out "$runs/paper"
 rrcc sweep docs/experiments/ablations.toml --out "$runs/ablations"
+
+# Fewer decisions: 15,000-decision arm8 runs (4 seeds each unless named -10), the
+# levers of AgentConfig alone and together (docs/results.md, "Learning in fewer decisions").
+train arm8-15k                     arm8 --seeds 4 --decisions 15000
+train arm8-15k-anneal15k           arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000
+train arm8-15k-anneal10k           arm8 --seeds 4 --decisions 15000 --anneal-decisions 10000
+train arm8-15k-fast-10             arm8 --seeds 10 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05
+train arm8-15k-fast-p015-10        arm8 --seeds 10 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --sensitivity 0.15
+train arm8-15k-fast10k             arm8 --seeds 4 --decisions 15000 --anneal-decisions 10000 --temperature-end 0.05
+train arm8-15k-replay2             arm8 --seeds 4 --decisions 15000 --replay 2
+train arm8-15k-replay16            arm8 --seeds 4 --decisions 15000 --replay 16
+train arm8-15k-replay16-anneal15k  arm8 --seeds 4 --decisions 15000 --replay 16 --anneal-decisions 15000
+train arm8-15k-backward            arm8 --seeds 4 --decisions 15000 --replay-backward 1
+train arm8-15k-backward-anneal15k  arm8 --seeds 4 --decisions 15000 --replay-backward 1 --anneal-decisions 15000
+train arm8-15k-fast-replay1        arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --replay 1
+# arm16, one seed each: the schedule over the whole 100k budget with arm8's p = 0.3, and p halved
+# for twice the joints (tasks/arm16.toml's settings since these runs).
+train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.3
+train arm16-100k-fast-p015         arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15
+train arm16-100k-seed1             arm16 --seeds 1, --decisions 100000
+train arm32-200k-fast-p0075        arm32 --seeds 1 --decisions 200000 --anneal-decisions 200000 --temperature-end 0.05 --sensitivity 0.075
+train rod_maze-10k-anneal10k       rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000
+train rod_maze-10k-fast            rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --temperature-end 0.05
 
 # Plots for docs/results.md.
 mkdir -p docs/img
@@ -25,3 +51,5 @@ rrcc plot-q "$paper/arm8,coding=random/seed_0" --dims 1 5 --out docs/img/q_arm8_
 rrcc plot-q "$paper/arm8,coding=grid/seed_0" --dims 1 5 --out docs/img/q_arm8_grid.png
 rrcc plot-path "$paper/arm8,coding=random/seed_1/seed_1/path.rrd" --out docs/img/arm8_learned_path.png
 cat "$paper/results.md" "$runs/ablations/results.md"
+# The 15k/100k block (fewer decisions; docs/results.md, "Learning in fewer decisions")
+# takes about 25 minutes more under load.
