@@ -37,6 +37,10 @@ MotionMode = Literal["kinematic", "dynamic"]
 CollisionRule = Literal["backoff", "stop"]
 
 
+MIN_SENSITIVITY = 0.01
+"""The least p: a feature sensitive to nothing is redrawn, (1 - p)^N of the time."""
+
+
 @dataclasses.dataclass(frozen=True)
 class AgentConfig:
     """Settings of the coarse-coding Q agent (Kimura 2007, eqs. 4-11)."""
@@ -103,7 +107,14 @@ class AgentConfig:
                 f"an integer from 1 to {MAX_FEATURES:,}",
                 getattr(self, name),
             )
-        _check(0.0 < self.sensitivity <= 1.0, "sensitivity", "a probability in (0, 1]", self.sensitivity)
+        # Below 1%, features sensitive to no component are redrawn for so long (the chance is
+        # (1 - p)^N each) that making the agent would never end.
+        _check(
+            MIN_SENSITIVITY <= self.sensitivity <= 1.0,
+            "sensitivity",
+            f"a probability in [{MIN_SENSITIVITY}, 1]",
+            self.sensitivity,
+        )
         if self.update == "normalised":
             _check(
                 0.0 < self.alpha <= MAX_ALPHA,

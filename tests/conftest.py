@@ -32,3 +32,18 @@ def make_box():
 def dense_features():
     """Brute-force feature vector F(cell) of a coding."""
     return _dense
+
+
+def _hypothesis_profiles() -> None:
+    """CI draws the same examples every run (derandomize), so that a red run can be re-run
+    and a green one means the same; elsewhere hypothesis keeps exploring."""
+    import os
+
+    from hypothesis import settings
+
+    settings.register_profile("ci", derandomize=True, deadline=None)
+    if os.environ.get("CI"):
+        settings.load_profile("ci")
+
+
+_hypothesis_profiles()

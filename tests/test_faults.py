@@ -392,9 +392,11 @@ def _wait_progress(proc: subprocess.Popen, seeds: set[int]) -> None:
             seen.add(int(line.split()[1].rstrip(":")))
 
 
+# Long enough that a signal sent at the first progress report (a quarter of the way) always lands
+# before the end, even when the machine is idle and the compiled loop runs 3000 decisions/s.
 SLOW_RUN = [
     "--decisions",
-    "3000",
+    "12000",
     "--window",
     "100",
     "--eval-episodes",
@@ -476,7 +478,7 @@ def test_sigterm_to_the_main_process_stops_its_workers_with_checkpoints(tmp_path
     assert proc.returncode == 130, err
     for seed in (0, 1):
         with np.load(out / f"seed_{seed}" / "checkpoint.npz") as data:
-            assert 0 < json.loads(str(data["loop_meta"]))["done"] < 3000
+            assert 0 < json.loads(str(data["loop_meta"]))["done"] < 12000
     assert cli.main([*argv, "--resume"]) == 0
     for seed in (0, 1):
         assert _outcome(out, seed) == slow_reference[seed]
