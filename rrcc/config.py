@@ -38,7 +38,8 @@ CollisionRule = Literal["backoff", "stop"]
 
 
 MIN_SENSITIVITY = 0.01
-"""The least p: a feature sensitive to nothing is redrawn, (1 - p)^N of the time."""
+"""The least p: a feature sensitive to no component is redrawn, (1 - p)^N of the time,
+so below 1% making the agent would take forever."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,14 +108,8 @@ class AgentConfig:
                 f"an integer from 1 to {MAX_FEATURES:,}",
                 getattr(self, name),
             )
-        # Below 1%, features sensitive to no component are redrawn for so long (the chance is
-        # (1 - p)^N each) that making the agent would never end.
-        _check(
-            MIN_SENSITIVITY <= self.sensitivity <= 1.0,
-            "sensitivity",
-            f"a probability in [{MIN_SENSITIVITY}, 1]",
-            self.sensitivity,
-        )
+        p_range = f"a probability in [{MIN_SENSITIVITY}, 1]"  # see MIN_SENSITIVITY
+        _check(MIN_SENSITIVITY <= self.sensitivity <= 1.0, "sensitivity", p_range, self.sensitivity)
         if self.update == "normalised":
             _check(
                 0.0 < self.alpha <= MAX_ALPHA,
