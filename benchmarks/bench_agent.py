@@ -10,12 +10,17 @@
    two timed alternately on the same states and rewards, and their ratio.
 3. Flat versus Gibbs selection per decision for N = 1..8 at D = 10; flat only
    while D^N is within ``flat_limit``.
+4. ``--by-n 2,4,8,16,32``: instead of the above, the agent's whole cost per decision
+   (select+update, as in 1) as the robot grows: N state and N action joints at D = 10,
+   arm8's other settings, Gibbs and (while D^N is within ``flat_limit``) flat.
 
 Each figure is the median over ``--repeats`` runs (seeds 0, 1, ...) of the
-per-run median; a ratio is the median of the per-run ratios.
+per-run median; a ratio is the median of the per-run ratios. The machine is named
+in the output and the JSON.
 
     python benchmarks/bench_agent.py [--decisions 3000] [--repeats 5] [--json out.json]
                                      [--reference-only]
+    python benchmarks/bench_agent.py --by-n 2,4,6,8,12,16,24,32 [--repeats 3] [--json out.json]
 """
 
 from __future__ import annotations
@@ -25,10 +30,12 @@ import json
 import math
 import statistics
 import time
+from pathlib import Path
 
 import dm_env
 import numba
 import numpy as np
+from bench_physics import machine  # this folder is the script's first path entry
 from numba.cpython.unsafe.numbers import trailing_zeros
 
 from rrcc.agent import Agent
@@ -111,6 +118,41 @@ def selection_time(n: int, method: str, seed: int, budget: float) -> float:
         agent.act(x)
         seconds.append(time.perf_counter() - t0)
     return us(seconds)
+
+
+def cost_run(n: int, method: str, seed: int, budget: float) -> float:
+    """Median µs of select+update (``decision_run``) with N state and action joints,
+    over as many random states as fit in about ``budget`` seconds (at least 3)."""
+    agent = arm_agent(n, seed, selection=method)
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    agent.act(rng.uniform(-LIMIT, LIMIT, n))
+    count = int(min(2000, max(3, budget / max(time.perf_counter() - t0, 1e-9))))
+    states = rng.uniform(-LIMIT, LIMIT, (count + 1, n))
+    return decision_run(agent, states, (rng.random(count) < 0.05).astype(float))
+
+
+def cost_by_n(ns: list[int], repeats: int, budget: float) -> dict:
+    """Table 4, printed; returns its figures."""
+    flat_limit = AgentConfig().flat_limit
+    cost_run(2, "gibbs", 0, 0.01)  # compile (or load the numba cache) outside the timing
+    rows = []
+    for n in ns:
+        row = {"n": n, "cells": 10**n}
+        row["gibbs_us"] = statistics.median(cost_run(n, "gibbs", s, budget) for s in range(repeats))
+        feasible = 10**n <= flat_limit
+        row["flat_us"] = statistics.median(cost_run(n, "flat", s, budget) for s in range(repeats)) if feasible else None
+        rows.append(row)
+    print(
+        f"agent cost per decision (select+update, us; median of {repeats} runs) with N state and N action "
+        f"joints at D = 10, arm8's other settings {ARM8}; flat only within flat_limit = {flat_limit:,} cells"
+    )
+    print(f"machine: {machine()}")
+    print(f"{'N':>3} {'D^N':>10} {'gibbs':>10} {'flat':>12}")
+    for row in rows:
+        flat = f"{row['flat_us']:.1f}" if row["flat_us"] is not None else "infeasible"
+        print(f"{row['n']:>3} {row['cells']:>10.0e} {row['gibbs_us']:>10.1f} {flat:>12}")
+    return {"machine": machine(), "settings": ARM8, "repeats": repeats, "budget_s": budget, "cost_by_n": rows}
 
 
 def by_dimension(repeats: int, budget: float) -> list[dict]:
@@ -435,10 +477,16 @@ def main() -> None:
     parser.add_argument(
         "--reference-only", action="store_true", help="only the comparison with the reference kernel (table 2)"
     )
+    parser.add_argument("--by-n", metavar="N,N,...", help="only the cost per decision for these N (table 4)")
     args = parser.parse_args()
+    if args.by_n:
+        report = cost_by_n([int(n) for n in args.by_n.split(",")], args.repeats, args.budget)
+        if args.json:
+            Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+        return
 
     reference_run(3, 0)  # compile (or load the numba cache) outside the timing
-    report = {"settings": ARM8, "decisions": args.decisions, "repeats": args.repeats}
+    report = {"machine": machine(), "settings": ARM8, "decisions": args.decisions, "repeats": args.repeats}
     pairs = [reference_run(args.decisions, seed) for seed in range(args.repeats)]
     report["reference"] = {
         name: {"median": statistics.median(p[name] for p in pairs), "runs": [p[name] for p in pairs]}

@@ -144,7 +144,7 @@ class Agent:
         ``temperature`` defaults to the schedule's; 0 gives the greedy sweeps."""
         if temperature is None:
             temperature = self.config.temperature_at(self.decisions)
-        return self._decide(state, temperature)[1]
+        return self._decide(self._state_array(state), float(temperature))[1]
 
     def select(self, features: np.ndarray, *, temperature: float | None = None) -> Choice:
         """Select an action for a state given by its active ``features`` (``act`` without
@@ -171,24 +171,24 @@ class Agent:
 
     def _decide(
         self,
-        state: np.ndarray,
+        x: np.ndarray,
         temperature: float,
         learn_f: np.ndarray | None = None,
         learn_cell: np.ndarray | None = None,
         r_t: float = 0.0,
         discount_t: float = 0.0,
     ) -> tuple[np.ndarray, Choice]:
-        """(active features, choice) in ``state``, as ``select(features(state))`` does,
-        in one compiled call; given the features ``learn_f`` and ``learn_cell`` of the
-        previous decision, its reward and discount, then ``learn`` on it with the
-        choice's Q as q_t. Python work here is per decision: keep it short."""
-        x = np.ascontiguousarray(state, dtype=np.float64)
-        if x.shape != self._low.shape:
-            self._state_array(x)  # raises
-        previous, code = self._previous, self._start_code
-        if code == 1 and previous is None:
-            code = 2
-        cell = previous.copy() if code == 1 else np.empty(self._ndim, dtype=np.int64)
+        """(active features, choice) in the state ``x`` (as ``_state_array`` gives it),
+        as ``select(features(x))`` does, in one compiled call; given the features
+        ``learn_f`` and ``learn_cell`` of the previous decision, its reward and discount,
+        then ``learn`` on it with the choice's Q as q_t. Python work here is per
+        decision: keep it short."""
+        code = self._start_code
+        if code == 1 and self._previous is not None:
+            cell = self._previous.copy()
+        else:
+            code = 2 if code == 1 else code
+            cell = np.empty(self._ndim, dtype=np.int64)
         action, f = np.empty(self._ndim), np.empty(self._n_state, dtype=np.int64)
         learn = learn_f is not None
         count, q, best_q, q_tm1, error = _decide(
@@ -199,7 +199,7 @@ class Agent:
             action,
             self.rng.random(out=self._uniforms),
             self.weights,
-            float(temperature),
+            temperature,
             code,
             learn,
             learn_f if learn else _NO_FEATURES,
@@ -224,11 +224,11 @@ class Agent:
     def select_action(self, timestep) -> np.ndarray:
         """Joint targets (cell centres, float64, shape (N_action,)) for the timestep's
         state: the choice ``observe`` already made there, else a fresh selection."""
-        obs = _position(timestep)
+        obs = self._state_array(timestep.observation["position"])
         if self._next is not None and _same(self._next[0], obs):
             _, f, chosen = self._next
         else:
-            f, chosen = self._decide(obs, self.config.temperature_at(self.decisions))
+            f, chosen = self._decide(obs, float(self.config.temperature_at(self.decisions)))
         self._next = None
         self._pending = (f, chosen)
         self._previous = chosen.cell
@@ -255,8 +255,9 @@ class Agent:
         if not last or discount_t != 0.0:
             # Select in s' and learn on (s, a) in one call: the max Q met in s' (or,
             # for SARSA, the chosen Q) is q_t.
-            obs = _position(next_timestep)
-            f_t, chosen_t = self._decide(obs, cfg.temperature_at(self.decisions + 1), f, cell, r_t, discount_t)
+            obs = self._state_array(next_timestep.observation["position"])
+            temperature = float(cfg.temperature_at(self.decisions + 1))
+            f_t, chosen_t = self._decide(obs, temperature, f, cell, r_t, discount_t)
             if not last:
                 self._next = (obs.copy(), f_t, chosen_t)
             next_cell = chosen_t.cell if cfg.rule == "sarsa" else self._best

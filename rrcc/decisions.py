@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 
 import dm_env
 import mujoco
@@ -84,6 +85,15 @@ class Decision:
         return self.qpos[-1]
 
 
+def _decision(outcome: Outcome, steps: int, qpos: np.ndarray, targets: np.ndarray, contacts: np.ndarray) -> Decision:
+    """``Decision(...)``, built as the decision loop needs it once per decision: a frozen
+    dataclass's ``__init__`` pays an ``object.__setattr__`` per field, and filling the
+    new instance's ``__dict__`` gives the same object at half the cost."""
+    decision = object.__new__(Decision)
+    decision.__dict__.update(outcome=outcome, steps=steps, qpos=qpos, targets=targets, contacts=contacts)
+    return decision
+
+
 class DecisionEnvironment(dm_env.Environment):
     """A dm_env environment whose actions are joint targets and whose steps are decisions."""
 
@@ -116,6 +126,11 @@ class DecisionEnvironment(dm_env.Environment):
         # many as MjData's arena can hold).
         self._traj = np.empty((spec.motion.max_steps + 2, spec.model.nq))
         self._hits = np.empty((int(self._mj[mjkernels.MAXCON]) if self._mj is not None else 0, 2), dtype=np.int32)
+        self._kinematic = spec.motion.mode == "kinematic"
+        # The kernels' arguments that stay the same from decision to decision.
+        self._motion_args = (self._mj, *self._tables, self._traj, self._hits)
+        self._limits = (spec.motion.max_steps, self._backoff)
+        self._settle = (spec.motion.max_steps, spec.motion.settle_velocity, spec.motion.tolerance)
         self._decisions = 0
         self._reset_next = True
         self.last_decision: Decision | None = None
@@ -132,14 +147,11 @@ class DecisionEnvironment(dm_env.Environment):
         if self._reset_next:
             return self.reset()
         targets = self._check_action(action)
-        if self._spec.motion.mode == "kinematic":
-            decision = self._move_kinematic(targets)
-        else:
-            decision = self._move_dynamic(targets)
+        decision = self._move_kinematic(targets) if self._kinematic else self._move_dynamic(targets)
         self.last_decision = decision
         self._decisions += 1
         timestep = self._task.timestep_after(decision.outcome, self._decisions, self._physics)
-        self._reset_next = timestep.last()
+        self._reset_next = timestep.step_type is dm_env.StepType.LAST
         return timestep
 
     def observation_spec(self):
@@ -209,8 +221,11 @@ class DecisionEnvironment(dm_env.Environment):
                 f"{self._spec.name}: expected joint targets of shape ({box.ndim},) for "
                 f"{', '.join(box.names)}, found shape {targets.shape}"
             )
+        values = targets.tolist()
+        if all(map(operator.le, self._low, values)) and all(map(operator.le, values, self._high)):
+            return targets  # the usual case, decided in C; nan and the rest below
         clip = False
-        for x, lo, hi, slack in zip(targets.tolist(), self._low, self._high, self._slack):
+        for x, lo, hi, slack in zip(values, self._low, self._high, self._slack):
             if not lo <= x <= hi:  # also catches nan
                 if not lo - slack <= x <= hi + slack:
                     raise self._action_error(targets)
@@ -234,14 +249,12 @@ class DecisionEnvironment(dm_env.Environment):
         return int(math.ceil(steps - 1e-9))
 
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
-        motion, data = self._spec.motion, self._data
         if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
-            k, how, found = self._checked(
-                mjkernels.kinematic_motion(
-                    self._mj, *self._tables, self._traj, self._hits, targets, motion.max_steps, self._backoff
-                )
-            )
+            k, how, found = mjkernels.kinematic_motion(*self._motion_args, targets, *self._limits)
+            if how == mjkernels.UNREADABLE:
+                self._checked((k, how, found))  # raises
             return self._compiled_decision(k, how, found, targets)
+        motion, data = self._spec.motion, self._data
         qpos, adr = self._qpos, self._adr
         delta = targets - qpos[adr]
         n = self._steps_for(delta)
@@ -256,7 +269,7 @@ class DecisionEnvironment(dm_env.Environment):
     def _compiled_decision(self, k: int, how: int, found: int, targets: np.ndarray) -> Decision:
         rows = k + 2 if how == mjkernels.COLLIDED else k + 1
         hits = self._hits[:found].copy() if found else _NO_CONTACTS
-        return Decision(_OUTCOME[how], k, self._traj[:rows].copy(), targets, hits)
+        return _decision(_OUTCOME[how], k, self._traj[:rows].copy(), targets, hits)
 
     def _run_kinematic(self, delta: np.ndarray, n: int, steps: int) -> tuple[np.ndarray, int, int, np.ndarray]:
         """The reference of ``mjkernels.kinematic_motion``: the same motion, in Python,
@@ -277,20 +290,10 @@ class DecisionEnvironment(dm_env.Environment):
         return traj, steps, mjkernels.ARRIVED if steps == n else mjkernels.RAN_OUT, _NO_CONTACTS
 
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
-        motion = self._spec.motion
         if self._mj is not None:
-            k, how, found = self._checked(
-                mjkernels.dynamic_motion(
-                    self._mj,
-                    *self._tables,
-                    self._traj,
-                    self._hits,
-                    targets,
-                    motion.max_steps,
-                    motion.settle_velocity,
-                    motion.tolerance,
-                )
-            )
+            k, how, found = mjkernels.dynamic_motion(*self._motion_args, targets, *self._settle)
+            if how == mjkernels.UNREADABLE:
+                self._checked((k, how, found))  # raises
             self._check_stable(self._traj[: k + 1], k)
             if how == mjkernels.COLLIDED:  # after the check: never put back from a diverged state
                 index, box, _, pairs = self._tables

@@ -116,19 +116,20 @@ class EnvironmentLoop:
     def step(self) -> dm_env.TimeStep:
         """One decision: select, act, learn, log; a new episode after a LAST step.
         Returns the decision's TimeStep."""
-        state, actor, env = self.state, self.actor, self.env
-        t0 = time.perf_counter()
+        state, actor, env, logger, clock = self.state, self.actor, self.env, self.logger, time.perf_counter
+        t0 = clock()
         action = actor.select_action(self.timestep)
-        t1 = time.perf_counter()
+        t1 = clock()
         timestep = env.step(action)
-        t2 = time.perf_counter()
+        t2 = clock()
         actor.observe(action, timestep)
-        t3 = time.perf_counter()
+        t3 = clock()
         state.agent_seconds += (t1 - t0) + (t3 - t2)
-        self._log_decision(timestep)
+        if logger is not None:
+            self._log_decision(timestep)
         state.record(float(timestep.reward), self.window)
-        if self.logger is not None and state.done % self.window == 0:
-            self.logger.log_curve(
+        if logger is not None and state.done % self.window == 0:
+            logger.log_curve(
                 seed=self.seed,
                 decision=state.done,
                 reward_100=state.curve[-1],
@@ -139,7 +140,7 @@ class EnvironmentLoop:
             state.end_episode("goal" if timestep.discount == 0 else "truncated")
             self.timestep = env.reset()
             actor.observe_first(self.timestep)
-        state.seconds += time.perf_counter() - t0
+        state.seconds += clock() - t0
         return timestep
 
     def _log_decision(self, timestep: dm_env.TimeStep) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import mujoco
+import numba
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
@@ -56,7 +57,19 @@ class Physics(dm_mujoco.Physics):
         self._state = (data.qpos[qpos], data.qvel[dof]) if isinstance(qpos, slice) and isinstance(dof, slice) else None
         model = self.model.ptr
         limited = np.flatnonzero(model.jnt_limited.astype(bool) & (model.jnt_type >= int(mujoco.mjtJoint.mjJNT_SLIDE)))
-        self._limited = (model.jnt_qposadr[limited], model.jnt_range[limited], limited)
+        ranges = model.jnt_range[limited]
+        slack = _LIMIT_SLACK * (ranges[:, 1] - ranges[:, 0])
+        self._limited = (model.jnt_qposadr[limited], ranges, limited)
+        # What ``divergence`` reads, for its compiled check: the warning counters (a view
+        # into MjData), the bad-state kinds, and the limits with their slack.
+        self._divergence_args = (
+            data.warning.number,
+            np.array([int(kind) for kind in _BAD_STATE], dtype=np.int64),
+            data.qvel,
+            np.array(model.jnt_qposadr[limited], dtype=np.int64),
+            ranges[:, 0] - slack,
+            ranges[:, 1] + slack,
+        )
 
     def point_position(self) -> np.ndarray:
         """World position (x, y, z) of the task's reaching point, in metres (a copy)."""
@@ -92,28 +105,24 @@ class Physics(dm_mujoco.Physics):
         bad qpos, qvel or qacc since the last reset, or a row of ``qpos_rows`` (full
         qpos) or the current qvel is not finite, or a row puts a limited hinge or
         slide joint more than half its range's width beyond a limit."""
+        what, a, b = _diverged(qpos_rows, *self._divergence_args)  # once per dynamic decision: compiled
+        if what == _FINE:
+            return None
         data = self.data.ptr
-        for kind in _BAD_STATE:
-            if data.warning[kind].number:
-                return (
-                    f"MuJoCo found a bad {kind.name[10:].lower()} (NaN, infinite or huge) "
-                    f"{data.warning[kind].number} time(s) and put the robot back at qpos0"
-                )
-        if not (np.isfinite(qpos_rows).all() and np.isfinite(data.qvel).all()):
+        if what == _WARNED:
+            kind = _BAD_STATE[a]
+            return (
+                f"MuJoCo found a bad {kind.name[10:].lower()} (NaN, infinite or huge) "
+                f"{data.warning[kind].number} time(s) and put the robot back at qpos0"
+            )
+        if what == _NOT_FINITE:
             return "qpos or qvel is not finite"
         adr, ranges, joints = self._limited
-        if adr.size:
-            q = qpos_rows[:, adr]
-            slack = _LIMIT_SLACK * (ranges[:, 1] - ranges[:, 0])
-            out = (q < ranges[:, 0] - slack) | (q > ranges[:, 1] + slack)
-            if out.any():
-                row, i = (int(v[0]) for v in np.nonzero(out))
-                name = self.model.ptr.joint(int(joints[i])).name
-                return (
-                    f"joint {name!r} at {float(q[row, i]):.6g}, outside its range "
-                    f"[{float(ranges[i, 0]):.6g}, {float(ranges[i, 1]):.6g}]"
-                )
-        return None
+        name = self.model.ptr.joint(int(joints[b])).name
+        return (
+            f"joint {name!r} at {float(qpos_rows[a, adr[b]]):.6g}, outside its range "
+            f"[{float(ranges[b, 0]):.6g}, {float(ranges[b, 1]):.6g}]"
+        )
 
     def contact_free(self, qpos: np.ndarray) -> bool:
         """Put the robot at ``qpos`` (kinematics and contacts only); whether no contact
@@ -135,3 +144,33 @@ class Physics(dm_mujoco.Physics):
         if self._state is not None:
             return self._state[1].copy()
         return self.data.qvel[self._spec.state_dof].copy()
+
+
+_FINE, _WARNED, _NOT_FINITE, _BEYOND = range(4)
+
+
+@numba.njit(cache=True)
+def _diverged(
+    qpos_rows: np.ndarray,
+    warnings: np.ndarray,
+    bad: np.ndarray,
+    qvel: np.ndarray,
+    adr: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+) -> tuple[int, int, int]:
+    """The tests of ``Physics.divergence`` in its order: (_WARNED, i, 0) for the first
+    kind ``bad[i]`` MuJoCo warned of, (_NOT_FINITE, 0, 0), (_BEYOND, row, i) for the
+    first row (then joint i) of ``qpos_rows`` outside [low[i], high[i]] at qpos address
+    ``adr[i]``, or (_FINE, 0, 0)."""
+    for i in range(bad.size):
+        if warnings[bad[i]]:
+            return _WARNED, i, 0
+    if not (np.isfinite(qpos_rows).all() and np.isfinite(qvel).all()):
+        return _NOT_FINITE, 0, 0
+    for row in range(qpos_rows.shape[0]):
+        for i in range(adr.size):
+            q = qpos_rows[row, adr[i]]
+            if q < low[i] or q > high[i]:
+                return _BEYOND, row, i
+    return _FINE, 0, 0

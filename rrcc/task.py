@@ -26,6 +26,7 @@ Outcome = Literal["goal", "collision", "arrived", "timeout"]
 """How a macro-motion ended: the reaching point entered the goal box, a contact that
 counts ended it, the robot arrived at its targets, or the step cap ran out."""
 OUTCOMES: tuple[Outcome, ...] = ("goal", "collision", "arrived", "timeout")
+_MID, _LAST = dm_env.StepType.MID, dm_env.StepType.LAST
 
 
 class Reach(base.Task):
@@ -87,11 +88,12 @@ class Reach(base.Task):
         physics.data.ctrl[self._spec.servos] = action
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        return collections.OrderedDict(
-            position=physics.state_position(),
-            velocity=physics.state_velocity(),
-            tip=physics.point_position(),
-        )
+        # Filled key by key: quicker than keyword arguments, once per decision.
+        observation = collections.OrderedDict()
+        observation["position"] = physics.state_position()
+        observation["velocity"] = physics.state_velocity()
+        observation["tip"] = physics.point_position()
+        return observation
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
         """Specs of ``get_observation``: positions within the joints' limits (unbounded
@@ -128,11 +130,12 @@ class Reach(base.Task):
         """The TimeStep after the episode's ``decisions``-th decision ended in ``outcome``."""
         observation = self.get_observation(physics)
         reward = self.reward_of(outcome)
+        # dm_env.termination / truncation / transition, built directly (once per decision).
         if self.terminates(outcome):
-            return dm_env.termination(reward=reward, observation=observation)
+            return dm_env.TimeStep(_LAST, reward, 0.0, observation)
         if self.truncates(decisions):
-            return dm_env.truncation(reward=reward, observation=observation)
-        return dm_env.transition(reward=reward, observation=observation)
+            return dm_env.TimeStep(_LAST, reward, 1.0, observation)
+        return dm_env.TimeStep(_MID, reward, 1.0, observation)
 
     def get_reward(self, physics: Physics) -> float:
         return self.reward_of("goal" if physics.in_goal() else None)

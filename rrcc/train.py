@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import gc
 import math
 import multiprocessing
 import os
@@ -26,7 +27,7 @@ import signal
 import sys
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from multiprocessing.connection import wait
 from pathlib import Path
 
@@ -151,13 +152,29 @@ def _run_with_checkpoints(
             if isinstance(loop.logger, Recorder):
                 _flush_recording(loop.logger)
             checkpoints.save(agent, loop.env, state, loop.timestep)
+        if progress is None:
+            return
         now = time.perf_counter()
-        if progress is not None and (checkpoint or now - last_report > 1.0 or state.done == options.decisions):
+        if checkpoint or now - last_report > 1.0 or state.done == options.decisions:
             last_report = now
             progress(_progress(seed, state, options))
 
-    loop.run(options.decisions, should_stop=lambda: stop.requested, every=1, on_every=tick)
+    with _gc_frozen():
+        loop.run(options.decisions, should_stop=lambda: stop.requested, every=1, on_every=tick)
     checkpoints.save(agent, loop.env, loop.state, loop.timestep)
+
+
+@contextlib.contextmanager
+def _gc_frozen() -> Iterator[None]:
+    """The objects alive now kept out of the garbage collector's passes meanwhile
+    (``gc.freeze``): a decision allocates a few short-lived containers, and each pass
+    over the older generations would otherwise walk every object of numba, MuJoCo and
+    dm_control (about 2% of an arm8 loop's time, benchmarks/bench_training.py)."""
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def _progress(seed: int, state: LoopState, options: RunOptions) -> dict:

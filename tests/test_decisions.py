@@ -436,3 +436,62 @@ def test_training_on_an_unstable_model_stops_with_an_error_naming_it(tmp_path, c
     assert code == 2
     err = capsys.readouterr().err
     assert "two.toml: the dynamic motion of decision 1 diverged" in err and "Traceback" not in err
+
+
+def _divergence_by_numpy(physics, rows: np.ndarray) -> tuple[int, int] | str | None:
+    """Physics.divergence's limit and finiteness tests, as plain numpy: the first
+    (row, limited joint) beyond half its range's width past a limit, row-major."""
+    model = physics.model.ptr
+    limited = np.flatnonzero(model.jnt_limited.astype(bool) & (model.jnt_type >= 2))
+    ranges = model.jnt_range[limited]
+    if not (np.isfinite(rows).all() and np.isfinite(physics.data.qvel).all()):
+        return "not finite"
+    q = rows[:, model.jnt_qposadr[limited]]
+    slack = 0.5 * (ranges[:, 1] - ranges[:, 0])
+    out = np.argwhere((q < ranges[:, 0] - slack) | (q > ranges[:, 1] + slack))
+    return (int(out[0][0]), int(limited[out[0][1]])) if len(out) else None
+
+
+def test_divergence_finds_the_first_state_beyond_a_limit_as_numpy_does():
+    env = DecisionEnvironment(taskfile.load("arm8"), seed=0)
+    env.reset()
+    physics, model = env.physics, env.physics.model.ptr
+    rng = np.random.default_rng(0)
+    for trial in range(200):
+        rows = np.repeat(physics.data.qpos[None], 6, axis=0)
+        for _ in range(trial % 4):  # 0 to 3 joints pushed, some far enough to count
+            joint = int(rng.integers(model.njnt))
+            low, high = model.jnt_range[joint]
+            rows[rng.integers(6), model.jnt_qposadr[joint]] = rng.choice([low, high]) + rng.uniform(-2, 2) * (
+                high - low
+            )
+        if trial % 50 == 49:
+            rows[rng.integers(6), rng.integers(model.nq)] = rng.choice([np.nan, np.inf])
+        expected = _divergence_by_numpy(physics, rows)
+        found = physics.divergence(rows)
+        if expected is None:
+            assert found is None
+        elif expected == "not finite":
+            assert found == "qpos or qvel is not finite"
+        else:
+            row, joint = expected
+            value = rows[row, model.jnt_qposadr[joint]]
+            assert found.startswith(f"joint {model.joint(joint).name!r} at {value:.6g}, outside its range"), found
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_targets_within_a_rounding_slack_are_clipped_and_beyond_it_refused(compiled):
+    env = DecisionEnvironment(taskfile.load("arm8"), seed=0, compiled=compiled)
+    box = env.task_spec.action
+    env.reset()
+    inside = (box.low + box.high) / 2
+    env.step(inside)
+    assert np.array_equal(env.last_decision.targets, inside)
+    assert env.last_decision.targets is not inside  # a copy: the caller's array stays the caller's
+    env.reset()
+    nudged = box.high + 1e-12 * (box.high - box.low)
+    env.step(nudged)
+    assert np.array_equal(env.last_decision.targets, box.high)
+    env.reset()
+    with pytest.raises(ValueError, match="is outside its range"):
+        env.step(box.high + 1e-6 * (box.high - box.low))
