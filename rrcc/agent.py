@@ -10,10 +10,12 @@ the ``select_action`` that follows on the same observation.
 Randomness: one seed, split by ``SeedSequence(seed).spawn(2)`` into the stream
 that draws the features and the stream that selects actions.
 
-Speed: a decision is one compiled call (``_decide``: the state's features, the
-action weights, the selection and, from ``observe``, the update of the
-previous decision) on work arrays allocated once per agent, after one
-``rng.random(out=...)`` for the selection's uniforms (benchmarks/bench_agent.py).
+Speed: a decision is one compiled call (``_decide``: the selection's uniforms, the
+state's features, the action weights, the selection and, from ``observe``, the update
+of the previous decision) on work arrays allocated once per agent
+(benchmarks/bench_agent.py). The uniforms are the action stream's next ones, drawn in
+the kernel by ``rrcc.pcg64`` on the Generator's own state where it can (else by
+``rng.random(out=...)`` before the call): the same numbers either way.
 
 Replay (``replay`` > 0, rrcc.replay): after each real update, ``observe`` stores the
 transition and makes ``replay`` more updates on stored ones, drawn from the action
@@ -29,7 +31,7 @@ import os
 import numba
 import numpy as np
 
-from rrcc import coding, qfunction, replay, selection, workspace
+from rrcc import coding, pcg64, qfunction, replay, selection, workspace
 from rrcc.config import AgentConfig, from_mapping
 from rrcc.selection import Choice
 from rrcc.spaces import GridBox
@@ -120,6 +122,27 @@ class Agent:
         agent._pending_state = None  # s of the pending decision, for the replay buffer
         return agent
 
+    @property
+    def rng(self) -> np.random.Generator:
+        """The action stream: the selections' uniforms, replay's picks."""
+        return self._rng
+
+    @rng.setter
+    def rng(self, value: np.random.Generator) -> None:
+        self._rng = value
+        self._stream = pcg64.address(value)  # 0: numpy draws the uniforms, not the kernel
+
+    def __getstate__(self) -> dict:
+        """For copy and pickle: everything but the stream's address, which is this
+        object's own (a copy finds its generator's in ``__setstate__``)."""
+        state = self.__dict__.copy()
+        del state["_stream"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.rng = state["_rng"]
+
     # -- values and selection, no learning ------------------------------------------
 
     def features(self, state: np.ndarray) -> np.ndarray:
@@ -190,14 +213,15 @@ class Agent:
             code = 2 if code == 1 else code
             cell = np.empty(self._ndim, dtype=np.int64)
         action, f = np.empty(self._ndim), np.empty(self._n_state, dtype=np.int64)
-        learn = learn_f is not None
+        learn, stream = learn_f is not None, self._stream
         count, q, best_q, q_tm1, error = _decide(
             x,
             f,
             cell,
             self._best,
             action,
-            self.rng.random(out=self._uniforms),
+            stream,
+            self._uniforms if stream else self._rng.random(out=self._uniforms),
             self.weights,
             temperature,
             code,
@@ -447,6 +471,7 @@ def _decide(
     cell: np.ndarray,
     best_cell: np.ndarray,
     action: np.ndarray,
+    stream: int,
     uniforms: np.ndarray,
     w: np.ndarray,
     temperature: float,
@@ -480,13 +505,16 @@ def _decide(
     words: np.ndarray,
     ints: np.ndarray,
 ) -> tuple[int, float, float, float, float]:
-    """One decision in state ``x``: its active features into ``f``, then the selection
+    """One decision in state ``x``: the uniforms drawn (``pcg64.fill``) unless ``stream``
+    is 0 (drawn already), its active features into ``f``, then the selection
     into ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it) and
     the best cell met into ``best_cell``,
     then, if ``learn``, eqs. 9-11 for (``learn_f``, ``learn_cell``) with q_t the best
     Q met (Q-learning) or the chosen Q (SARSA), on the weights before this update.
     The arguments from ``low`` on are Agent._static. Returns (number of features,
     Q chosen, best Q met, Q(s, a) before the update, TD error)."""
+    if stream != 0:
+        pcg64.fill(stream, uniforms)
     work = workspace.work_views(floats, words, ints, masks.shape[2], cells.size, lo.shape[1], cells.max() + 1, n_random)
     state_cell = coding.cell_of(x, low, high, state_cells)
     count = coding.active_into(state_masks, state_cell, np.empty(state_masks.shape[2], dtype=np.uint64), f)
