@@ -133,16 +133,27 @@ def cost_run(n: int, method: str, seed: int, budget: float) -> float:
 
 
 def cost_by_n(ns: list[int], repeats: int, budget: float) -> dict:
-    """Table 4, printed; returns its figures."""
+    """Table 4, printed; returns its figures. Each repeat measures every N in turn, so
+    that a change in the machine's load falls on all of them alike."""
     flat_limit = AgentConfig().flat_limit
     cost_run(2, "gibbs", 0, 0.01)  # compile (or load the numba cache) outside the timing
+    runs = {(n, method): [] for n in ns for method in ("gibbs", "flat") if method == "gibbs" or 10**n <= flat_limit}
+    for seed in range(repeats):
+        for n, method in runs:
+            runs[n, method].append(cost_run(n, method, seed, budget))
     rows = []
     for n in ns:
-        row = {"n": n, "cells": 10**n}
-        row["gibbs_us"] = statistics.median(cost_run(n, "gibbs", s, budget) for s in range(repeats))
-        feasible = 10**n <= flat_limit
-        row["flat_us"] = statistics.median(cost_run(n, "flat", s, budget) for s in range(repeats)) if feasible else None
-        rows.append(row)
+        flat = runs.get((n, "flat"))
+        rows.append(
+            {
+                "n": n,
+                "cells": 10**n,
+                "gibbs_us": statistics.median(runs[n, "gibbs"]),
+                "flat_us": statistics.median(flat) if flat else None,
+                "gibbs_runs_us": runs[n, "gibbs"],
+                "flat_runs_us": flat,
+            }
+        )
     print(
         f"agent cost per decision (select+update, us; median of {repeats} runs) with N state and N action "
         f"joints at D = 10, arm8's other settings {ARM8}; flat only within flat_limit = {flat_limit:,} cells"

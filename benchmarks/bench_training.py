@@ -48,6 +48,7 @@ def _one(task: str, decisions: int, seed: int, rerun: bool, every: int) -> dict:
             rerun="bench.rrd" if rerun else None,
             rerun_every=every,
         )
+        runs.write_settings(options, runs.load_spec(options))  # a run folder, as rrcc train makes it
         start = time.perf_counter()
         result = train.train_seed(options, seed)
         wall = time.perf_counter() - start
