@@ -70,3 +70,17 @@ def test_a_copied_agent_draws_from_its_own_stream():
     assert agent.rng.bit_generator.state == before  # the copy did not advance the original
     assert agent.act(np.zeros(3)).cell.tolist() == chosen.cell.tolist()  # the same draws from the same state
     assert agent.rng.bit_generator.state == twin.rng.bit_generator.state
+
+
+def test_fill_follows_a_state_set_through_numpy():
+    rng = np.random.default_rng(7)
+    stream = pcg64.address(rng)
+    saved = rng.bit_generator.state
+    first = rng.random(10)
+    rng.bit_generator.state = saved  # as benchmarks/peers.py rewinds the agent's stream
+    drawn = np.empty(10)
+    pcg64.fill(stream, drawn)
+    assert drawn.tobytes() == first.tobytes()
+    rng.bit_generator.state = np.random.default_rng(99).bit_generator.state
+    pcg64.fill(stream, drawn)
+    assert drawn.tobytes() == np.random.default_rng(99).random(10).tobytes()
