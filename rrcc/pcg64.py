@@ -11,7 +11,8 @@ every later draw see one stream.
 
 The state's layout is numpy's C build's (native ``__uint128_t`` where the compiler has
 one, low word first on x86-64 and arm64; a {high, low} struct otherwise), so it is not
-assumed: ``address`` reads the state through it and compares with the Generator's
+assumed: ``address`` checks that the pointer points into the PCG64 object, reads the
+state through it and compares with the Generator's
 ``bit_generator.state`` (public), then draws a few numbers both ways from a copy; on
 any difference (another layout, another bit generator, a big-endian machine) it
 returns 0 and the caller draws with numpy, the same numbers at numpy's speed.
@@ -21,6 +22,7 @@ Written against numpy 2.x (``_pcg64.pyx``, ``pcg64.h``).
 from __future__ import annotations
 
 import copy
+import sys
 
 import numba
 import numpy as np
@@ -104,9 +106,26 @@ def fill(state: int, out: np.ndarray) -> None:
 
 
 @numba.njit(cache=True)
+def _word_at(at: int) -> int:
+    """The uint64 at ``at``."""
+    return _word(at)
+
+
+@numba.njit(cache=True)
 def _words(at: int) -> tuple[int, int, int, int]:
     """The four uint64 words from ``at`` on."""
     return _word(at), _word(at + 8), _word(at + 16), _word(at + 24)
+
+
+def _state_of(bits: np.random.PCG64) -> int:
+    """The address that ``pcg64_state.pcg_state`` holds, 0 unless it and the pointer
+    itself lie in the PCG64 object, where both structs live (_pcg64.pyx): an address
+    outside it is another layout, and is not read."""
+    start, end = id(bits), id(bits) + bits.__sizeof__()
+    if not start <= bits.ctypes.state_address <= end - 8:
+        return 0
+    state = int(_word_at(bits.ctypes.state_address))
+    return state if start <= state <= end - 32 else 0
 
 
 def address(rng: np.random.Generator) -> int:
@@ -114,18 +133,19 @@ def address(rng: np.random.Generator) -> int:
     cannot draw its numbers (not a PCG64, or a layout other than the one ``fill``
     reads: see above). Reads memory only; the checked draws come from a copy."""
     bits = rng.bit_generator
-    if type(bits) is not np.random.PCG64 or np.little_endian is False:
+    if type(bits) is not np.random.PCG64 or sys.byteorder != "little":
         return 0
-    state = int(_words(bits.ctypes.state_address)[0])  # pcg64_state.pcg_state, a pointer
+    state = _state_of(bits)
+    if state == 0:
+        return 0
     expected = bits.state["state"]
     mask = (1 << 64) - 1
     words = [int(w) for w in _words(state)]
     if words != [expected["state"] & mask, expected["state"] >> 64, expected["inc"] & mask, expected["inc"] >> 64]:
         return 0
     twin = copy.deepcopy(rng)
-    twin_state = int(_words(twin.bit_generator.ctypes.state_address)[0])
-    drawn = np.empty(64)
-    fill(twin_state, drawn)
-    if drawn.tobytes() != copy.deepcopy(rng).random(64).tobytes():
+    twin_state, drawn = _state_of(twin.bit_generator), np.empty(64)
+    if twin_state == 0:
         return 0
-    return state
+    fill(twin_state, drawn)
+    return state if drawn.tobytes() == copy.deepcopy(rng).random(64).tobytes() else 0
