@@ -21,8 +21,8 @@ give one path, so one rollout is the same figure.
 SAC and PPO use stable-baselines3's defaults (MlpPolicy; PPO collects 2048-step
 rollouts, SAC starts learning after 100 random steps) with the task file's
 ``gamma`` (0.9 for the bundled tasks), torch on ``--threads`` threads. rrcc uses
-the task file's ``[agent]`` settings, an annealed temperature stretched over the
-budget as ``rrcc train`` does.
+the task file's ``[agent]`` settings (rrcc's defaults where it has none), as
+``rrcc train`` does.
 
 Tasks are bundled names or task file paths. A longer arm: ``rrcc make-arm
 --links 16 > /tmp/arm16.xml`` and a copy of ``tasks/arm8.toml`` beside it whose
@@ -145,9 +145,7 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
     """rrcc's agent through its Python API; the run's record."""
     env = rrcc.load(task, seed=seed)
     spec = env.task_spec
-    # The task file's annealing over "the run" means over this budget, as under rrcc train.
-    overrides = train.agent_overrides(spec, train.RunOptions(task=task, out="-", decisions=settings.decisions))
-    agent = rrcc.Agent(env, seed=seed, **overrides)
+    agent = rrcc.Agent(env, seed=seed)  # the task file's settings, as under rrcc train
 
     def evaluate() -> float | None:
         state = agent.rng.bit_generator.state  # evaluation draws from a copy of the stream

@@ -94,6 +94,13 @@ def _parser() -> argparse.ArgumentParser:
     render_parser = commands.add_parser("render", help="draw a task's scene at its initial pose (no display needed)")
     render_parser.add_argument("task", help="a bundled task name or a task file path")
     render_parser.add_argument("--out", default="scene.png", help="the PNG to write")
+    render_parser.add_argument(
+        "--path",
+        metavar="CHECKPOINT",
+        help="also draw where each decision of this checkpoint's greedy path ends (a run folder, a seed folder "
+        "or a checkpoint file; TASK is then the run's own task)",
+    )
+    render_parser.add_argument("--seed", type=int, default=0, help="the greedy rollout's seed (with --path)")
     render_parser.set_defaults(run=_render)
 
     _add_train(commands)
@@ -167,9 +174,18 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> None:
-    spec = taskfile.load(args.task)
-    views = render.render(spec, args.out)
-    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")
+    if args.path is None:
+        views = render.render(taskfile.load(args.task), args.out)
+        print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")
+        return
+    spec, agent, options = runs.open_checkpoint(args.path)
+    collector = DecisionCollector()
+    result = evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=args.seed, logger=collector)
+    poses = [d.final_qpos for d in collector.decisions]
+    ends = "reaches the goal" if result["reached"] else "does not reach the goal"
+    title = f"{spec.name}: greedy path, {len(poses)} decisions, {ends}\n(blue: where each ends; orange: the start)"
+    views = render.render(spec, args.out, poses=poses, title=title)
+    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)}): {len(poses)} decisions, {ends}")
 
 
 def _add_train(commands) -> None:

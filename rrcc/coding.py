@@ -23,7 +23,7 @@ import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
 from rrcc import config
-from rrcc.config import AgentConfig
+from rrcc.config import DEFAULT_GRID_CELLS, AgentConfig
 from rrcc.spaces import GridBox
 
 Side = Literal["state", "action"]
@@ -179,7 +179,7 @@ def from_config(box: GridBox, config: AgentConfig, side: Side, rng: np.random.Ge
     """The ``side`` coding that ``config`` asks for (the random one draws from ``rng``)."""
     if config.coding == "random":
         n = config.state_features if side == "state" else config.action_features
-        return random_coding(box, n, config.sensitivity, rng)
+        return random_coding(box, n, config.sensitivity_for(box.ndim), rng)
     return grid_coding(box, grid_cells(box, config, side))
 
 
@@ -194,6 +194,11 @@ def grid_cells(box: GridBox, config: AgentConfig, side: Side) -> np.ndarray:
     """Coarse cells per dimension of the ``side`` grid coding (one value means all)."""
     name = f"grid_{side}_cells"
     coarse = getattr(config, name)
+    if coarse is None:  # the most cells per dimension within DEFAULT_GRID_CELLS, at least 2
+        per_dim = 2
+        while (per_dim + 1) ** box.ndim <= DEFAULT_GRID_CELLS:
+            per_dim += 1
+        coarse = (per_dim,)
     if len(coarse) not in (1, box.ndim):
         raise ValueError(
             f"agent setting {name!r}: expected 1 or {box.ndim} values "

@@ -40,6 +40,13 @@ CollisionRule = Literal["backoff", "stop"]
 MIN_SENSITIVITY = 0.01
 """The least p: a feature sensitive to no component is redrawn, (1 - p)^N of the time,
 so below 1% making the agent would take forever."""
+SENSITIVE_COMPONENTS = 2.4
+"""The default p makes a rectangle sensitive to this many of a coding's n components on average:
+p = 2.4 / n, the paper's p = 0.3 at N = 8; arm16 learns with 0.15 and not with 0.3 (docs/results.md)."""
+MAX_DEFAULT_SENSITIVITY = 0.6
+"""The default p for a coding of few components (n <= 4): the paper's rod's."""
+DEFAULT_GRID_CELLS = 256
+"""The default regular grid has at most this many cells per side: the paper's baselines (6^3, 4^4, 2^8)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,21 +59,23 @@ class AgentConfig:
     """T_s: random rectangular features over the state (2·T_s with complements)."""
     action_features: int = 200
     """T_a: random rectangular features over the action (2·T_a with complements)."""
-    sensitivity: float = 0.3
-    """p: probability that a feature is sensitive to each input component."""
-    grid_state_cells: tuple[int, ...] = (6,)
-    """Grid coding: cells per state dimension (one value for all, or one each)."""
-    grid_action_cells: tuple[int, ...] = (6,)
-    """Grid coding: cells per action dimension (one value for all, or one each)."""
+    sensitivity: float | None = None
+    """p: probability that a feature is sensitive to each input component (none: 2.4 / n for a coding over n
+    components, at most 0.6, so a rectangle is sensitive to about 2.4 of them: 0.3 at N = 8, 0.15 at N = 16)."""
+    grid_state_cells: tuple[int, ...] | None = None
+    """Grid coding: cells per state dimension (one value for all, or one each; none: the most that keep the grid
+    within 256 cells, at least 2: the paper's 6^3, 4^4 and 2^8)."""
+    grid_action_cells: tuple[int, ...] | None = None
+    """Grid coding: cells per action dimension (as ``grid_state_cells``)."""
     alpha: float = 0.2
     """Step size: one update moves Q(s, a) by alpha·td (see ``update``)."""
     gamma: float = 0.9
     """Discount per decision."""
     temperature: float = 0.4
     """T of eq. 7 at the start of the run (0 means greedy)."""
-    temperature_end: float | None = None
-    """If set, T is annealed linearly to this value over ``anneal_decisions``."""
-    anneal_decisions: int = 0
+    temperature_end: float | None = 0.1
+    """If set, T is annealed linearly to this value over ``anneal_decisions`` (none: T stays constant, the paper's)."""
+    anneal_decisions: int = 40_000
     """Decisions over which T goes linearly from ``temperature`` to ``temperature_end`` (needed with
     ``temperature_end``); T stays at ``temperature_end`` after them."""
     selection: Selection = "gibbs"
@@ -75,7 +84,7 @@ class AgentConfig:
     """K: Gibbs sweeps per decision."""
     width_samples: int = 200
     """M: random actions whose Q mean and standard deviation set offset and width."""
-    width_floor: float = 0.0
+    width_floor: float = 0.01
     """Least width of eq. 7, in Q units (0: none, the paper's). The width is the spread of Q over the M random actions,
     so selection ignores the scale of Q; with a floor, Q differences far below it no longer decide the action, and
     an agent whose Q has shrunk towards 0 explores again instead of repeating one action."""
@@ -108,8 +117,9 @@ class AgentConfig:
                 f"an integer from 1 to {MAX_FEATURES:,}",
                 getattr(self, name),
             )
-        p_range = f"a probability in [{MIN_SENSITIVITY}, 1]"  # see MIN_SENSITIVITY
-        _check(MIN_SENSITIVITY <= self.sensitivity <= 1.0, "sensitivity", p_range, self.sensitivity)
+        p_range = f"a probability in [{MIN_SENSITIVITY}, 1] or none"  # see MIN_SENSITIVITY
+        p_ok = self.sensitivity is None or MIN_SENSITIVITY <= self.sensitivity <= 1.0
+        _check(p_ok, "sensitivity", p_range, self.sensitivity)
         if self.update == "normalised":
             _check(
                 0.0 < self.alpha <= MAX_ALPHA,
@@ -149,11 +159,17 @@ class AgentConfig:
         for name in ("grid_state_cells", "grid_action_cells"):
             cells = getattr(self, name)
             _check(
-                len(cells) >= 1 and all(1 <= int(c) <= MAX_CELLS for c in cells),
+                cells is None or (len(cells) >= 1 and all(1 <= int(c) <= MAX_CELLS for c in cells)),
                 name,
                 f"integers from 1 to {MAX_CELLS:,}",
                 cells,
             )
+
+    def sensitivity_for(self, ndim: int) -> float:
+        """p for a random coding over ``ndim`` components: the setting, or by default 2.4 / ndim, at most 0.6."""
+        if self.sensitivity is not None:
+            return self.sensitivity
+        return max(MIN_SENSITIVITY, min(MAX_DEFAULT_SENSITIVITY, SENSITIVE_COMPONENTS / ndim))
 
     def temperature_at(self, decision: int) -> float:
         """The temperature T in force at the given decision index (0-based)."""
@@ -172,6 +188,24 @@ class AgentConfig:
 
 
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(AgentConfig))
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {
+        "state_features": 200,
+        "action_features": 200,
+        "sensitivity": 0.3,  # the paper's p for N = 8 (the rod's: 0.6)
+        "alpha": 0.2,
+        "gamma": 0.9,
+        "temperature": 0.4,
+        "temperature_end": None,  # T constant
+        "anneal_decisions": 0,
+        "width_floor": 0.0,  # eq. 7 as printed
+        "sweeps": 40,
+        "width_samples": 200,
+    },
+}
+"""Named sets of agent settings a task file's ``[agent]`` table can start from (``preset = "paper"``: Kimura
+2007's, as docs/paper.md reads them; with ``[motion] collision = "stop"`` the paper's whole experiment)."""
 
 
 def field_docs() -> dict[str, str]:

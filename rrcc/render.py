@@ -9,6 +9,7 @@ a 3-D one. matplotlib's Agg backend: no display is needed.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import matplotlib
 
@@ -26,21 +27,30 @@ VIEWS = {"top": (0, 1), "front": (0, 2), "side": (1, 2)}
 _AXIS = "xyz"
 _INFINITE_PLANE = 1.5  # m: how far an infinite plane is drawn
 _ROBOT, _OBSTACLE, _OTHER, _GOAL, _POINT = "#e07b39", "#7f8c9d", "#d9d9d9", "#1a9e3f", "#d62728"
+_PATH = "#3b6fb6"  # the robot at the poses of a path
 
 
-def render(spec: TaskSpec, out, *, dpi: int = 110) -> list[str]:
-    """Draw ``spec``'s scene at its initial pose into the PNG ``out``; the views drawn."""
+def render(spec: TaskSpec, out, *, poses: Sequence[np.ndarray] = (), title: str = "", dpi: int = 110) -> list[str]:
+    """Draw ``spec``'s scene at its initial pose into the PNG ``out``; the views drawn.
+
+    ``poses`` (full qpos vectors, e.g. where each decision of a greedy path ended) are
+    drawn as the robot's outline at each, numbered 1, 2, ... at the reaching point."""
     physics = Physics.for_task(spec)
     model, data = physics.model.ptr, physics.data.ptr
-    data.qpos[:] = spec.initial_qpos
-    mujoco.mj_kinematics(model, data)
     views = ["top"] if spec.goal_low.size == 2 else ["top", "front", "side"]
     fig, axes = plt.subplots(1, len(views), figsize=(5.2 * len(views), 5.2), squeeze=False)
     for ax, view in zip(axes[0], views):
+        for k, pose in enumerate(poses, start=1):
+            data.qpos[:] = pose
+            mujoco.mj_kinematics(model, data)
+            _draw_pose(ax, spec, model, data, VIEWS[view], physics.point_position(), k)
+        data.qpos[:] = spec.initial_qpos
+        mujoco.mj_kinematics(model, data)
         _draw_view(ax, spec, model, data, VIEWS[view], physics.point_position())
         ax.set_title(f"{view} ({_AXIS[VIEWS[view][0]]}-{_AXIS[VIEWS[view][1]]})")
     fig.suptitle(
-        f"{spec.name}: initial pose, obstacles (grey, named), goal box (green), "
+        title
+        or f"{spec.name}: initial pose, obstacles (grey, named), goal box (green), "
         f"{spec.point_kind} {spec.point_name!r} (red)",
         fontsize=10,
     )
@@ -87,6 +97,25 @@ def _draw_view(ax, spec: TaskSpec, model, data, axes: tuple[int, int], point: np
     ax.set_ylabel(f"{_AXIS[axes[1]]} (m)")
     ax.set_aspect("equal")
     ax.autoscale_view()
+
+
+def _draw_pose(ax, spec: TaskSpec, model, data, axes: tuple[int, int], point: np.ndarray, number: int) -> None:
+    """The robot's geoms at one pose as outlines, and the pose's number at its reaching point."""
+    for g in spec.robot_geoms.tolist():
+        if model.geom_rgba[g, 3] == 0:
+            continue
+        hull = _hull(_surface_points(model, data, g)[:, axes])
+        ax.fill(hull[:, 0], hull[:, 1], facecolor=_PATH + "30", edgecolor=_PATH, linewidth=0.6, zorder=3)
+    ax.annotate(
+        str(number),
+        point[list(axes)],
+        ha="center",
+        va="center",
+        fontsize=8,
+        color="white",
+        zorder=8,
+        bbox={"boxstyle": "circle,pad=0.2", "fc": _PATH, "lw": 0},
+    )
 
 
 def _draw_goal(ax, spec: TaskSpec, axes: tuple[int, int]) -> None:

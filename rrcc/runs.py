@@ -71,7 +71,7 @@ class RunOptions:
     """A bundled task name or a task file path."""
     out: str | None = None
     """The run's output folder (default: runs/TASK, or runs/TASK-CODING with --coding)."""
-    decisions: int = 20_000
+    decisions: int = 40_000
     """Decisions of training per seed."""
     seeds: tuple[int, ...] = dataclasses.field(default=(0,), metadata={"parse": parse_seeds})
     """A count N (seeds 0..N-1) or a list like 0,3,7."""

@@ -309,16 +309,25 @@ def _outside_rrcc() -> int:
 
 
 def _agent(table: _Table) -> config_lib.AgentConfig:
-    for key, value in table.data.items():
+    values = dict(table.data)
+    preset = values.pop("preset", None)
+    if preset is not None and preset not in config_lib.PRESETS:
+        raise TaskFileError(
+            f"{table.path}: [agent]: preset {preset!r} is not one of {sorted(config_lib.PRESETS)} "
+            "(a preset is a named set of agent settings that the table's other keys override)"
+        )
+    for key, value in values.items():
         if key not in config_lib.FIELD_NAMES:
             near = _nearest(key, config_lib.FIELD_NAMES)
             hint = f"did you mean {near!r}? " if near else ""
             raise TaskFileError(
                 f"{table.path}: [agent]: unknown key {key!r} (value {value!r}); {hint}the agent's "
-                f"settings are {', '.join(config_lib.FIELD_NAMES)}"
+                f"settings are preset, {', '.join(config_lib.FIELD_NAMES)}"
             )
+    if preset is not None:
+        values = {**config_lib.PRESETS[preset], **values}
     try:
-        return config_lib.from_mapping(table.data, source=f"{table.path}: [agent]")
+        return config_lib.from_mapping(values, source=f"{table.path}: [agent]")
     except ValueError as err:  # it names the file, the key and the value already
         raise TaskFileError(str(err)) from None
 

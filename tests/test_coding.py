@@ -93,3 +93,25 @@ def test_config_picks_the_coding(make_box):
         coding.from_config(box, AgentConfig(coding="grid", grid_state_cells=(2, 3)), "state", None)
     rand = coding.from_config(box, AgentConfig(action_features=17), "action", np.random.default_rng(0))
     assert rand.kind == "random" and rand.n_features == 17 and rand.norm == 17
+
+
+@pytest.mark.parametrize(
+    "ndim, expected_p, expected_cells",
+    [(2, 0.6, 16), (3, 0.6, 6), (4, 0.6, 4), (6, 0.4, 2), (8, 0.3, 2), (16, 0.15, 2), (32, 0.075, 2)],
+)
+def test_default_sensitivity_and_grid_follow_the_number_of_components(make_box, ndim, expected_p, expected_cells):
+    box = make_box([10] * ndim)
+    config = AgentConfig()
+    assert config.sensitivity_for(ndim) == pytest.approx(expected_p)
+    # the largest c with c^n <= 256, by brute force: the paper's 6^3, 4^4, 2^8
+    brute = max(c for c in range(2, 300) if c**ndim <= 256 or c == 2)
+    assert coding.grid_cells(box, config, "state").tolist() == [brute] * ndim == [expected_cells] * ndim
+    code = coding.from_config(box, config, "state", np.random.default_rng(0))
+    # a random rectangle is sensitive to p * n components on average (those sensitive to none are redrawn)
+    mean = code.sensitive.sum(axis=1).mean()
+    q = 1 - (1 - expected_p) ** ndim
+    assert mean == pytest.approx(expected_p * ndim / q, rel=0.2)
+
+
+def test_a_given_sensitivity_overrides_the_default(make_box):
+    assert AgentConfig(sensitivity=0.25).sensitivity_for(16) == 0.25

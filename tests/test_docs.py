@@ -23,7 +23,8 @@ def _documented(table: str) -> set[str]:
 
 
 def test_every_agent_setting_is_documented():
-    assert _documented("agent") == {f.name for f in dataclasses.fields(config.AgentConfig)}
+    fields = {f.name for f in dataclasses.fields(config.AgentConfig)}
+    assert _documented("agent") == fields | {"preset"}  # preset: the task file's start, not a setting
 
 
 def test_every_key_the_loader_reads_is_documented():

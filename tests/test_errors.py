@@ -10,7 +10,8 @@ import pytest
 import rrcc
 from rrcc import TaskFileError, cli, resources, taskfile
 
-BASE = (resources.bundled_dir("tasks") / "arm3.toml").read_text()
+# arm3.toml with an [agent] table (the bundled one has none: it takes the defaults)
+BASE = (resources.bundled_dir("tasks") / "arm3.toml").read_text() + "\n[agent]\nalpha = 0.2\ntemperature = 0.4 \n"
 
 # (case, text replaced in arm3.toml, its replacement, the key named, the value named)
 BAD_TASKS = [
@@ -116,6 +117,23 @@ def test_base_task_file_loads(tmp_path):
     assert taskfile.load(path).action.names == ("joint_1", "joint_2", "joint_3")
 
 
+def test_a_preset_is_the_start_the_other_keys_override(tmp_path):
+    path = tmp_path / "paper.toml"
+    path.write_text(BASE + 'preset = "paper"\nsensitivity = 0.6\n')
+    agent = taskfile.load(path).agent
+    paper = rrcc.config.PRESETS["paper"]
+    assert (agent.temperature_end, agent.width_floor, agent.sweeps) == (None, 0.0, paper["sweeps"]) == (None, 0.0, 40)
+    assert agent.sensitivity == 0.6 and agent.temperature_at(10**6) == 0.4  # T constant, the paper's
+    path.write_text(BASE + 'preset = "papr"\n')
+    with pytest.raises(TaskFileError, match=r"paper.toml: \[agent\]: preset 'papr' is not one of \['paper'\]"):
+        taskfile.load(path)
+
+
+def test_a_bundled_task_without_agent_table_gets_the_defaults():
+    spec = taskfile.load(resources.bundled_dir("tasks") / "arm8.toml")
+    assert spec.agent == rrcc.config.AgentConfig()
+
+
 def test_a_table_that_is_a_value_is_rejected(tmp_path):
     path = tmp_path / "bad.toml"
     without = re.sub(r"\[initial\]\nqpos = .*\n", "", BASE)
@@ -128,7 +146,7 @@ def test_a_table_that_is_a_value_is_rejected(tmp_path):
 def test_bad_toml_names_the_file_and_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(BASE.replace("[agent]\n", "[agent\n"))
-    with pytest.raises(TaskFileError, match=re.escape(f"{path}: not valid TOML") + ".*line 39"):
+    with pytest.raises(TaskFileError, match=re.escape(f"{path}: not valid TOML") + ".*line 42"):
         taskfile.load(path)
 
 

@@ -177,8 +177,9 @@ def test_fuzzed_agent_settings_are_valid_or_name_the_setting(values):
         assert message.startswith("fuzz: "), message
         assert any(f"'{name}'" in message for name in values), message
         return
-    for name in ("alpha", "temperature", "width_floor", "gamma", "sensitivity"):
+    for name in ("alpha", "temperature", "width_floor", "gamma"):
         assert math.isfinite(getattr(cfg, name))
+    assert config.MIN_SENSITIVITY <= cfg.sensitivity_for(8) <= 1.0
     assert cfg.alpha > 0 and cfg.temperature >= 0 and cfg.width_samples <= config.MAX_WIDTH_SAMPLES
 
 

@@ -15,6 +15,13 @@ import pytest
 from rrcc import cli
 
 REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_curves.json").read_text())
+# The bundled task files' [agent] tables when the runs were recorded (they take rrcc's defaults now;
+# docs/experiments/paper.toml states the same settings).
+TASK_AGENT = {
+    "arm3": {"sensitivity": 0.6, "sweeps": 15, "width_floor": 0.01, "grid_state_cells": 6, "grid_action_cells": 6},
+    "arm8": {"sensitivity": 0.3, "sweeps": 40, "width_floor": 0.01, "grid_state_cells": 2, "grid_action_cells": 2},
+    "rod_maze": {"sensitivity": 0.6, "sweeps": 15, "width_floor": 0.0, "grid_state_cells": 6, "grid_action_cells": 6},
+}
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCE))
@@ -44,7 +51,9 @@ def test_run_equals_the_reference_made_before_the_redesign(tmp_path, name):
         str(opts["decisions"]),
     ]
     argv[argv.index("--seeds") + 1] = f"{opts['seed']},"  # the seed itself, not a count
-    for key, value in opts["agent"].items():
+    common = {"state_features": 200, "action_features": 200, "width_samples": 200, "alpha": 0.2, "gamma": 0.9}
+    common |= {"temperature": 0.4, "temperature_end": 0.1}
+    for key, value in (common | TASK_AGENT[opts["task"]] | opts["agent"]).items():
         argv += [f"--{key.replace('_', '-')}", str(value)]
     if opts["motion"]:
         argv += ["--motion", opts["motion"]]

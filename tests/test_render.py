@@ -61,3 +61,24 @@ def test_the_hull_holds_every_point_and_is_made_of_them():
     assert np.all(cross >= -1e-8)  # counter-clockwise, every point on the inner side of every edge
     assert all(any(np.allclose(h, p) for p in points) for h in hull)
     assert len(render._hull(np.array([[0, 0], [1, 1], [2, 2]]))) == 2  # collinear: a segment
+
+
+def test_a_checkpoints_greedy_path_is_drawn_pose_by_pose(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert (
+        cli.main(["train", "arm3", "--seeds", "1", "--decisions", "300", "--eval-episodes", "1", "--out", str(run)])
+        == 0
+    )
+    capsys.readouterr()
+    assert cli.main(["eval", str(run / "seed_0")]) == 0
+    listed = [line for line in capsys.readouterr().out.splitlines() if line[:3].strip().isdigit()]
+    out = tmp_path / "path.png"
+    assert cli.main(["render", "arm3", "--path", str(run / "seed_0"), "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert f": {len(listed)} decisions, " in said  # the same greedy rollout as `rrcc eval`'s
+    image = mpimg.imread(out)[..., :3]
+    path_blue = np.all(np.abs(image - np.array((0x3B, 0x6F, 0xB6)) / 255) < 0.02, axis=-1)
+    assert path_blue.sum() > 20 * len(listed)  # an outline and a number per pose
+    without = tmp_path / "scene.png"
+    assert cli.main(["render", "arm3", "--out", str(without)]) == 0
+    assert not np.any(np.all(np.abs(mpimg.imread(without)[..., :3] - np.array((0x3B, 0x6F, 0xB6)) / 255) < 0.02, -1))

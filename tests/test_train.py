@@ -273,7 +273,9 @@ def test_resume_refuses_a_changed_task_file(tmp_path, capsys):
     task.write_text(text)
     out = tmp_path / "run"
     assert cli.main(["train", str(task), "--out", str(out), *TINY]) == 0
-    task.write_text(text.replace("alpha = 0.2", "alpha = 0.3"))
+    changed = text.replace("backoff = 0.1", "backoff = 0.2")
+    assert changed != text
+    task.write_text(changed)
     assert cli.main(["train", str(task), "--out", str(out), "--resume", "--decisions", "600"]) == 2
     assert "has changed" in capsys.readouterr().err
 

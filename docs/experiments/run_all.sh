@@ -14,6 +14,7 @@ train() { name=$1; shift; [ -f "$runs/$name/summary.json" ] || rrcc train "$@" -
 
 rrcc sweep docs/experiments/paper.toml --out "$runs/paper"
 rrcc sweep docs/experiments/ablations.toml --out "$runs/ablations"
+rrcc sweep docs/experiments/defaults.toml --out "$runs/defaults"
 
 # Fewer decisions: 15,000-decision arm8 runs (4 seeds each unless named -10), the
 # levers of AgentConfig alone and together (docs/results.md, "Learning in fewer decisions").
@@ -30,13 +31,13 @@ train arm8-15k-backward            arm8 --seeds 4 --decisions 15000 --replay-bac
 train arm8-15k-backward-anneal15k  arm8 --seeds 4 --decisions 15000 --replay-backward 1 --anneal-decisions 15000
 train arm8-15k-fast-replay1        arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --replay 1
 # arm16, one seed each: the schedule over the whole 100k budget with arm8's p = 0.3, and p halved
-# for twice the joints (tasks/arm16.toml's settings since these runs).
+# for twice the joints. (The rod's runs state its settings then: p 0.6, K 15, no width floor.)
 train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.3
 train arm16-100k-fast-p015         arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15
-train arm16-100k-seed1             arm16 --seeds 1, --decisions 100000
+train arm16-100k-seed1             arm16 --seeds 1, --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15
 train arm32-200k-fast-p0075        arm32 --seeds 1 --decisions 200000 --anneal-decisions 200000 --temperature-end 0.05 --sensitivity 0.075
-train rod_maze-10k-anneal10k       rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000
-train rod_maze-10k-fast            rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --temperature-end 0.05
+train rod_maze-10k-anneal10k       rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --sweeps 15 --width-floor 0
+train rod_maze-10k-fast            rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --temperature-end 0.05 --sweeps 15 --width-floor 0
 
 # Plots for docs/results.md.
 mkdir -p docs/img
