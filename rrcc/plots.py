@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rrcc import storage
+
 
 def _pyplot():
     import matplotlib
@@ -110,6 +112,8 @@ def _save(plt, fig, ax, out: str | Path, title: str) -> Path:
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(out)
+    out = Path(out)
+    # whole or not at all: a run's curve.png is never left half-written (rrcc.storage)
+    storage.replace(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lstrip(".").lower() or "png"))
     plt.close(fig)
-    return Path(out)
+    return out

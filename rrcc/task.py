@@ -20,7 +20,7 @@ from dm_control.suite import base
 from dm_env import specs
 
 from rrcc.physics import Physics
-from rrcc.taskfile import TaskSpec
+from rrcc.taskfile import TaskFileError, TaskSpec
 
 Outcome = Literal["goal", "collision", "arrived", "timeout"]
 """How a macro-motion ended: the reaching point entered the goal box, a contact that
@@ -68,7 +68,7 @@ class Reach(base.Task):
             qpos[spec.state_qpos] = np.clip(qpos[spec.state_qpos] + noise, spec.state.low, spec.state.high)
             if physics.contact_free(qpos):
                 return qpos
-        raise RuntimeError(
+        raise TaskFileError(
             f"{spec.path}: [initial] jitter={spec.jitter}: found no contact-free initial state in 1000 draws"
         )
 

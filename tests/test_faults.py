@@ -161,7 +161,7 @@ def test_the_reference_run_writes_whole_files_and_appends_episodes(reference):
     ops = reference["operations"]
     assert sum(p.endswith("checkpoint.npz") for p in ops) == 4  # at 100, 200, 300 and the end
     assert sum(p.endswith("episodes.csv") for p in ops) == 1 + 2 * 3  # its header replaced; appended 3 times
-    assert {Path(p).name for p in ops} >= {"settings.json", "task.toml", "result.json", "summary.json"}
+    assert {Path(p).name for p in ops} >= {"settings.json", "task.toml", "result.json", "summary.json", "curve.png"}
     assert len(_checkpoint_operations(reference, 2)) == 6
 
 

@@ -154,7 +154,7 @@ def test_a_fuzzed_task_file_is_a_task_or_a_named_error(edits, timestep):
         env = rrcc.DecisionEnvironment(spec, seed=0)
         try:
             timestep_ = env.reset()
-        except RuntimeError as err:  # rrcc.task: no contact-free jittered start (see docs/reliability.md)
+        except taskfile.TaskFileError as err:  # rrcc.task: no contact-free jittered start (see docs/reliability.md)
             assert f"{path}: [initial] jitter" in str(err)
             return
         env.step(spec.action.centre_of(np.zeros(spec.action.ndim, dtype=int)))
