@@ -265,12 +265,16 @@ class _Progress:
 def _print_summary(summary: dict, out: Path) -> None:
     print(f"{summary['task']} ({summary['coding']} coding), {summary['decisions']} decisions per seed:")
     for r in summary["seeds"]:
-        length = r["greedy_path_length"]
+        length, rate = r["greedy_path_length"], r["greedy_reach_rate"]
+        goals = "no goal" if r["first_goal"] is None else f"{r['goals']} goals, the first at decision {r['first_goal']}"
+        greedy = (
+            f"greedy path {length:g} decisions ({rate:.0%} of greedy rollouts reach the goal)"
+            if length is not None
+            else f"greedy policy short of the goal (only {rate:.0%} of greedy rollouts reach it)"
+        )
+        reward = r["curve"][-1] if r["curve"] else 0
         print(
-            f"  seed {r['seed']}: first goal at {r['first_goal']}, {r['goals']} goals, "
-            f"final reward/100 {r['curve'][-1] if r['curve'] else 0:.0f}, greedy path "
-            f"{f'{length:g}' if length is not None else 'not reached'} "
-            f"(reached in {r['greedy_reach_rate']:.0%} of greedy rollouts), "
+            f"  seed {r['seed']}: {goals}, final reward/100 {reward:.0f}, {greedy}, "
             f"{r['decisions_per_second']:.0f} decisions/s"
         )
     print(

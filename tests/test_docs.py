@@ -1,12 +1,13 @@
-"""The README documents every key that a task file may hold."""
+"""The README documents every key that a task file may hold, and every key of a run's records."""
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 from pathlib import Path
 
-from rrcc import config, taskfile
+from rrcc import cli, config, taskfile
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "README.md").read_text()
@@ -42,3 +43,19 @@ def test_worked_example_is_the_example_task_file():
     example = (ROOT / "examples" / "reacher3d" / "task.toml").read_text()
     shown = re.search(r"`examples/reacher3d/task.toml`:\n\n```toml\n(.*?)```", DOC, re.S).group(1)
     assert shown == example
+
+
+def test_the_run_records_are_documented(tmp_path):
+    """Every key of result.json and summary.json, as a real run writes them, has a README row."""
+    out = tmp_path / "run"
+    assert (
+        cli.main(["train", "arm3", "--seeds", "1", "--decisions", "200", "--eval-episodes", "1", "--out", str(out)])
+        == 0
+    )
+    rows = {}
+    for file, keys in re.findall(r"^\| (result\.json|summary\.json) \| (.+?) \|", DOC, re.M):
+        rows.setdefault(file, set()).update(re.findall(r"`([a-z_0-9]+)`", keys))
+    result = json.loads((out / "seed_0" / "result.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())
+    assert rows["result.json"] == set(result)
+    assert rows["summary.json"] == set(summary)
