@@ -94,6 +94,13 @@ def _parser() -> argparse.ArgumentParser:
     render_parser = commands.add_parser("render", help="draw a task's scene at its initial pose (no display needed)")
     render_parser.add_argument("task", help="a bundled task name or a task file path")
     render_parser.add_argument("--out", default="scene.png", help="the PNG to write")
+    render_parser.add_argument(
+        "--path",
+        metavar="CHECKPOINT",
+        help="also draw where each decision of this checkpoint's greedy path ends (a run folder, a seed folder "
+        "or a checkpoint file; TASK is then the run's own task)",
+    )
+    render_parser.add_argument("--seed", type=int, default=0, help="the greedy rollout's seed (with --path)")
     render_parser.set_defaults(run=_render)
 
     _add_train(commands)
@@ -167,9 +174,18 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> None:
-    spec = taskfile.load(args.task)
-    views = render.render(spec, args.out)
-    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")
+    if args.path is None:
+        views = render.render(taskfile.load(args.task), args.out)
+        print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")
+        return
+    spec, agent, options = runs.open_checkpoint(args.path)
+    collector = DecisionCollector()
+    result = evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=args.seed, logger=collector)
+    poses = [d.final_qpos for d in collector.decisions]
+    ends = "reaches the goal" if result["reached"] else "does not reach the goal"
+    title = f"{spec.name}: greedy path, {len(poses)} decisions, {ends}\n(blue: where each ends; orange: the start)"
+    views = render.render(spec, args.out, poses=poses, title=title)
+    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)}): {len(poses)} decisions, {ends}")
 
 
 def _add_train(commands) -> None:
@@ -249,12 +265,16 @@ class _Progress:
 def _print_summary(summary: dict, out: Path) -> None:
     print(f"{summary['task']} ({summary['coding']} coding), {summary['decisions']} decisions per seed:")
     for r in summary["seeds"]:
-        length = r["greedy_path_length"]
+        length, rate = r["greedy_path_length"], r["greedy_reach_rate"]
+        goals = "no goal" if r["first_goal"] is None else f"{r['goals']} goals, the first at decision {r['first_goal']}"
+        greedy = (
+            f"greedy path {length:g} decisions ({rate:.0%} of greedy rollouts reach the goal)"
+            if length is not None
+            else f"greedy policy short of the goal (only {rate:.0%} of greedy rollouts reach it)"
+        )
+        reward = r["curve"][-1] if r["curve"] else 0
         print(
-            f"  seed {r['seed']}: first goal at {r['first_goal']}, {r['goals']} goals, "
-            f"final reward/100 {r['curve'][-1] if r['curve'] else 0:.0f}, greedy path "
-            f"{f'{length:g}' if length is not None else 'not reached'} "
-            f"(reached in {r['greedy_reach_rate']:.0%} of greedy rollouts), "
+            f"  seed {r['seed']}: {goals}, final reward/100 {reward:.0f}, {greedy}, "
             f"{r['decisions_per_second']:.0f} decisions/s"
         )
     print(

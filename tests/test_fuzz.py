@@ -154,7 +154,7 @@ def test_a_fuzzed_task_file_is_a_task_or_a_named_error(edits, timestep):
         env = rrcc.DecisionEnvironment(spec, seed=0)
         try:
             timestep_ = env.reset()
-        except RuntimeError as err:  # rrcc.task: no contact-free jittered start (see docs/reliability.md)
+        except taskfile.TaskFileError as err:  # rrcc.task: no contact-free jittered start (see docs/reliability.md)
             assert f"{path}: [initial] jitter" in str(err)
             return
         env.step(spec.action.centre_of(np.zeros(spec.action.ndim, dtype=int)))
@@ -177,8 +177,9 @@ def test_fuzzed_agent_settings_are_valid_or_name_the_setting(values):
         assert message.startswith("fuzz: "), message
         assert any(f"'{name}'" in message for name in values), message
         return
-    for name in ("alpha", "temperature", "width_floor", "gamma", "sensitivity"):
+    for name in ("alpha", "temperature", "width_floor", "gamma"):
         assert math.isfinite(getattr(cfg, name))
+    assert config.MIN_SENSITIVITY <= cfg.sensitivity_for(8) <= 1.0
     assert cfg.alpha > 0 and cfg.temperature >= 0 and cfg.width_samples <= config.MAX_WIDTH_SAMPLES
 
 
