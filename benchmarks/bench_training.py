@@ -134,6 +134,10 @@ def compare(args) -> dict:
             for name in order:
                 runs[name].append(_train(sides[name], args.task, args.decisions, args.seed))
     rates = {name: statistics.median(run["decisions_per_second"] for run in rows) for name, rows in runs.items()}
+    pairs = [  # each repeat's two runs, made one after the other
+        mine["decisions_per_second"] / theirs["decisions_per_second"]
+        for mine, theirs in zip(runs["current"], runs[args.compare])
+    ]
     figures = {
         "task": args.task,
         "decisions": args.decisions,
@@ -142,6 +146,8 @@ def compare(args) -> dict:
         "revision": args.compare,
         "decisions_per_second": rates,
         "ratio": rates["current"] / rates[args.compare],
+        "pair_ratios": pairs,
+        "pair_ratio_median": statistics.median(pairs),
         "runs": runs,
     }
     print(
@@ -152,6 +158,10 @@ def compare(args) -> dict:
     for name, rate in rates.items():
         print(f"{name:20s}{rate:12.0f}")
     print(f"current / {args.compare}: {figures['ratio']:.2f}x")
+    print(
+        f"each repeat's pair of runs: {', '.join(f'{r:.2f}x' for r in pairs)} "
+        f"(median {figures['pair_ratio_median']:.2f}x)"
+    )
     return figures
 
 
