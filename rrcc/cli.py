@@ -183,9 +183,10 @@ def _render(args: argparse.Namespace) -> None:
     result = evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=args.seed, logger=collector)
     poses = [d.final_qpos for d in collector.decisions]
     ends = "reaches the goal" if result["reached"] else "does not reach the goal"
-    title = f"{spec.name}: greedy path, {len(poses)} decisions, {ends}\n(blue: where each ends; orange: the start)"
+    count = f"{len(poses)} decision{'s' * (len(poses) != 1)}"
+    title = f"{spec.name}: greedy path, {count}, {ends}\n(blue: where each ends; orange: the start)"
     views = render.render(spec, args.out, poses=poses, title=title)
-    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)}): {len(poses)} decisions, {ends}")
+    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)}): {count}, {ends}")
 
 
 def _add_train(commands) -> None:

@@ -75,7 +75,7 @@ def test_a_checkpoints_greedy_path_is_drawn_pose_by_pose(tmp_path, capsys):
     out = tmp_path / "path.png"
     assert cli.main(["render", "arm3", "--path", str(run / "seed_0"), "--out", str(out)]) == 0
     said = capsys.readouterr().out
-    assert f": {len(listed)} decisions, " in said  # the same greedy rollout as `rrcc eval`'s
+    assert f": {len(listed)} decision{'s' * (len(listed) != 1)}, " in said  # the same greedy rollout as `rrcc eval`'s
     image = mpimg.imread(out)[..., :3]
     path_blue = np.all(np.abs(image - np.array((0x3B, 0x6F, 0xB6)) / 255) < 0.02, axis=-1)
     assert path_blue.sum() > 20 * len(listed)  # an outline and a number per pose

@@ -39,6 +39,21 @@ train arm32-200k-fast-p0075        arm32 --seeds 1 --decisions 200000 --anneal-d
 train rod_maze-10k-anneal10k       rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --sweeps 15 --width-floor 0
 train rod_maze-10k-fast            rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --temperature-end 0.05 --sweeps 15 --width-floor 0
 
+# Choosing the defaults (docs/results.md, "Every bundled task with the defaults"): candidate
+# settings on the small tasks, 4 seeds each, every setting stated.
+common="--sweeps 40 --width-samples 200 --width-floor 0.01 --temperature 0.4"
+for t in arm3 arm4; do
+  train "choose-p015-fast-$t" $t --seeds 4 --decisions 20000 $common --sensitivity 0.15 --temperature-end 0.05 --anneal-decisions 15000
+done
+for t in arm3 rod_maze; do
+  train "choose-p06-fast-$t" $t --seeds 4 --decisions 20000 $common --sensitivity 0.6 --temperature-end 0.05 --anneal-decisions 15000
+done
+for t in rod_maze arm3 arm4 jaco; do
+  train "choose-defaults-$t" $t --seeds 4 --decisions 40000 $common --sensitivity 0.6 --temperature-end 0.1 --anneal-decisions 40000
+done
+train choose-defaults-arm16 arm16 --seeds 1 --decisions 100000 $common --sensitivity 0.15 --temperature-end 0.1 --anneal-decisions 40000
+rrcc train arm32 --seeds 1 --decisions 200000 --out "$runs/defaults-arm32"
+
 # Plots for docs/results.md.
 mkdir -p docs/img
 paper="$runs/paper"
@@ -51,6 +66,11 @@ rrcc compare "$paper/arm8,coding=random" "$runs/ablations/arm8-paper" --labels "
 rrcc plot-q "$paper/arm8,coding=random/seed_0" --dims 1 5 --out docs/img/q_arm8_random.png
 rrcc plot-q "$paper/arm8,coding=grid/seed_0" --dims 1 5 --out docs/img/q_arm8_grid.png
 rrcc plot-path "$paper/arm8,coding=random/seed_1/seed_1/path.rrd" --out docs/img/arm8_learned_path.png
+d="$runs/defaults"
+rrcc compare "$d/rod_maze" "$d/arm3" "$d/arm4" "$d/arm8" "$d/jaco" \
+  --labels "rod in maze" arm3 arm4 arm8 "Jaco (kinematic)" --out docs/img/curve_defaults.png
+rrcc render jaco --path "$d/jaco/seed_0/seed_0" --out docs/img/jaco_greedy_path.png
+rrcc render arm16 --path "$d/arm16/seed_0/seed_0" --out docs/img/arm16_greedy_path.png
 cat "$paper/results.md" "$runs/ablations/results.md"
 # The 15k/100k block (fewer decisions; docs/results.md, "Learning in fewer decisions")
 # takes about 25 minutes more under load.
