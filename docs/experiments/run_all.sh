@@ -54,6 +54,16 @@ done
 train choose-defaults-arm16 arm16 --seeds 1 --decisions 100000 $common --sensitivity 0.15 --temperature-end 0.1 --anneal-decisions 40000
 rrcc train arm32 --seeds 1 --decisions 200000 --out "$runs/defaults-arm32"
 
+# The deep-RL peers (extra [peers]; about 30 minutes on one core): docs/results.md, "The deep-RL peers".
+# Each invocation writes its own JSON; benchmarks/results/peers_<task>.json holds both of a task's.
+if python -c "import stable_baselines3" 2>/dev/null; then
+  python benchmarks/peers.py --tasks rod_maze --algos rrcc --decisions 40000 --seeds 0 --threads 1 --json "$runs/peers_rrcc_rod_maze.json"
+  python benchmarks/peers.py --tasks arm16 --algos rrcc --decisions 100000 --seeds 0 --threads 1 --json "$runs/peers_rrcc_arm16.json"
+  for t in rod_maze arm16; do
+    python benchmarks/peers.py --tasks $t --algos ppo sac --decisions 20000 --seeds 0 --threads 1 --json "$runs/peers_deep_$t.json"
+  done
+fi
+
 # Plots for docs/results.md.
 mkdir -p docs/img
 paper="$runs/paper"
