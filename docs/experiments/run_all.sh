@@ -54,6 +54,21 @@ done
 train choose-defaults-arm16 arm16 --seeds 1 --decisions 100000 $common --sensitivity 0.15 --temperature-end 0.1 --anneal-decisions 40000
 rrcc train arm32 --seeds 1 --decisions 200000 --out "$runs/defaults-arm32"
 
+# Short schedules (docs/results.md, "One short schedule for the small tasks?"): the defaults with
+# the anneal matched to a 15k (rod: 10k) budget, then one setting changed.
+short() { name=$1; task=$2; d=$3; shift 3; train "$name" $task --decisions $d --anneal-decisions $d "$@"; }
+short short-arm3-15k-10 arm3 15000 --seeds 10
+short short-arm4-15k arm4 15000 --seeds 4
+short short-rod-10k rod_maze 10000 --seeds 4
+short short-rod-10k-own rod_maze 10000 --seeds 4 --width-floor 0 --sweeps 15
+short short-arm3-15k-floor05 arm3 15000 --seeds 4 --width-floor 0.05
+short short-arm3-15k-floor1 arm3 15000 --seeds 4 --width-floor 0.1
+short short-arm3-15k-alpha05 arm3 15000 --seeds 4 --alpha 0.05
+short short-arm3-15k-sarsa-10 arm3 15000 --seeds 10 --rule sarsa
+short short-arm4-15k-sarsa arm4 15000 --seeds 4 --rule sarsa
+short short-rod-10k-sarsa rod_maze 10000 --seeds 4 --rule sarsa
+short short-arm8-15k-sarsa arm8 15000 --seeds 4 --rule sarsa
+
 # The deep-RL peers (extra [peers]; about 30 minutes on one core): docs/results.md, "The deep-RL peers".
 # Each invocation writes its own JSON; benchmarks/results/peers_<task>.json holds both of a task's.
 if python -c "import stable_baselines3" 2>/dev/null; then
