@@ -77,6 +77,7 @@ if python -c "import stable_baselines3" 2>/dev/null; then
   for t in rod_maze arm16; do
     python benchmarks/peers.py --tasks $t --algos ppo sac --decisions 20000 --seeds 0 --threads 1 --json "$runs/peers_deep_$t.json"
   done
+  python benchmarks/peers.py --tasks arm16 --algos sac --decisions 40000 --seeds 0 --threads 1 --json "$runs/peers_sac40_arm16.json"
 fi
 
 # Plots for docs/results.md.
