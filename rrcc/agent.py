@@ -20,6 +20,9 @@ the kernel by ``rrcc.pcg64`` on the Generator's own state where it can (else by
 Replay (``replay`` > 0, rrcc.replay): after each real update, ``observe`` stores the
 transition and makes ``replay`` more updates on stored ones, drawn from the action
 stream; with ``replay`` = 0 nothing is stored or drawn, and every run is as before.
+
+Traces (``trace_decay`` > 0, rrcc.traces): ``observe`` applies each TD error to the
+episode's earlier decisions too, after the kernel's update of the newest.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ import os
 import numba
 import numpy as np
 
-from rrcc import coding, pcg64, qfunction, replay, selection, workspace
+from rrcc import coding, pcg64, qfunction, replay, selection, traces, workspace
 from rrcc.config import AgentConfig, from_mapping
 from rrcc.selection import Choice
 from rrcc.spaces import GridBox
@@ -119,6 +122,11 @@ class Agent:
             else None
         )
         agent._episode_start = 0  # buffer.added when the episode began
+        agent.trace = (
+            traces.Trace(config.gamma * config.trace_decay, state_coding.n_features, action.ndim)
+            if config.trace_decay > 0
+            else None
+        )
         agent._pending_state = None  # s of the pending decision, for the replay buffer
         return agent
 
@@ -244,6 +252,8 @@ class Agent:
         self._pending = self._next = None
         if self.buffer is not None:
             self._episode_start = self.buffer.added
+        if self.trace is not None:
+            self.trace.clear()
 
     def select_action(self, timestep) -> np.ndarray:
         """Joint targets (cell centres, float64, shape (N_action,)) for the timestep's
@@ -284,11 +294,15 @@ class Agent:
             f_t, chosen_t = self._decide(obs, temperature, f, cell, r_t, discount_t)
             if not last:
                 self._next = (obs.copy(), f_t, chosen_t)
+            cell_t = chosen_t.cell
             next_cell = chosen_t.cell if cfg.rule == "sarsa" else self._best
         else:
             self.learn(f, cell, r_t, discount_t, 0.0)
-            next_cell = None
+            next_cell = cell_t = None
         self._pending = None
+        if self.trace is not None:
+            greedy = cfg.rule == "sarsa" or not cfg.trace_cut or (cell_t is not None and _same(next_cell, cell_t))
+            self._trace_step(f, cell, keep=not last and greedy)
         if self.buffer is not None:
             self.buffer.add(self._pending_state, cell, r_t, discount_t, _position(next_timestep), next_cell)
             if cfg.replay:
@@ -296,6 +310,29 @@ class Agent:
                 self.replay(self.rng.integers(0, self.buffer.size, cfg.replay))
             if cfg.replay_backward and last and discount_t == 0.0:
                 self.replay(np.tile(self.buffer.episode_rows(self._episode_start), cfg.replay_backward))
+
+    def _trace_step(self, f: np.ndarray, cell: np.ndarray, keep: bool) -> None:
+        """The last TD error applied to the trace's decisions; then the decision just
+        learnt from joins the trace (``keep``) or the trace is cleared."""
+        cfg, t = self.config, self.trace
+        traces.apply(
+            self.weights,
+            self.last_td,
+            t.features,
+            t.counts,
+            t.cells,
+            t.coefficients,
+            t.size,
+            self.action_coding.masks,
+            cfg.alpha,
+            self._norm,
+            cfg.update == "literal",
+            self.state_coding.complement,
+        )
+        if keep:
+            t.push(f, cell)
+        else:
+            t.clear()
 
     def replay(self, picks: np.ndarray) -> None:
         """The TD updates of the replay buffer's transitions ``picks`` (row indices), in
@@ -372,6 +409,8 @@ class Agent:
             arrays["replay_episode_start"] = np.array(self._episode_start, dtype=np.int64)
             if self._pending_state is not None:
                 arrays["pending_state"] = self._pending_state
+        if self.trace is not None:
+            arrays.update(self.trace.to_arrays())
         if self._next is not None:
             arrays["next_observation"] = self._next[0]
             arrays.update(_choice_arrays("next_", *self._next[1:]))
@@ -417,6 +456,8 @@ class Agent:
             agent.buffer.load_arrays(arrays)
             agent._episode_start = int(arrays["replay_episode_start"])
             agent._pending_state = arrays.get("pending_state")
+        if agent.trace is not None and "trace_counts" in arrays:
+            agent.trace.load_arrays(arrays)
         if "pending_cell" in arrays:
             agent._pending = _choice_from(arrays, "pending_", agent.action_space)
         if "next_cell" in arrays:

@@ -105,6 +105,12 @@ class AgentConfig:
     first this many times (0: never), so the goal's reward reaches the start of the path in one pass (rrcc.replay)."""
     replay_capacity: int = 20000
     """Replay buffer: the last this many decisions are kept (with ``replay`` or ``replay_backward`` > 0)."""
+    trace_decay: float = 0.0
+    """λ of eligibility traces (0: none, the paper's): each TD error also updates the episode's earlier decisions,
+    decision k back by (gamma·λ)^k (Watkins's Q(λ) or SARSA(λ), rrcc.traces)."""
+    trace_cut: bool = True
+    """Q-learning with traces: clear them after an exploratory action (the chosen cell is not the best the search
+    met), Watkins's Q(λ); false keeps them (naive Q(λ)). SARSA(λ) never clears them within an episode."""
 
     def __post_init__(self) -> None:
         for name in ("coding", "selection", "rule", "update", "chain_start"):
@@ -153,9 +159,7 @@ class AgentConfig:
             self.width_samples,
         )
         _check(self.flat_limit >= 1, "flat_limit", "a positive integer", self.flat_limit)
-        _check(self.replay >= 0, "replay", "an integer >= 0", self.replay)
-        _check(self.replay_backward >= 0, "replay_backward", "an integer >= 0", self.replay_backward)
-        _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)
+        self._check_memory()
         for name in ("grid_state_cells", "grid_action_cells"):
             cells = getattr(self, name)
             _check(
@@ -164,6 +168,19 @@ class AgentConfig:
                 f"integers from 1 to {MAX_CELLS:,}",
                 cells,
             )
+
+    def _check_memory(self) -> None:
+        """The settings of what the agent remembers past one decision: replay and traces."""
+        _check(self.replay >= 0, "replay", "an integer >= 0", self.replay)
+        _check(self.replay_backward >= 0, "replay_backward", "an integer >= 0", self.replay_backward)
+        _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)
+        _check(0.0 <= self.trace_decay <= 1.0, "trace_decay", "a number in [0, 1]", self.trace_decay)
+        _check(
+            self.gamma * self.trace_decay < 1.0,
+            "trace_decay",
+            f"a number with gamma x trace_decay below 1 (gamma = {self.gamma!r})",
+            self.trace_decay,
+        )
 
     def sensitivity_for(self, ndim: int) -> float:
         """p for a random coding over ``ndim`` components: the setting, or by default 2.4 / ndim, at most 0.6."""

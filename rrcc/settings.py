@@ -190,8 +190,7 @@ def add_flags(group, cls: type, *, prefix: str = "", skip: tuple[str, ...] = (),
             "help": help_text.replace("%", "%%") or None,
         }
         if kind is bool:
-            kwargs["action"] = "store_const"
-            kwargs["const"] = True
+            kwargs["action"] = argparse.BooleanOptionalAction  # --flag / --no-flag
         else:
             options = choices(cls, field.name)
             kwargs["metavar"] = "{" + ",".join(options) + "}" if options else "V"
