@@ -98,7 +98,7 @@ def _parser() -> argparse.ArgumentParser:
         "--path",
         metavar="CHECKPOINT",
         help="also draw where each decision of this checkpoint's greedy path ends (a run folder, a seed folder "
-        "or a checkpoint file; TASK is then the run's own task)",
+        "or a checkpoint file of a run of TASK)",
     )
     render_parser.add_argument("--seed", type=int, default=0, help="the greedy rollout's seed (with --path)")
     render_parser.set_defaults(run=_render)
@@ -179,6 +179,9 @@ def _render(args: argparse.Namespace) -> None:
         print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")
         return
     spec, agent, options = runs.open_checkpoint(args.path)
+    task = runs.task_argument(args.task)
+    if task != options.task:
+        raise ValueError(f"--path: the run at {args.path} trained task {options.task!r}, found {task!r}")
     collector = DecisionCollector()
     result = evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=args.seed, logger=collector)
     poses = [d.final_qpos for d in collector.decisions]

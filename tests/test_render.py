@@ -79,6 +79,10 @@ def test_a_checkpoints_greedy_path_is_drawn_pose_by_pose(tmp_path, capsys):
     image = mpimg.imread(out)[..., :3]
     path_blue = np.all(np.abs(image - np.array((0x3B, 0x6F, 0xB6)) / 255) < 0.02, axis=-1)
     assert path_blue.sum() > 20 * len(listed)  # an outline and a number per pose
+    capsys.readouterr()
+    other = tmp_path / "other.png"
+    assert cli.main(["render", "arm8", "--path", str(run / "seed_0"), "--out", str(other)]) == 2
+    assert "trained task 'arm3', found 'arm8'" in capsys.readouterr().err and not other.exists()
     without = tmp_path / "scene.png"
     assert cli.main(["render", "arm3", "--out", str(without)]) == 0
     assert not np.any(np.all(np.abs(mpimg.imread(without)[..., :3] - np.array((0x3B, 0x6F, 0xB6)) / 255) < 0.02, -1))
