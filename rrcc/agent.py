@@ -64,7 +64,9 @@ class Agent:
         draw = np.random.default_rng(feature_seed)
         state_coding = coding.from_config(state, config, "state", draw)
         action_coding = coding.from_config(action, config, "action", draw)
-        weights = qfunction.zeros(state_coding.n_features, action_coding.n_features)
+        weights = qfunction.constant(
+            state_coding.n_features, action_coding.n_features, config.initial_q, state_coding.norm * action_coding.norm
+        )
         return cls._assemble(
             state, action, config, state_coding, action_coding, weights, np.random.default_rng(action_seed)
         )

@@ -105,6 +105,10 @@ class AgentConfig:
     first this many times (0: never), so the goal's reward reaches the start of the path in one pass (rrcc.replay)."""
     replay_capacity: int = 20000
     """Replay buffer: the last this many decisions are kept (with ``replay`` or ``replay_backward`` > 0)."""
+    initial_q: float = 0.0
+    """Q(s, a) everywhere before learning (0, the paper's). Above 0 is optimism: each decision lowers the Q of what it
+    tried, and of what generalises from it, towards gamma times what follows, so selection turns to what was tried
+    least until the first goals are met."""
     trace_decay: float = 0.0
     """λ of eligibility traces (0: none, the paper's): each TD error also updates the episode's earlier decisions,
     decision k back by (gamma·λ)^k (Watkins's Q(λ) or SARSA(λ), rrcc.traces)."""
@@ -174,6 +178,7 @@ class AgentConfig:
         _check(self.replay >= 0, "replay", "an integer >= 0", self.replay)
         _check(self.replay_backward >= 0, "replay_backward", "an integer >= 0", self.replay_backward)
         _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)
+        _check(math.isfinite(self.initial_q), "initial_q", "a finite number", self.initial_q)
         _check(0.0 <= self.trace_decay <= 1.0, "trace_decay", "a number in [0, 1]", self.trace_decay)
         _check(
             self.gamma * self.trace_decay < 1.0,

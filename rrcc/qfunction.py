@@ -49,6 +49,14 @@ def zeros(t_s: int, t_a: int) -> np.ndarray:
     return np.zeros((t_s + 2, t_a + 2))
 
 
+def constant(t_s: int, t_a: int, q: float, norm: float) -> np.ndarray:
+    """Weights Ŵ with Q = ``q`` at every (s, a): only the bias-bias weight is set, which
+    every Q reads once (f̃ and g̃ hold a 1 there), with either coding."""
+    w = zeros(t_s, t_a)
+    w[t_s, t_a] = q * norm
+    return w
+
+
 def check_size(t_s: int, t_a: int) -> None:
     """Raise ValueError if a (T_s + 2) × (T_a + 2) weight matrix is too large to hold."""
     entries = (t_s + 2) * (t_a + 2)

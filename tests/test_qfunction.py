@@ -103,3 +103,20 @@ def test_td_rules_bootstrap_through_the_discount():
     assert q_learning_td(1.0, 0.5, 0.9, 2.0) == pytest.approx(0.5 + 0.9 * 2.0 - 1.0)
     assert sarsa_td(1.0, 0.5, 0.9, -2.0) == pytest.approx(0.5 - 0.9 * 2.0 - 1.0)
     assert q_learning_td(1.0, 1.0, 0.0, 123.0) == 0.0  # goal: discount 0, nothing bootstrapped
+
+
+@pytest.mark.parametrize("kind", ["random", "grid"])
+def test_constant_weights_give_that_q_at_every_pair_and_update_as_usual(make_box, dense_features, kind):
+    """Optimistic initial Q: the same Q at every (s, a) of the grids, by brute force, and
+    an update from there moves Q(s, a) by alpha·td with td read against that Q."""
+    sc, ac, state, action = small_codings(make_box, kind, seed=9)
+    norm = float(sc.norm * ac.norm)
+    m = qfunction.constant(sc.n_features, ac.n_features, 0.75, norm)
+    every = itertools.product(itertools.product(*map(range, state.cells)), itertools.product(*map(range, action.cells)))
+    q = [qfunction.value(m, sc.active(s), ac.active(a), norm) for s, a in every]
+    np.testing.assert_allclose(q, 0.75, rtol=0, atol=1e-12)
+    ((s, a),) = pairs(state, action, 1, seed=10)
+    td = q_learning_td(0.75, 0.0, 0.9, 0.75)
+    assert td == pytest.approx(-0.075)
+    qfunction.update(m, sc.active(s), ac.active(a), qfunction.step_size(0.2, td, norm, "normalised"), sc.complement)
+    assert qfunction.value(m, sc.active(s), ac.active(a), norm) == pytest.approx(0.75 - 0.2 * 0.075, abs=1e-12)
