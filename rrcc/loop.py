@@ -41,7 +41,7 @@ class Logger(Protocol):
         decision: int,
         step_in_episode: int,
         record: Decision,
-        q: float,
+        q: float | None,
         td: float | None,
         greedy: bool = False,
     ) -> None: ...

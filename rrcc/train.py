@@ -150,7 +150,7 @@ def _run_with_checkpoints(
         checkpoint = state.done % options.checkpoint_every == 0
         if checkpoint:
             if isinstance(loop.logger, Recorder):
-                _flush_recording(loop.logger)
+                loop.logger.flush()  # a kill after this checkpoint loses none of the recording
             checkpoints.save(agent, loop.env, state, loop.timestep)
         if progress is None:
             return
@@ -223,19 +223,6 @@ def recording_segments(options: RunOptions, seed: int) -> list[Path]:
     while (path := options.recording(seed, len(found))) is not None and path.exists():
         found.append(path)
     return found
-
-
-def _flush_recording(recorder: Recorder) -> None:
-    """Send what the recorder holds back to its file: a kill after the checkpoint that
-    follows loses none of it (a resumed seed records from that checkpoint on)."""
-    flush = getattr(recorder, "flush", None)
-    if callable(flush):
-        flush()
-        return
-    # rrcc.recording has no public flush yet; this is what its close() does to every track.
-    for track in recorder._tracks.values():
-        recorder._flush(track)
-    recorder._rec.flush()
 
 
 def _close(recorder: Recorder) -> None:

@@ -459,6 +459,15 @@ class Recorder:
         self._rec.reset_time()
 
     # --- the end ------------------------------------------------------------
+    def flush(self) -> None:
+        """Send every buffered row to the file / viewer now (a checkpoint does, so that a
+        kill after it loses none of the recording); logging goes on."""
+        if self._closed:
+            return
+        for track in self._tracks.values():
+            self._flush(track)
+        self._rec.flush()
+
     def close(self) -> None:
         """Flush everything to the file / viewer and detach; safe to call twice."""
         if self._closed:
