@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 import rrcc
-from rrcc import loop, taskfile, train
+from rrcc import config, loop, taskfile, train
 
 ALGOS = ("rrcc", "sac", "ppo")
 
@@ -71,6 +71,8 @@ class Settings:
     """Decisions after which an evaluation rollout counts as not reaching the goal."""
     rrcc_rollouts: int = 20
     """Greedy rollouts per evaluation of rrcc (as ``rrcc train`` evaluates)."""
+    rrcc_set: tuple[str, ...] = ()
+    """rrcc agent settings over the task file's, as KEY=VALUE (``trace_decay=0.8``), as ``rrcc train`` flags do."""
     threshold: int = 4
     """The path length that counts as solved for the table's first column."""
     threads: int = 1
@@ -145,7 +147,7 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
     """rrcc's agent through its Python API; the run's record."""
     env = rrcc.load(task, seed=seed)
     spec = env.task_spec
-    agent = rrcc.Agent(env, seed=seed)  # the task file's settings, as under rrcc train
+    agent = rrcc.Agent(env, seed=seed, **_overrides(settings))  # the task file's settings, as under rrcc train
 
     def evaluate() -> float | None:
         state = agent.rng.bit_generator.state  # evaluation draws from a copy of the stream
@@ -176,6 +178,17 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
         rollouts=settings.rrcc_rollouts,
         agent=dict(agent.config.to_dict()),
     )
+
+
+def _overrides(settings: Settings) -> dict[str, Any]:
+    """``--rrcc-set`` as agent settings (ValueError naming a bad key or value)."""
+    out = {}
+    for item in settings.rrcc_set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--rrcc-set: expected KEY=VALUE, found {item!r}")
+        out[key] = config.coerce(key, value, source="--rrcc-set")
+    return out
 
 
 def _warm_up(task: str, seed: int, decisions: int = 50) -> None:
@@ -318,6 +331,7 @@ def _settings(argv=None) -> Settings:
     parser.add_argument("--eval-every", type=int, default=defaults.eval_every)
     parser.add_argument("--eval-cap", type=int, default=defaults.eval_cap)
     parser.add_argument("--rrcc-rollouts", type=int, default=defaults.rrcc_rollouts)
+    parser.add_argument("--rrcc-set", nargs="+", default=[], metavar="KEY=VALUE", help="rrcc agent settings")
     parser.add_argument("--threshold", type=int, default=defaults.threshold)
     parser.add_argument("--threads", type=int, default=defaults.threads)
     parser.add_argument("--json", default=None, help="write the records here")
@@ -326,7 +340,13 @@ def _settings(argv=None) -> Settings:
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')}: expected an integer >= 1, found {getattr(args, name)}")
     return Settings(
-        **{**vars(args), "tasks": tuple(args.tasks), "algos": tuple(args.algos), "seeds": tuple(args.seeds)}
+        **{
+            **vars(args),
+            "tasks": tuple(args.tasks),
+            "algos": tuple(args.algos),
+            "seeds": tuple(args.seeds),
+            "rrcc_set": tuple(args.rrcc_set),
+        }
     )
 
 
