@@ -3,7 +3,7 @@ the same decision environments, the same machine, the same run.
 
     pip install -e ".[peers]"     # stable-baselines3 and torch (the CPU build)
     nice -n 19 python benchmarks/peers.py --tasks arm8 --algos rrcc sac ppo \\
-        --decisions 20000 --seeds 0 --json benchmarks/results/peers_arm8.json
+        --decisions 20000 --seeds 0 --json /tmp/peers_arm8.json
 
 Each algorithm trains one seed at a time in this process on one decision
 environment (``rrcc.load``; SAC and PPO through ``rrcc.gym``), for ``--decisions``

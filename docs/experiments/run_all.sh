@@ -69,6 +69,61 @@ short short-arm4-15k-sarsa arm4 15000 --seeds 4 --rule sarsa
 short short-rod-10k-sarsa rod_maze 10000 --seeds 4 --rule sarsa
 short short-arm8-15k-sarsa arm8 15000 --seeds 4 --rule sarsa
 
+# Eligibility traces and an optimistic initial Q (docs/results.md, "Eligibility traces"): the same
+# short schedules, 10 seeds each; docs/experiments/table.py prints the rows.
+short arm3-15k-10 arm3 15000 --seeds 10
+short arm4-15k-10 arm4 15000 --seeds 10
+short rod-10k-10 rod_maze 10000 --seeds 10
+short arm8-15k-10 arm8 15000 --seeds 10
+short rod-10k-sarsa-10 rod_maze 10000 --seeds 10 --rule sarsa
+for lam in 05 08 09 095; do
+  for t in arm3 arm4 arm8; do
+    short $t-15k-w$lam-10 $t 15000 --seeds 10 --trace-decay 0.${lam#0}
+  done
+  short rod-10k-w$lam-10 rod_maze 10000 --seeds 10 --trace-decay 0.${lam#0}
+  short rod-10k-s$lam-10 rod_maze 10000 --seeds 10 --trace-decay 0.${lam#0} --rule sarsa
+done
+short arm3-15k-n08-10 arm3 15000 --seeds 10 --trace-decay 0.8 --no-trace-cut
+short arm3-15k-n09-10 arm3 15000 --seeds 10 --trace-decay 0.9 --no-trace-cut
+short arm3-15k-s08-10 arm3 15000 --seeds 10 --trace-decay 0.8 --rule sarsa
+short arm4-15k-s08-10 arm4 15000 --seeds 10 --trace-decay 0.8 --rule sarsa
+short arm3-15k-opt05-w08-10 arm3 15000 --seeds 10 --trace-decay 0.8 --initial-q 0.5
+short arm8-15k-fastp015-w08-10 arm8 15000 --seeds 10 --temperature-end 0.05 --sensitivity 0.15 --trace-decay 0.8
+short arm4-15k-w09-end005-10 arm4 15000 --seeds 10 --trace-decay 0.9 --temperature-end 0.05
+train arm16-20k-a15k-w08 arm16 --seeds 4 --decisions 20000 --anneal-decisions 15000 --trace-decay 0.8
+train arm16-100k-w08-6 arm16 --seeds 6 --decisions 100000 --trace-decay 0.8
+train arm16-30k-a20k arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000
+train arm16-30k-a20k-w08 arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000 --trace-decay 0.8
+train arm32-200k-w08 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8
+# Each task's best lambda above, and its baseline, again on seeds 10-19 (held out: chosen on 0-9).
+held=10,11,12,13,14,15,16,17,18,19
+short arm3-15k-held arm3 15000 --seeds $held
+short arm3-15k-w08-held arm3 15000 --seeds $held --trace-decay 0.8
+short arm4-15k-held arm4 15000 --seeds $held
+short arm4-15k-w095-held arm4 15000 --seeds $held --trace-decay 0.95
+short rod-10k-held rod_maze 10000 --seeds $held
+short rod-10k-s08-held rod_maze 10000 --seeds $held --trace-decay 0.8 --rule sarsa
+short arm8-15k-held arm8 15000 --seeds $held
+short arm8-15k-w09-held arm8 15000 --seeds $held --trace-decay 0.9
+more=$(seq -s, 20 39)
+short arm3-15k-more arm3 15000 --seeds $more
+short arm3-15k-w08-more arm3 15000 --seeds $more --trace-decay 0.8
+short arm4-15k-more arm4 15000 --seeds $more
+short arm4-15k-w095-more arm4 15000 --seeds $more --trace-decay 0.95
+short rod-10k-more rod_maze 10000 --seeds $more
+short rod-10k-s08-more rod_maze 10000 --seeds $more --trace-decay 0.8 --rule sarsa
+short arm8-15k-more arm8 15000 --seeds $more
+short arm8-15k-w09-more arm8 15000 --seeds $more --trace-decay 0.9
+short arm8-15k-fast-p015-more arm8 15000 --seeds $(seq -s, 10 39) --temperature-end 0.05 --sensitivity 0.15
+# arm32 with more features (one seed, 200k decisions each)
+train arm32-200k-f400 arm32 --seeds 1 --decisions 200000 --state-features 400 --action-features 400
+train arm32-200k-w08-f400 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8 --state-features 400 --action-features 400
+train arm32-200k-w09-f800 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 800 --action-features 800
+train arm32-200k-w09-f1600 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600
+train arm32-200k-w09-f1600-k100 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100
+train arm32-200k-w09-f1600-k100-s1to4 arm32 --seeds 1,2,3,4 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100
+python docs/experiments/unused_features.py rod_maze arm3 arm8 arm16 arm32
+
 # The deep-RL peers (extra [peers]; about 30 minutes on one core): docs/results.md, "The deep-RL peers".
 # Each invocation writes its own JSON; benchmarks/results/peers_<task>.json holds both of a task's.
 if python -c "import stable_baselines3" 2>/dev/null; then
@@ -78,6 +133,31 @@ if python -c "import stable_baselines3" 2>/dev/null; then
     python benchmarks/peers.py --tasks $t --algos ppo sac --decisions 20000 --seeds 0 --threads 1 --json "$runs/peers_deep_$t.json"
   done
   python benchmarks/peers.py --tasks arm16 --algos sac --decisions 40000 --seeds 0 --threads 1 --json "$runs/peers_sac40_arm16.json"
+  # 18 December (about 80 minutes more): each task's best flags, and SAC and PPO on every other bundled task.
+  # Each writes benchmarks/results/<name>.json; docs/experiments/peers_table.py prints the table's rows.
+  peers() { name=$1; shift; python benchmarks/peers.py "$@" --threads 1 --json "benchmarks/results/$name.json"; }
+  peers peers_deep_arm3 --tasks arm3 --algos sac ppo --decisions 15000 --seeds 0
+  peers peers_deep_arm4 --tasks arm4 --algos sac ppo --decisions 15000 --seeds 0
+  peers peers_deep_arm8 --tasks arm8 --algos ppo sac --decisions 30000 --seeds 0
+  peers peers_sac_arm16_seed1 --tasks arm16 --algos sac --decisions 30000 --seeds 1
+  peers peers_jaco --tasks jaco --algos rrcc sac ppo --decisions 5000 --eval-every 500 --seeds 0
+  peers peers_rrcc_rod_s08 --tasks rod_maze --algos rrcc --decisions 10000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=10000 trace_decay=0.8 rule=sarsa
+  peers peers_rrcc_arm3_w08 --tasks arm3 --algos rrcc --decisions 15000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=15000 trace_decay=0.8
+  peers peers_rrcc_arm4_w095 --tasks arm4 --algos rrcc --decisions 15000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=15000 trace_decay=0.95
+  peers peers_rrcc_arm8_defaults --tasks arm8 --algos rrcc --decisions 40000 --seeds 0
+  peers peers_rrcc_arm8_fast --tasks arm8 --algos rrcc --decisions 20000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=15000 temperature_end=0.05 sensitivity=0.15
+  peers peers_rrcc_arm8_w09 --tasks arm8 --algos rrcc --decisions 15000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=15000 trace_decay=0.9
+  peers peers_rrcc_arm16_a20k_w08 --tasks arm16 --algos rrcc --decisions 30000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=20000 trace_decay=0.8
+  peers peers_rrcc_arm16_a20k_w095 --tasks arm16 --algos rrcc --decisions 30000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=20000 trace_decay=0.95
+  peers peers_rrcc_arm16_a15k_w09_end005 --tasks arm16 --algos rrcc --decisions 25000 --seeds 0 1 2 3 \
+    --rrcc-set anneal_decisions=15000 trace_decay=0.9 temperature_end=0.05
 fi
 
 # Plots for docs/results.md.
@@ -97,6 +177,13 @@ rrcc compare "$d/rod_maze" "$d/arm3" "$d/arm4" "$d/arm8" "$d/jaco" \
   --labels "rod in maze" arm3 arm4 arm8 "Jaco (kinematic)" --out docs/img/curve_defaults.png
 rrcc render jaco --path "$d/jaco/seed_0/seed_0" --out docs/img/jaco_greedy_path.png
 rrcc render arm16 --path "$d/arm16/seed_0/seed_0" --out docs/img/arm16_greedy_path.png
+tr=$runs
+rrcc compare "$tr/arm4-15k-10" "$tr/arm4-15k-w095-10" "$tr/arm8-15k-10" "$tr/arm8-15k-w09-10" \
+  --labels "arm4, 15k, no traces" "arm4, 15k, Q(0.95)" "arm8, 15k, no traces" "arm8, 15k, Q(0.9)" \
+  --out docs/img/curve_traces_arms.png
+rrcc compare "$tr/arm3-15k-10" "$tr/arm3-15k-w08-10" "$tr/rod-10k-10" "$tr/rod-10k-s08-10" \
+  --labels "arm3, 15k, no traces" "arm3, 15k, Q(0.8)" "rod, 10k, no traces" "rod, 10k, SARSA(0.8)" \
+  --out docs/img/curve_traces_arm3_rod.png
 cat "$paper/results.md" "$runs/ablations/results.md"
 # The 15k/100k block (fewer decisions; docs/results.md, "Learning in fewer decisions")
 # takes about 25 minutes more under load.
