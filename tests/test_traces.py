@@ -137,3 +137,20 @@ def test_an_agent_with_a_trace_saves_and_loads_bit_exactly(make_box, tmp_path, r
 
     np.testing.assert_array_equal(resume(agent), resume(loaded))
     np.testing.assert_array_equal(agent.weights, loaded.weights)
+
+
+def test_the_cut_has_a_flag_and_its_negation():
+    import argparse
+
+    from rrcc import settings
+    from rrcc.config import AgentConfig
+
+    parser = argparse.ArgumentParser()
+    settings.add_flags(parser, AgentConfig, prefix="agent_")
+
+    def given(argv):
+        return settings.given_flags(parser.parse_args(argv), AgentConfig, prefix="agent_", what="agent setting")
+
+    assert given(["--no-trace-cut", "--trace-decay", "0.8"]) == {"trace_cut": False, "trace_decay": 0.8}
+    assert given(["--trace-cut"]) == {"trace_cut": True}
+    assert given([]) == {}
