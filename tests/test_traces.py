@@ -2,6 +2,7 @@
 textbook accumulating-trace update computed densely, the trace's coefficients against
 (γλ)^k, and an agent with a trace saving and loading bit for bit."""
 
+import argparse
 import itertools
 import math
 
@@ -10,8 +11,9 @@ import numpy as np
 import pytest
 from test_agent import fake_env, obs, run
 
-from rrcc import qfunction, traces
+from rrcc import qfunction, settings, traces
 from rrcc.agent import Agent
+from rrcc.config import AgentConfig
 
 
 def _dense_q(agent, w, dense_features, x, cell):
@@ -140,11 +142,6 @@ def test_an_agent_with_a_trace_saves_and_loads_bit_exactly(make_box, tmp_path, r
 
 
 def test_the_cut_has_a_flag_and_its_negation():
-    import argparse
-
-    from rrcc import settings
-    from rrcc.config import AgentConfig
-
     parser = argparse.ArgumentParser()
     settings.add_flags(parser, AgentConfig, prefix="agent_")
 
