@@ -121,7 +121,7 @@ train arm32-200k-w08-f400 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8 -
 train arm32-200k-w09-f800 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 800 --action-features 800
 train arm32-200k-w09-f1600 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600
 train arm32-200k-w09-f1600-k100 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100
-train arm32-200k-w09-f1600-k100-s1to4 arm32 --seeds 1,2,3,4 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100
+train arm32-200k-w09-f1600-k100-s1to4 arm32 --seeds 1,2,3,4 --workers 2 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100
 python docs/experiments/unused_features.py rod_maze arm3 arm8 arm16 arm32
 
 # The deep-RL peers (extra [peers]; about 30 minutes on one core): docs/results.md, "The deep-RL peers".
