@@ -7,18 +7,30 @@ import time
 
 import pytest
 
+COMMAND = [sys.executable, "-m", "rrcc", "tasks"]
+
+
+@pytest.fixture(scope="module")
+def whole_output():
+    """What the command prints when nothing interrupts it."""
+    return subprocess.run(COMMAND, capture_output=True, text=True, check=True).stdout
+
 
 @pytest.mark.parametrize("delay", [0.5, 1.0, 2.0])  # past Python's own start-up, into the imports
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_an_interrupt_during_start_up_exits_without_a_traceback(delay, signum):
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "rrcc", "tasks"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+def test_an_interrupt_during_start_up_exits_without_a_traceback(delay, signum, whole_output):
+    proc = subprocess.Popen(COMMAND, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
     proc.send_signal(signum)
-    _, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=60)
     assert "Traceback" not in err, err
-    assert proc.returncode in (0, 130), err  # 0: it had finished before the signal came
+    if proc.returncode == -signum:
+        # The signal came after the command's work, while the interpreter shut down: CPython
+        # has put the default handlers back by then, so the signal ends the process as it is
+        # (-signum), with everything printed.
+        assert out == whole_output
+    else:
+        assert proc.returncode in (0, 130), err  # 0: it had finished before the signal came
 
 
 def test_import_rrcc_loads_neither_mujoco_nor_numba():
