@@ -15,8 +15,9 @@ def _interrupted(signum, frame):
 
 
 def _caused_by_interrupt(err: BaseException | None) -> bool:
-    """Whether an import failed because a KeyboardInterrupt hit a C extension's
-    initialisation (MuJoCo's turns it into "ImportError: initialization failed")."""
+    """Whether an import failed because of a KeyboardInterrupt, itself or as the cause
+    or context of what it became ("ImportError: initialization failed" from MuJoCo,
+    "RuntimeError: Error calling __set_name__" from a class body in numba)."""
     while err is not None:
         if isinstance(err, KeyboardInterrupt):
             return True
@@ -28,7 +29,9 @@ def main() -> int:
     previous = signal.signal(signal.SIGTERM, _interrupted)
     try:
         cli = __import__("rrcc.cli", fromlist=["main"])
-    except (KeyboardInterrupt, ImportError) as err:
+    except BaseException as err:  # only an interrupt's: anything else is re-raised
+        # The interrupt may come wrapped: MuJoCo's initialisation turns it into an
+        # ImportError, a class body's __set_name__ into a RuntimeError (seen in numba).
         if not _caused_by_interrupt(err):
             raise
         print("rrcc: interrupted while starting", file=sys.stderr, flush=True)

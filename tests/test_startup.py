@@ -37,3 +37,44 @@ def test_import_rrcc_loads_neither_mujoco_nor_numba():
     code = "import sys, rrcc; print(sorted(m for m in ('mujoco', 'numba', 'dm_control') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+WRAPPED = """
+import builtins, sys
+import rrcc.__main__ as entry
+real = builtins.__import__
+
+def failing(name, *args, **kwargs):
+    if name == "rrcc.cli":
+        if {interrupted}:
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as err:
+                raise {kind}("as a library wraps it") from err
+        raise {kind}("as a library wraps it")
+    return real(name, *args, **kwargs)
+
+builtins.__import__ = failing
+sys.exit(entry.main())
+"""
+
+
+@pytest.mark.parametrize(
+    ("kind", "interrupted", "code"),
+    [("RuntimeError", True, 130), ("ImportError", True, 130), ("RuntimeError", False, 1)],
+)
+def test_an_interrupt_that_a_library_wrapped_still_exits_quietly(kind, interrupted, code):
+    """A KeyboardInterrupt that an import turned into another exception (numba's class
+    bodies raise RuntimeError from it, MuJoCo's initialisation ImportError) is still an
+    interrupt; the same exception without that cause is a bug and keeps its traceback."""
+    done = subprocess.run(
+        [sys.executable, "-c", WRAPPED.format(kind=kind, interrupted=interrupted)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == code, done.stderr
+    if code == 130:
+        assert done.stderr.strip() == "rrcc: interrupted while starting"
+    else:
+        assert "Traceback" in done.stderr and "as a library wraps it" in done.stderr
