@@ -392,11 +392,12 @@ def _wait_progress(proc: subprocess.Popen, seeds: set[int]) -> None:
             seen.add(int(line.split()[1].rstrip(":")))
 
 
-# Long enough that a signal sent at the first progress report (a quarter of the way) always lands
-# before the end, even when the machine is idle and the compiled loop runs 3000 decisions/s.
+# Long enough that a signal sent once both seeds have reported progress (the first report comes
+# after a second) always lands before either ends, even on an idle machine, where this loop
+# (K = 5, M = 20) runs several thousand decisions/s: 12,000 was once done before the signal came.
 SLOW_RUN = [
     "--decisions",
-    "12000",
+    "48000",
     "--window",
     "100",
     "--eval-episodes",
@@ -478,7 +479,7 @@ def test_sigterm_to_the_main_process_stops_its_workers_with_checkpoints(tmp_path
     assert proc.returncode == 130, err
     for seed in (0, 1):
         with np.load(out / f"seed_{seed}" / "checkpoint.npz") as data:
-            assert 0 < json.loads(str(data["loop_meta"]))["done"] < 12000
+            assert 0 < json.loads(str(data["loop_meta"]))["done"] < 48000
     assert cli.main([*argv, "--resume"]) == 0
     for seed in (0, 1):
         assert _outcome(out, seed) == slow_reference[seed]
