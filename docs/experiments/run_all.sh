@@ -140,6 +140,7 @@ if python -c "import stable_baselines3" 2>/dev/null; then
   peers peers_deep_arm4 --tasks arm4 --algos sac ppo --decisions 15000 --seeds 0
   peers peers_deep_arm8 --tasks arm8 --algos ppo sac --decisions 30000 --seeds 0
   peers peers_sac_arm16_seed1 --tasks arm16 --algos sac --decisions 30000 --seeds 1
+  peers peers_sac_arm8_seed1 --tasks arm8 --algos sac --decisions 30000 --seeds 1
   peers peers_jaco --tasks jaco --algos rrcc sac ppo --decisions 5000 --eval-every 500 --seeds 0
   peers peers_rrcc_rod_s08 --tasks rod_maze --algos rrcc --decisions 10000 --seeds 0 1 2 3 \
     --rrcc-set anneal_decisions=10000 trace_decay=0.8 rule=sarsa
