@@ -296,15 +296,16 @@ class Agent:
             f_t, chosen_t = self._decide(obs, temperature, f, cell, r_t, discount_t)
             if not last:
                 self._next = (obs.copy(), f_t, chosen_t)
-            cell_t = chosen_t.cell
             next_cell = chosen_t.cell if cfg.rule == "sarsa" else self._best
         else:
             self.learn(f, cell, r_t, discount_t, 0.0)
-            next_cell = cell_t = None
+            next_cell = None
         self._pending = None
         if self.trace is not None:
-            greedy = cfg.rule == "sarsa" or not cfg.trace_cut or (cell_t is not None and _same(next_cell, cell_t))
-            self._trace_step(f, cell, keep=not last and greedy)
+            # The episode's end clears the trace; so does, for Q-learning with Watkins's cut,
+            # an exploratory choice in s' (not the best cell the search met).
+            keep = not last and (cfg.rule == "sarsa" or not cfg.trace_cut or _same(self._best, chosen_t.cell))
+            self._trace_step(f, cell, keep)
         if self.buffer is not None:
             self.buffer.add(self._pending_state, cell, r_t, discount_t, _position(next_timestep), next_cell)
             if cfg.replay:

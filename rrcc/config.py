@@ -163,7 +163,7 @@ class AgentConfig:
             self.width_samples,
         )
         _check(self.flat_limit >= 1, "flat_limit", "a positive integer", self.flat_limit)
-        self._check_memory()
+        self._check_extensions()
         for name in ("grid_state_cells", "grid_action_cells"):
             cells = getattr(self, name)
             _check(
@@ -173,8 +173,8 @@ class AgentConfig:
                 cells,
             )
 
-    def _check_memory(self) -> None:
-        """The settings of what the agent remembers past one decision: replay and traces."""
+    def _check_extensions(self) -> None:
+        """The settings rrcc adds to the paper's learning rule: replay, the initial Q, traces."""
         _check(self.replay >= 0, "replay", "an integer >= 0", self.replay)
         _check(self.replay_backward >= 0, "replay_backward", "an integer >= 0", self.replay_backward)
         _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)

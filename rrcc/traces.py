@@ -10,7 +10,8 @@ coefficients; the agent's own kernel makes the update of the newest decision
 (coefficient 1), ``apply`` the others, on the same δ.
 
 A coefficient below ``CUTOFF`` is dropped: (γλ)^k falls under it after
-ln(CUTOFF) / ln(γλ) decisions, 33 at γλ = 0.81, so a trace holds at most that many.
+ln(CUTOFF) / ln(γλ) decisions, so a trace holds at most that many rounded down (32
+at γλ = 0.81, 21 at 0.72).
 Watkins's Q(λ) clears the trace after an exploratory action, one whose cell is not
 the best the search met (``cut``); SARSA(λ) never does. An episode's end clears it.
 """
@@ -29,7 +30,9 @@ CUTOFF = 1e-3
 
 
 def length(decay: float) -> int:
-    """How many past decisions a trace with factor ``decay`` = γλ holds at most."""
+    """Rows a trace with factor ``decay`` = γλ allocates: the most decisions it holds,
+    floor(ln(CUTOFF) / ln(γλ)), and one more, so that a coefficient that rounding keeps
+    at the cutoff's edge still has a row."""
     if decay <= CUTOFF:
         return 1
     if decay >= 1.0:
@@ -63,10 +66,6 @@ class Trace:
         if drop:
             for a in (self.features, self.counts, self.cells, c):
                 a[:keep] = a[drop:n]
-        if keep == c.size:  # full: the oldest goes (only at CUTOFF's rounding edge)
-            for a in (self.features, self.counts, self.cells, c):
-                a[:-1] = a[1:].copy()
-            keep -= 1
         self.features[keep, : features.size] = features
         self.counts[keep] = features.size
         self.cells[keep] = cell

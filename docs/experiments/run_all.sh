@@ -95,25 +95,19 @@ train arm16-100k-w08-6 arm16 --seeds 6 --decisions 100000 --trace-decay 0.8
 train arm16-30k-a20k arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000
 train arm16-30k-a20k-w08 arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000 --trace-decay 0.8
 train arm32-200k-w08 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8
-# Each task's best lambda above, and its baseline, again on seeds 10-19 (held out: chosen on 0-9).
-held=10,11,12,13,14,15,16,17,18,19
-short arm3-15k-held arm3 15000 --seeds $held
-short arm3-15k-w08-held arm3 15000 --seeds $held --trace-decay 0.8
-short arm4-15k-held arm4 15000 --seeds $held
-short arm4-15k-w095-held arm4 15000 --seeds $held --trace-decay 0.95
-short rod-10k-held rod_maze 10000 --seeds $held
-short rod-10k-s08-held rod_maze 10000 --seeds $held --trace-decay 0.8 --rule sarsa
-short arm8-15k-held arm8 15000 --seeds $held
-short arm8-15k-w09-held arm8 15000 --seeds $held --trace-decay 0.9
-more=$(seq -s, 20 39)
-short arm3-15k-more arm3 15000 --seeds $more
-short arm3-15k-w08-more arm3 15000 --seeds $more --trace-decay 0.8
-short arm4-15k-more arm4 15000 --seeds $more
-short arm4-15k-w095-more arm4 15000 --seeds $more --trace-decay 0.95
-short rod-10k-more rod_maze 10000 --seeds $more
-short rod-10k-s08-more rod_maze 10000 --seeds $more --trace-decay 0.8 --rule sarsa
-short arm8-15k-more arm8 15000 --seeds $more
-short arm8-15k-w09-more arm8 15000 --seeds $more --trace-decay 0.9
+# Each task's best lambda above, and its baseline, again on seeds 10-19 and 20-39 (held out:
+# chosen on 0-9); the run folders end in -held and -more.
+for seed_set in "held 10,11,12,13,14,15,16,17,18,19" "more $(seq -s, 20 39)"; do
+  read -r name seeds <<< "$seed_set"
+  short arm3-15k-$name arm3 15000 --seeds $seeds
+  short arm3-15k-w08-$name arm3 15000 --seeds $seeds --trace-decay 0.8
+  short arm4-15k-$name arm4 15000 --seeds $seeds
+  short arm4-15k-w095-$name arm4 15000 --seeds $seeds --trace-decay 0.95
+  short rod-10k-$name rod_maze 10000 --seeds $seeds
+  short rod-10k-s08-$name rod_maze 10000 --seeds $seeds --trace-decay 0.8 --rule sarsa
+  short arm8-15k-$name arm8 15000 --seeds $seeds
+  short arm8-15k-w09-$name arm8 15000 --seeds $seeds --trace-decay 0.9
+done
 short arm8-15k-fast-p015-more arm8 15000 --seeds $(seq -s, 10 39) --temperature-end 0.05 --sensitivity 0.15
 # arm32 with more features (one seed, 200k decisions each)
 train arm32-200k-f400 arm32 --seeds 1 --decisions 200000 --state-features 400 --action-features 400
