@@ -38,7 +38,7 @@ import numpy as np
 from bench_physics import machine  # this folder is the script's first path entry
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from rrcc.agent import Agent
+from rrcc.agent.actor import Agent
 from rrcc.config import AgentConfig
 from rrcc.spaces import GridBox
 

@@ -43,8 +43,9 @@ import numba
 import numpy as np
 
 import rrcc
-from rrcc import mjcf, mjkernels, resources, taskfile
-from rrcc.decisions import Decision, DecisionEnvironment
+from rrcc import resources
+from rrcc.env import kernels, mjcf, taskfile
+from rrcc.env.environment import Decision, DecisionEnvironment
 
 TASKS = ("arm8", "rod_maze")
 MODES = ("kinematic", "dynamic")
@@ -96,7 +97,7 @@ def speed_run(name: str, mode: str, decisions: int, seed: int) -> dict[str, floa
     clock = time.perf_counter
     loop = raw = own = 0.0
     steps = 0
-    mj = mjkernels.handles(env.physics.model.ptr, env.physics.data.ptr, env.physics.data.ptr.qpos)
+    mj = kernels.handles(env.physics.model.ptr, env.physics.data.ptr, env.physics.data.ptr.qpos)
     for _ in range(decisions):
         env.reset()
         targets = rng.uniform(box.low, box.high)
@@ -179,19 +180,19 @@ def replay_compiled(env: DecisionEnvironment, mj: np.ndarray, decision: Decision
 def _kinematic_calls(mj, qpos, rows, rest, backed):
     for k in range(rows.shape[0]):
         qpos[:] = rows[k]
-        mjkernels.call(mj, mjkernels.KINEMATICS)
-        mjkernels.call(mj, mjkernels.COLLISION)
+        kernels.call(mj, kernels.KINEMATICS)
+        kernels.call(mj, kernels.COLLISION)
     _put_back_calls(mj, qpos, rest, backed)
 
 
 @numba.njit(cache=True)
 def _dynamic_calls(mj, qpos, ctrl, servos, reference, rest, backed):
     for k in range(reference.shape[0]):
-        mjkernels.call(mj, mjkernels.STEP1)
+        kernels.call(mj, kernels.STEP1)
         for i in range(servos.size):
             ctrl[servos[i]] = reference[k, i]
-        mjkernels.call(mj, mjkernels.STEP2)
-    mjkernels.call(mj, mjkernels.STEP1)
+        kernels.call(mj, kernels.STEP2)
+    kernels.call(mj, kernels.STEP1)
     _put_back_calls(mj, qpos, rest, backed)
 
 
@@ -199,9 +200,9 @@ def _dynamic_calls(mj, qpos, ctrl, servos, reference, rest, backed):
 def _put_back_calls(mj, qpos, rest, backed):
     if backed:
         qpos[:] = rest
-        mjkernels.call(mj, mjkernels.KINEMATICS)
-        mjkernels.call(mj, mjkernels.COLLISION)
-        mjkernels.call(mj, mjkernels.FORWARD)
+        kernels.call(mj, kernels.KINEMATICS)
+        kernels.call(mj, kernels.COLLISION)
+        kernels.call(mj, kernels.FORWARD)
 
 
 def put_back(model: mujoco.MjModel, data: mujoco.MjData, decision: Decision) -> None:

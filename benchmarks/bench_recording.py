@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import rrcc
-from rrcc.recording import Recorder
+from rrcc.view.recording import Recorder
 
 
 def run_loop(decisions: int, *, seed: int, recorder: Recorder | None) -> dict:
@@ -66,7 +66,7 @@ def measure(decisions: int, repeats: int, seed: int, folder: Path) -> dict:
     for _ in range(repeats):  # interleaved, so that drifting machine load hits every setting alike
         for name, kwargs in settings.items():
             path = folder / f"{len(results.get(name, {}).get('runs', []))}_{name.split()[0]}.rrd"
-            recorder = None if kwargs is None else Recorder(rrcc.taskfile.load("arm8"), path, **kwargs)
+            recorder = None if kwargs is None else Recorder(rrcc.env.taskfile.load("arm8"), path, **kwargs)
             run = run_loop(decisions, seed=seed, recorder=recorder)
             run["bytes"] = path.stat().st_size if recorder is not None else 0
             results.setdefault(name, {"runs": []})["runs"].append(run)

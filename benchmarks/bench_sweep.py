@@ -4,7 +4,7 @@ processes, and on a local Ray cluster with 1 and 2 CPUs.
     python benchmarks/bench_sweep.py --task rod_maze --units 8 --decisions 3000 --json out.json
 
 Each configuration runs the same sweep (``--units`` seeds of one cell) into a fresh
-folder through ``rrcc.sweep.run``; units/minute is over the sweep's own time, Ray's
+folder through ``rrcc.runs.sweep.run``; units/minute is over the sweep's own time, Ray's
 start-up (timed apart, once per cluster) excluded. Every configuration must give the
 same curves as the first (checked), so the figures compare equal work.
 """
@@ -18,8 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from rrcc import executors
-from rrcc import sweep as sweeps
+from rrcc.runs import executors
+from rrcc.runs import sweep as sweeps
 
 
 def _sweep_file(folder: Path, task: str, units: int, decisions: int) -> Path:

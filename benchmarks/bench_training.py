@@ -4,7 +4,7 @@ rerun logging at its default setting costs; or this code against a git revision.
     python benchmarks/bench_training.py --task arm8 --decisions 20000 --repeats 3 --json out.json
     python benchmarks/bench_training.py --compare efa9516 --decisions 20000 --repeats 3 --json out.json
 
-Each repeat trains one seed in this process (``rrcc.train.train_seed``), once
+Each repeat trains one seed in this process (``rrcc.runs.train.train_seed``), once
 without a recording and once with ``--rerun`` at the default episode filter,
 alternating so that both see the same machine load; the table gives medians and
 the ratio of the medians.
@@ -33,12 +33,14 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from rrcc import runs, train
+from rrcc.runs import train
+from rrcc.runs.folder import load_spec, write_settings
+from rrcc.runs.options import RunOptions
 
 
 def _one(task: str, decisions: int, seed: int, rerun: bool, every: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        options = runs.RunOptions(
+        options = RunOptions(
             task=task,
             out=tmp,
             decisions=decisions,
@@ -48,7 +50,7 @@ def _one(task: str, decisions: int, seed: int, rerun: bool, every: int) -> dict:
             rerun="bench.rrd" if rerun else None,
             rerun_every=every,
         )
-        runs.write_settings(options, runs.load_spec(options))  # a run folder, as rrcc train makes it
+        write_settings(options, load_spec(options))  # a run folder, as rrcc train makes it
         start = time.perf_counter()
         result = train.train_seed(options, seed)
         wall = time.perf_counter() - start

@@ -6,9 +6,9 @@ the same decision environments, the same machine, the same run.
         --decisions 20000 --seeds 0 --json /tmp/peers_arm8.json
 
 Each algorithm trains one seed at a time in this process on one decision
-environment (``rrcc.load``; SAC and PPO through ``rrcc.gym``), for ``--decisions``
+environment (``rrcc.load``; SAC and PPO through ``rrcc.env.gym``), for ``--decisions``
 decisions. Every ``--eval-every`` decisions (and at the end) training pauses and
-the policy is evaluated greedily as ``rrcc.loop.evaluate`` does it: rollouts from
+the policy is evaluated greedily as ``rrcc.runs.loop.evaluate`` does it: rollouts from
 the task's initial state (drawn from the seed, so the same state every rollout),
 capped at ``--eval-cap`` decisions, stopped when a state repeats (a deterministic
 policy would loop), the median path length over the rollouts (none unless at
@@ -50,7 +50,9 @@ from typing import Any
 import numpy as np
 
 import rrcc
-from rrcc import config, loop, taskfile, train
+from rrcc import config
+from rrcc.env import taskfile
+from rrcc.runs import loop, train
 
 ALGOS = ("rrcc", "sac", "ppo")
 
@@ -91,7 +93,7 @@ class _Choice:
 
 
 class _PolicyActor:
-    """An SB3 policy behind the ``act`` that ``rrcc.loop.evaluate`` calls: its
+    """An SB3 policy behind the ``act`` that ``rrcc.runs.loop.evaluate`` calls: its
     deterministic action in the gymnasium scaling, returned as joint targets."""
 
     def __init__(self, model, gym_env):
@@ -104,7 +106,7 @@ class _PolicyActor:
 
 def greedy_path(actor, spec: taskfile.TaskSpec, *, seed: int, rollouts: int, cap: int) -> float | None:
     """The median greedy path length (decisions) over ``rollouts`` rollouts of
-    ``rrcc.loop.evaluate``; None unless at least half reach the goal."""
+    ``rrcc.runs.loop.evaluate``; None unless at least half reach the goal."""
     cap = min(cap, spec.max_decisions) if spec.max_decisions else cap
     paths = [loop.evaluate(actor, spec, temperature=0.0, cap=cap, seed=seed) for _ in range(rollouts)]
     return train.median_length(paths)  # rrcc train's rule for its greedy_path_length
@@ -209,15 +211,15 @@ def _warm_up(task: str, seed: int, decisions: int = 50) -> None:
 
 
 def train_sb3(algo: str, task: str, seed: int, settings: Settings, label: str) -> dict[str, Any]:
-    """SAC or PPO (stable-baselines3 defaults, the task's gamma) on ``rrcc.gym``; the run's record."""
+    """SAC or PPO (stable-baselines3 defaults, the task's gamma) on ``rrcc.env.gym``; the run's record."""
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
-    import rrcc.gym
+    import rrcc.env.gym
 
     torch.set_num_threads(settings.threads)
-    gym_env = rrcc.gym.make(task, seed=seed)
+    gym_env = rrcc.env.gym.make(task, seed=seed)
     spec = gym_env.decision_env.task_spec
     model = {"sac": SAC, "ppo": PPO}[algo](
         "MlpPolicy", gym_env, gamma=spec.agent.gamma, seed=seed, device="cpu", verbose=0

@@ -1,5 +1,5 @@
 <mujoco model="arm32">
-  <!-- Written by rrcc.mjcf; edit the builder, not this file. -->
+  <!-- Written by rrcc.env.mjcf; edit the builder, not this file. -->
   <compiler angle="degree" autolimits="true"/>
   <!-- A horizontal plane: gravity does no work on these joints. -->
   <option timestep="0.002" gravity="0 0 0" integrator="implicitfast"/>

@@ -12,12 +12,12 @@ import os as _os
 _os.environ.setdefault("MUJOCO_GL", "disable")
 
 _HOMES = {
-    "Decision": "rrcc.decisions",
-    "DecisionEnvironment": "rrcc.decisions",
-    "load": "rrcc.decisions",
-    "TaskFileError": "rrcc.taskfile",
-    "TaskSpec": "rrcc.taskfile",
-    "Agent": "rrcc.agent",
+    "Decision": "rrcc.env.environment",
+    "DecisionEnvironment": "rrcc.env.environment",
+    "load": "rrcc.env.environment",
+    "TaskFileError": "rrcc.env.taskfile",
+    "TaskSpec": "rrcc.env.taskfile",
+    "Agent": "rrcc.agent.actor",
 }
 __all__ = sorted(_HOMES)
 __version__ = "0.1.0"

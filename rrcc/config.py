@@ -1,6 +1,6 @@
 """The settings a task file holds: the agent's (``[agent]``) and the motion's (``[motion]``).
 
-Each is one documented dataclass (``rrcc.settings`` turns its fields into parsing,
+Each is one documented dataclass (``rrcc.schema`` turns its fields into parsing,
 errors and command-line flags). An agent setting is read from a task file's
 ``[agent]`` table, overridable from Python (``rrcc.Agent(env, alpha=0.1)``) and
 from the command line (``rrcc train arm8 --alpha 0.1``). Every field is a setting
@@ -14,13 +14,13 @@ import dataclasses
 import math
 from typing import Any, Literal
 
-from rrcc import settings
+from rrcc import schema
 
 MAX_CELLS = 10_000
 """Cells per dimension of a grid (a task's state and action grids, a grid coding): more
 would take memory to no end (a coding's masks hold one entry per cell)."""
 MAX_FEATURES = 1_000_000
-"""Random rectangles per side (the weights are bounded further by rrcc.qfunction)."""
+"""Random rectangles per side (the weights are bounded further by rrcc.agent.qfunction)."""
 MAX_ALPHA = 2.0
 """The largest step size of the normalised update."""
 MAX_SWEEPS = 10_000
@@ -99,10 +99,11 @@ class AgentConfig:
     replay: int = 0
     """Experience replay: TD updates on stored past decisions (drawn uniformly) after each real one (0: none, the
     paper's). Exact in kinematic mode, where a decision is deterministic; the max in s' is read at the best cell the
-    search in s' met when the decision was made (rrcc.replay)."""
+    search in s' met when the decision was made (rrcc.agent.replay)."""
     replay_backward: int = 0
     """Backward replay: when an episode ends in the goal (discount 0), its decisions are replayed from the last to the
-    first this many times (0: never), so the goal's reward reaches the start of the path in one pass (rrcc.replay)."""
+    first this many times (0: never), so the goal's reward reaches the start of the path in one pass
+    (rrcc.agent.replay)."""
     replay_capacity: int = 20000
     """Replay buffer: the last this many decisions are kept (with ``replay`` or ``replay_backward`` > 0)."""
     initial_q: float = 0.0
@@ -111,14 +112,14 @@ class AgentConfig:
     least until the first goals are met."""
     trace_decay: float = 0.0
     """λ of eligibility traces (0: none, the paper's): each TD error also updates the episode's earlier decisions,
-    decision k back by (gamma·λ)^k (Watkins's Q(λ) or SARSA(λ), rrcc.traces)."""
+    decision k back by (gamma·λ)^k (Watkins's Q(λ) or SARSA(λ), rrcc.agent.traces)."""
     trace_cut: bool = True
     """Q-learning with traces: clear them after an exploratory action (the chosen cell is not the best the search
     met), Watkins's Q(λ); false keeps them (naive Q(λ)). SARSA(λ) never clears them within an episode."""
 
     def __post_init__(self) -> None:
         for name in ("coding", "selection", "rule", "update", "chain_start"):
-            options = settings.choices(AgentConfig, name)
+            options = schema.choices(AgentConfig, name)
             _check(getattr(self, name) in options, name, f"one of {list(options)}", getattr(self, name))
         for name in ("state_features", "action_features"):
             _check(
@@ -206,7 +207,7 @@ class AgentConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON/TOML-friendly dict of every setting."""
-        return settings.to_dict(self)
+        return schema.to_dict(self)
 
 
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(AgentConfig))
@@ -232,21 +233,21 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 def field_docs() -> dict[str, str]:
     """Each agent setting's docstring, for ``--help`` and the README."""
-    return settings.field_docs(AgentConfig)
+    return schema.field_docs(AgentConfig)
 
 
 def _check(ok: bool, name: str, expected: str, found: Any) -> None:
-    settings.check(ok, "agent setting", name, expected, found)
+    schema.check(ok, "agent setting", name, expected, found)
 
 
 def coerce(name: str, value: Any, *, source: str = "agent settings") -> Any:
     """Convert one raw value (from TOML, JSON or a CLI string) to the setting's type."""
-    return settings.coerce(AgentConfig, name, value, source=source, what="agent setting")
+    return schema.coerce(AgentConfig, name, value, source=source, what="agent setting")
 
 
 def from_mapping(values: dict[str, Any], *, source: str = "agent settings") -> AgentConfig:
     """Build a validated AgentConfig from raw values; errors name ``source`` and the key."""
-    return settings.from_mapping(AgentConfig, values, source=source, what="agent setting")
+    return schema.from_mapping(AgentConfig, values, source=source, what="agent setting")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -275,11 +276,11 @@ class Motion:
         speed = tuple(float(v) for v in self.speed)
         object.__setattr__(self, "speed", speed)
         for name in ("mode", "collision"):
-            options = settings.choices(Motion, name)
-            settings.check(
+            options = schema.choices(Motion, name)
+            schema.check(
                 getattr(self, name) in options, "motion setting", name, f"one of {list(options)}", getattr(self, name)
             )
-        settings.check(
+        schema.check(
             len(speed) >= 1 and all(0 < v < math.inf for v in speed),
             "motion setting",
             "speed",
@@ -287,21 +288,21 @@ class Motion:
             list(speed),
         )
         for name in ("tolerance", "settle_velocity"):
-            settings.check(
+            schema.check(
                 0 < getattr(self, name) < math.inf,
                 "motion setting",
                 name,
                 "a finite positive number",
                 getattr(self, name),
             )
-        settings.check(
+        schema.check(
             isinstance(self.max_steps, int) and 1 <= self.max_steps <= MAX_STEPS,
             "motion setting",
             "max_steps",
             f"an integer from 1 to {MAX_STEPS:,}",
             self.max_steps,
         )
-        settings.check(
+        schema.check(
             0 <= self.backoff < math.inf, "motion setting", "backoff", "a finite number >= 0 (rad or m)", self.backoff
         )
 

@@ -1,5 +1,5 @@
 """Closed-form planar geometry of the paper's two tasks, written from the paper (docs/paper.md)
-alone (not from rrcc.mjcf), so that tests can check MuJoCo's model against it."""
+alone (not from rrcc.env.mjcf), so that tests can check MuJoCo's model against it."""
 
 from __future__ import annotations
 

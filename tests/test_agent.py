@@ -8,7 +8,7 @@ import dm_env
 import numpy as np
 import pytest
 
-from rrcc.agent import Agent
+from rrcc.agent.actor import Agent
 from rrcc.config import AgentConfig
 
 SMALL = dict(state_features=30, action_features=30, sensitivity=0.5, sweeps=5, width_samples=20)

@@ -4,7 +4,7 @@ import csv
 
 import rrcc
 from rrcc import cli
-from rrcc.loop import EnvironmentLoop
+from rrcc.runs.loop import EnvironmentLoop
 
 SETTINGS = {"sweeps": 5, "width_samples": 20}
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 import rrcc
-from rrcc import check, cli, servos, taskfile
-from rrcc.decisions import DecisionEnvironment
+from rrcc import cli
+from rrcc.env import check, servos, taskfile
+from rrcc.env.environment import DecisionEnvironment
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reacher3d" / "task.toml"
 

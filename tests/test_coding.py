@@ -6,7 +6,7 @@ import itertools
 import numpy as np
 import pytest
 
-from rrcc import coding
+from rrcc.agent import coding
 from rrcc.config import AgentConfig
 
 

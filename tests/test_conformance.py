@@ -13,9 +13,10 @@ import pytest
 from dm_env import test_utils
 
 import rrcc
-from rrcc import mjkernels, resources, taskfile
-from rrcc.decisions import OUTCOMES, DecisionEnvironment
-from rrcc.task import control_environment
+from rrcc import resources
+from rrcc.env import kernels, taskfile
+from rrcc.env.environment import OUTCOMES, DecisionEnvironment
+from rrcc.env.task import control_environment
 
 TASKS = ["arm3", "arm4", "arm8", "arm16", "arm32", "rod_maze"]  # the planar tasks; jaco has tests/test_own_robot.py
 
@@ -230,12 +231,12 @@ def test_truncation_after_max_decisions_keeps_discount_one(tmp_path):
 
 @pytest.mark.parametrize("name", TASKS)
 def test_the_compiled_kernels_read_mujocos_contacts_as_its_bindings_do(name):
-    """rrcc.mjkernels reads ncon and the contacts' geoms from MjData's memory at offsets
+    """rrcc.env.kernels reads ncon and the contacts' geoms from MjData's memory at offsets
     it found itself: on this task's model, at random states, they must be MuJoCo's."""
-    assert mjkernels.available()  # this MuJoCo release: else every decision runs the Python loop
+    assert kernels.available()  # this MuJoCo release: else every decision runs the Python loop
     spec = taskfile.load(name)
     model, data = spec.model, mujoco.MjData(spec.model)
-    mj = mjkernels.handles(model, data, data.site_xpos[0])
+    mj = kernels.handles(model, data, data.site_xpos[0])
     rng = np.random.default_rng(0)
     low, high = _joint_limits(spec)
     counts = []
@@ -243,8 +244,8 @@ def test_the_compiled_kernels_read_mujocos_contacts_as_its_bindings_do(name):
         data.qpos[spec.action_qpos] = rng.uniform(low, high)
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
-        assert mjkernels.contact_count(mj) == data.ncon
-        pairs = [(mjkernels.contact_geom(mj, i, 0), mjkernels.contact_geom(mj, i, 1)) for i in range(data.ncon)]
+        assert kernels.contact_count(mj) == data.ncon
+        pairs = [(kernels.contact_geom(mj, i, 0), kernels.contact_geom(mj, i, 1)) for i in range(data.ncon)]
         assert pairs == [tuple(g) for g in data.contact.geom.tolist()]
         counts.append(data.ncon)
     assert min(counts) == 0 and max(counts) >= 3  # states with none and with several

@@ -9,8 +9,9 @@ import numpy as np
 import planar
 import pytest
 
-from rrcc import DecisionEnvironment, cli, resources, taskfile
-from rrcc.decisions import UnstablePhysics
+from rrcc import DecisionEnvironment, cli, resources
+from rrcc.env import taskfile
+from rrcc.env.environment import UnstablePhysics
 
 MODES = ["kinematic", "dynamic"]
 DEG = np.pi / 180

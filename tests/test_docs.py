@@ -7,7 +7,8 @@ import json
 import re
 from pathlib import Path
 
-from rrcc import cli, config, taskfile
+from rrcc import cli, config
+from rrcc.env import taskfile
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "README.md").read_text()

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import rrcc
-from rrcc import TaskFileError, cli, resources, taskfile
+from rrcc import TaskFileError, cli, resources
+from rrcc.env import taskfile
 
 # arm3.toml with an [agent] table (the bundled one has none: it takes the defaults)
 BASE = (resources.bundled_dir("tasks") / "arm3.toml").read_text() + "\n[agent]\nalpha = 0.2\ntemperature = 0.4 \n"

@@ -20,7 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rrcc import cli, recording, resources, runs, storage, train
+from rrcc import cli, resources, storage
+from rrcc.cli import figures
+from rrcc.runs import train
+from rrcc.runs.names import SETTINGS
+from rrcc.runs.options import RunOptions
+from rrcc.view import recording
 
 TINY = [
     "--decisions",
@@ -61,8 +66,8 @@ def _argv(out: Path, *extra: str, workers: int = 1) -> list[str]:
     return ["train", TASK[0], "--out", str(out), *TINY, "--workers", str(workers), *extra]
 
 
-def _options(out: Path, **changes) -> runs.RunOptions:
-    return runs.RunOptions(
+def _options(out: Path, **changes) -> RunOptions:
+    return RunOptions(
         **{
             "task": TASK[0],
             "out": str(out),
@@ -149,7 +154,7 @@ def _kill_and_resume(tmp_path: Path, reference: dict, at: int, kind: str = "kill
     code = _fork(_argv(out), fault=f"{kind}:{at}")  # its stderr: the test's captured fd 2
     assert code == (-signal.SIGKILL if kind == "kill-at" else 1)
     resumed = cli.main(_argv(out, "--resume"))
-    if resumed == 2 and not (out / runs.SETTINGS).exists():  # killed before the run existed: a named refusal
+    if resumed == 2 and not (out / SETTINGS).exists():  # killed before the run existed: a named refusal
         assert cli.main(_argv(out)) == 0  # ... and the folder is free for a fresh start
     else:
         assert resumed == 0
@@ -351,7 +356,7 @@ def test_an_episode_list_cut_short_is_refused(tmp_path, interrupted, capsys):
 
 def test_a_settings_file_without_options_or_not_json_is_named(tmp_path, interrupted, capsys):
     out = _copy(interrupted, tmp_path)
-    settings = out / runs.SETTINGS
+    settings = out / SETTINGS
     settings.write_text(json.dumps({"task": "arm3"}))
     assert cli.main(_argv(out, "--resume")) == 2
     assert f'{settings}: expected a run\'s settings with its "options" table' in capsys.readouterr().err
@@ -507,4 +512,4 @@ def test_a_resumed_recording_keeps_what_was_recorded_before(tmp_path, reference)
     first, second = (decisions(s) for s in segments)
     assert set(range(200)) <= first  # flushed at each checkpoint: nothing before it lost
     assert first | second == decisions(whole / "seed_0" / "path.rrd")
-    assert cli._segments(segments[0]) == segments
+    assert figures._segments(segments[0]) == segments

@@ -9,8 +9,8 @@ import types
 import numpy as np
 import pytest
 
-from rrcc import qfunction
-from rrcc.agent import Agent
+from rrcc.agent import qfunction
+from rrcc.agent.actor import Agent
 from rrcc.config import AgentConfig
 
 
@@ -107,7 +107,7 @@ def test_kernel_update_matches_learn(make_box):
 
 def test_ratio_draw_equals_the_exp_draw():
     """Weights as products of ratios (one exp per feature) give the draw of one exp per cell."""
-    from rrcc import selection
+    from rrcc.agent import selection
 
     rng = np.random.default_rng(5)
     for _ in range(2000):

@@ -20,7 +20,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rrcc
-from rrcc import cli, config, resources, runs, taskfile
+from rrcc import cli, config, resources
+from rrcc.env import taskfile
+from rrcc.runs.options import RunOptions
 
 BASE = tomllib.loads((resources.bundled_dir("tasks") / "arm3.toml").read_text())
 MODEL = (resources.bundled_dir("models") / "arm3.xml").read_text()
@@ -154,7 +156,7 @@ def test_a_fuzzed_task_file_is_a_task_or_a_named_error(edits, timestep):
         env = rrcc.DecisionEnvironment(spec, seed=0)
         try:
             timestep_ = env.reset()
-        except taskfile.TaskFileError as err:  # rrcc.task: no contact-free jittered start (see docs/reliability.md)
+        except taskfile.TaskFileError as err:  # rrcc.env.task: no contact-free jittered start (see docs/reliability.md)
             assert f"{path}: [initial] jitter" in str(err)
             return
         env.step(spec.action.centre_of(np.zeros(spec.action.ndim, dtype=int)))
@@ -202,7 +204,7 @@ RUN_FIELDS = [
 @given(values=st.dictionaries(st.sampled_from(RUN_FIELDS), VALUES, max_size=4))
 def test_fuzzed_run_options_are_valid_or_name_the_option(values):
     try:
-        options = runs.RunOptions.from_dict({"task": "arm3", **values}, source="settings.json")
+        options = RunOptions.from_dict({"task": "arm3", **values}, source="settings.json")
     except ValueError as err:
         message = str(err)
         assert message.startswith("settings.json: "), message

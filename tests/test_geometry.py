@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rrcc import geometry, recording, taskfile
+from rrcc.env import taskfile
+from rrcc.view import geometry, recording
 
 # A puck on two slides in a fenced square. The names mislead on purpose: "wall_decoy" is an
 # obstacle in the middle, "goal" is a fixed post, and the goal's marker is "target_zone".
@@ -116,9 +117,9 @@ def test_a_lone_obstacle_is_no_wall():
 
 def test_geometry_and_drawing_import_neither_rerun_nor_training():
     code = (
-        "import sys, rrcc.geometry, rrcc.pathplot; "
+        "import sys, rrcc.view.geometry, rrcc.view.pathplot; "
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rerun' "
-        "or m in ('rrcc.train', 'rrcc.cli', 'rrcc.recording')))"
+        "or m in ('rrcc.runs.train', 'rrcc.cli', 'rrcc.view.recording')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -1,4 +1,4 @@
-"""rrcc.gym: the decision environment behind gymnasium's API, checked on a tiny inline
+"""rrcc.env.gym: the decision environment behind gymnasium's API, checked on a tiny inline
 task whose geometry is checked by hand, and on the bundled tasks."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-import rrcc.gym  # noqa: E402
+import rrcc.env.gym  # noqa: E402
 from rrcc import resources  # noqa: E402
 
 # A puck on two slide joints in the unit square; a box obstacle stands over
@@ -61,14 +61,14 @@ speed = 5.0
 """
 
 
-def puck(tmp_path, **extra) -> rrcc.gym.DecisionEnv:
+def puck(tmp_path, **extra) -> rrcc.env.gym.DecisionEnv:
     """The puck task; ``extra`` adds keys to [initial] (say jitter)."""
     (tmp_path / "puck.xml").write_text(PUCK_XML)
     text = PUCK_TOML.replace("[initial]\n", "[initial]\n" + "".join(f"{k} = {v}\n" for k, v in extra.items()))
     (tmp_path / "puck.toml").write_text(text)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # rrcc adds the servos the puck has none of, and says so
-        return rrcc.gym.make(tmp_path / "puck.toml", seed=0)
+        return rrcc.env.gym.make(tmp_path / "puck.toml", seed=0)
 
 
 def test_check_env_passes_on_the_puck(tmp_path):
@@ -83,7 +83,7 @@ def test_check_env_passes_on_every_bundled_task(name):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         warnings.filterwarnings("ignore", message=".*render modes.*")
-        check_env(rrcc.gym.make(name, seed=0), skip_render_check=True)
+        check_env(rrcc.env.gym.make(name, seed=0), skip_render_check=True)
 
 
 def test_the_action_corners_map_to_the_action_box_corners(tmp_path):
@@ -104,7 +104,7 @@ def test_the_action_corners_map_to_the_action_box_corners(tmp_path):
 
 
 def test_the_arm8_corners_are_its_joint_limits():
-    env = rrcc.gym.make("arm8", seed=0)
+    env = rrcc.env.gym.make("arm8", seed=0)
     limit = 0.75 * np.pi  # +-135 degrees, every joint (models/arm8.xml)
     signs = np.array([1, -1, 1, 1, -1, -1, 1, -1])
     np.testing.assert_allclose(env.targets_of(signs), signs * limit, rtol=1e-12)
@@ -148,7 +148,7 @@ def test_an_episode_is_truncated_at_max_decisions(tmp_path):
 
 
 def test_observations_are_the_scaled_positions_inside_the_bounds():
-    env = rrcc.gym.make("rod_maze", seed=0)
+    env = rrcc.env.gym.make("rod_maze", seed=0)
     box = env.decision_env.task_spec.state
     observation, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -173,14 +173,14 @@ def test_reset_seed_draws_the_jitter(tmp_path):
 def test_rrcc_imports_without_gymnasium_and_rrcc_gym_names_the_extra():
     code = (
         "import sys; sys.modules['gymnasium'] = None\n"
-        "import rrcc, rrcc.decisions\n"
-        "try:\n    import rrcc.gym\nexcept ImportError as err:\n    print(err)\n"
+        "import rrcc, rrcc.env.environment\n"
+        "try:\n    import rrcc.env.gym\nexcept ImportError as err:\n    print(err)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "rrcc[gym]" in out and "gymnasium" in out
 
 
 def test_importing_rrcc_does_not_import_gymnasium():
-    code = "import sys, rrcc, rrcc.decisions; print('gymnasium' in sys.modules)"
+    code = "import sys, rrcc, rrcc.env.environment; print('gymnasium' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"

@@ -65,6 +65,39 @@ def test_no_import_loop():
             visit(node, [])
 
 
+# What each side of the house may import (besides the base modules and itself): the
+# agent and the environment never see each other; the views see the environment;
+# runs join them all; the command line sits on top.
+SIDES = {
+    "rrcc.agent": set(),
+    "rrcc.env": set(),
+    "rrcc.view": {"rrcc.env"},
+    "rrcc.runs": {"rrcc.agent", "rrcc.env", "rrcc.view"},
+    "rrcc.cli": {"rrcc.agent", "rrcc.env", "rrcc.view", "rrcc.runs"},
+}
+BASE = {"rrcc.config", "rrcc.schema", "rrcc.spaces", "rrcc.storage", "rrcc.resources", "rrcc.interrupts"}
+
+
+def _side(module: str) -> str | None:
+    return next((s for s in SIDES if module == s or module.startswith(s + ".")), None)
+
+
+def test_each_side_imports_only_what_is_below_it():
+    wrong = []
+    for module, deps in _graph().items():
+        side = _side(module)
+        for dep in deps:
+            dep_side = _side(dep)
+            if side is None and module in BASE:
+                if dep not in BASE:
+                    wrong.append(f"base module {module} imports {dep}")
+            elif side is not None and dep_side not in (side, *SIDES[side]) and dep not in BASE:
+                wrong.append(f"{module} ({side}) imports {dep}")
+    assert wrong == []
+    assert {_side(m) for m in _graph()} - {None} == set(SIDES)  # every side is there
+    assert {m for m in _graph() if _side(m) is None} <= BASE | {"rrcc", "rrcc.__main__"}
+
+
 def test_no_rrcc_import_hides_inside_a_function():
     """Function-local imports of rrcc modules hide the dependency graph. The one exception:
     ``rrcc.Agent``, which the package resolves on first use so that ``import rrcc`` does not

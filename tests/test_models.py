@@ -13,8 +13,9 @@ import planar
 import pytest
 
 import rrcc
-import rrcc.physics
-from rrcc import cli, resources, taskfile
+import rrcc.env.physics
+from rrcc import cli, resources
+from rrcc.env import taskfile
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 _FLOAT32 = 1e-7  # MuJoCo stores mesh vertices in single precision
@@ -158,7 +159,7 @@ def test_initial_state_is_contact_free(name):
 
 def test_physics_queries_name_the_contacts_and_the_goal():
     spec = taskfile.load("arm3")
-    physics = rrcc.physics.Physics.for_task(spec)
+    physics = rrcc.env.physics.Physics.for_task(spec)
     model = physics.model
     # The arm pointing left at y = 0.5 lies along obstacle 2; one pointing up-left is clear.
     for q, touching in [((np.pi, 0.0, 0.0), {"obstacle_2"}), ((0.75 * np.pi, 0.0, 0.0), set())]:

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import rrcc
-from rrcc import DecisionEnvironment, taskfile
+from rrcc import DecisionEnvironment
+from rrcc.env import taskfile
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reacher3d"
 TASK = EXAMPLE / "task.toml"

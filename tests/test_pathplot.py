@@ -9,7 +9,10 @@ import planar
 import pytest
 
 import rrcc
-from rrcc import cli, pathplot, recording, taskfile
+from rrcc import cli
+from rrcc.cli import figures
+from rrcc.env import taskfile
+from rrcc.view import pathplot, recording
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -122,7 +125,7 @@ def test_a_checkpoints_greedy_rollout_is_drawn(tmp_path, monkeypatch):
         def act(self, state, *, temperature=None):
             return Choice(next(self.targets), 0.0)
 
-    monkeypatch.setattr(cli.runs, "open_checkpoint", lambda source: (spec, Replay(), None))
+    monkeypatch.setattr(figures, "open_checkpoint", lambda source: (spec, Replay(), None))
     drawn = _drawn_by_cli(["plot-path", "a checkpoint", "--out", str(tmp_path / "greedy.png"), "--cap", "3"])
     assert (tmp_path / "greedy.png").read_bytes()[:8] == PNG
     np.testing.assert_array_equal(drawn.qpos, pathplot.trajectory_of(records)[0])

@@ -1,4 +1,4 @@
-"""rrcc.pcg64: the action stream's uniforms drawn in compiled code are numpy's own."""
+"""rrcc.agent.pcg64: the action stream's uniforms drawn in compiled code are numpy's own."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import dm_env
 import numpy as np
 import pytest
 
-from rrcc import Agent, pcg64
+from rrcc import Agent
+from rrcc.agent import pcg64
 from rrcc.config import AgentConfig
 from rrcc.spaces import GridBox
 

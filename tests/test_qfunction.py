@@ -6,8 +6,8 @@ import itertools
 import numpy as np
 import pytest
 
-from rrcc import coding, qfunction
-from rrcc.td import q_learning_td, sarsa_td
+from rrcc.agent import coding, qfunction
+from rrcc.agent.td import q_learning_td, sarsa_td
 
 
 def small_codings(make_box, kind, seed=0):

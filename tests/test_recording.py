@@ -8,8 +8,9 @@ import planar
 import pytest
 
 import rrcc
-from rrcc import recording, taskfile
-from rrcc.decisions import OUTCOMES
+from rrcc.env import taskfile
+from rrcc.env.environment import OUTCOMES
+from rrcc.view import recording
 
 EPISODES = 5
 DECISIONS_PER_EPISODE = 6

@@ -9,7 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from rrcc import cli, render, taskfile
+from rrcc import cli
+from rrcc.env import taskfile
+from rrcc.view import render
 
 
 def test_a_planar_task_gets_a_top_view_with_the_goal_over_everything(tmp_path, capsys):

@@ -1,4 +1,4 @@
-"""Experience replay (rrcc.replay): a replayed update is the online update of the same
+"""Experience replay (rrcc.agent.replay): a replayed update is the online update of the same
 transition, the buffer holds what happened, and a replaying agent saves and loads
 bit for bit."""
 
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from test_agent import fake_env, obs, run
 
-from rrcc.agent import Agent
-from rrcc.replay import Buffer
+from rrcc.agent.actor import Agent
+from rrcc.agent.replay import Buffer
 
 
 def _filled(make_box, **settings):

@@ -6,7 +6,7 @@ import itertools
 import numpy as np
 import pytest
 
-from rrcc import coding, qfunction, selection
+from rrcc.agent import coding, qfunction, selection
 
 
 def problem(make_box, dense_features, cells, t_a=40, seed=0, scale=1.0):

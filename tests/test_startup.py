@@ -1,4 +1,5 @@
-"""The `rrcc` command interrupted while it loads MuJoCo, dm-control and numba: a quiet exit."""
+"""The `rrcc` command interrupted while it loads MuJoCo, dm-control and numba: a quiet exit;
+and the commands that need none of them load none of them."""
 
 import signal
 import subprocess
@@ -7,7 +8,7 @@ import time
 
 import pytest
 
-COMMAND = [sys.executable, "-m", "rrcc", "tasks"]
+COMMAND = [sys.executable, "-m", "rrcc", "demo", "arm3", "--decisions", "2"]  # loads MuJoCo and numba
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,7 @@ import rrcc.__main__ as entry
 real = builtins.__import__
 
 def failing(name, *args, **kwargs):
-    if name == "rrcc.cli":
+    if name == {target!r}:
         if {interrupted}:
             try:
                 raise KeyboardInterrupt
@@ -55,20 +56,28 @@ def failing(name, *args, **kwargs):
     return real(name, *args, **kwargs)
 
 builtins.__import__ = failing
-sys.exit(entry.main())
+if {entry}:
+    sys.exit(entry.main())
+from rrcc import cli  # light: the command's module and numpy come with the command
+sys.exit(cli.main(["demo", "arm3"]))
 """
 
 
+@pytest.mark.parametrize("entry", [True, False], ids=["entry point", "command module"])
 @pytest.mark.parametrize(
     ("kind", "interrupted", "code"),
     [("RuntimeError", True, 130), ("ImportError", True, 130), ("RuntimeError", False, 1)],
 )
-def test_an_interrupt_that_a_library_wrapped_still_exits_quietly(kind, interrupted, code):
+def test_an_interrupt_that_a_library_wrapped_still_exits_quietly(kind, interrupted, code, entry):
     """A KeyboardInterrupt that an import turned into another exception (numba's class
     bodies raise RuntimeError from it, MuJoCo's initialisation ImportError) is still an
     interrupt; the same exception without that cause is a bug and keeps its traceback."""
     done = subprocess.run(
-        [sys.executable, "-c", WRAPPED.format(kind=kind, interrupted=interrupted)],
+        [
+            sys.executable,
+            "-c",
+            WRAPPED.format(kind=kind, interrupted=interrupted, entry=entry, target="rrcc.cli" if entry else "numpy"),
+        ],
         capture_output=True,
         text=True,
         timeout=60,
@@ -78,3 +87,40 @@ def test_an_interrupt_that_a_library_wrapped_still_exits_quietly(kind, interrupt
         assert done.stderr.strip() == "rrcc: interrupted while starting"
     else:
         assert "Traceback" in done.stderr and "as a library wraps it" in done.stderr
+
+
+LIGHT = ("numba", "rerun", "ray", "matplotlib", "mujoco", "dm_control", "rrcc.runs.train", "rrcc.agent.actor")
+COMMANDS = [
+    "check",
+    "demo",
+    "render",
+    "train",
+    "eval",
+    "sweep",
+    "sweep-plot",
+    "compare",
+    "plot-q",
+    "plot-path",
+    "review",
+]
+
+
+@pytest.mark.parametrize(
+    "argv", [["--help"], ["tasks"], ["make-arm", "--links", "3"], *([c, "--help"] for c in COMMANDS)]
+)
+def test_help_and_listings_load_nothing_heavy(argv):
+    """``rrcc --help``, ``rrcc tasks`` and every command's ``--help`` answer from the parser
+    alone: none of the heavy libraries nor the training modules is imported."""
+    code = (
+        "import sys, contextlib, io, rrcc.cli\n"
+        f"LIGHT = {LIGHT!r}\n"
+        "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+        "    try:\n"
+        f"        code = rrcc.cli.main({argv!r})\n"
+        "    except SystemExit as exit:\n"
+        "        code = exit.code\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in LIGHT or m in LIGHT)\n"
+        "print(code, out.getvalue() != '', heavy)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    assert done.stdout.split(" ", 2) == ["0", "True", "[]\n"], done.stdout + done.stderr

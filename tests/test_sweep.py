@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rrcc import cli, executors, runs
-from rrcc import sweep as sweeps
+from rrcc import cli, resources
+from rrcc.runs import executors
+from rrcc.runs import sweep as sweeps
 
 TINY = """
 [sweep]
@@ -120,7 +121,7 @@ motion = "dynamic"
 
 def test_a_task_file_is_found_beside_the_sweep_file(tmp_path):
     (tmp_path / "tasks").mkdir()
-    (tmp_path / "tasks" / "mine.toml").write_bytes(runs.resources.task_path("arm3").read_bytes())
+    (tmp_path / "tasks" / "mine.toml").write_bytes(resources.task_path("arm3").read_bytes())
     sweep = sweeps.load(_file(tmp_path, '[sweep]\ntask = "tasks/mine.toml"\n'))
     assert sweep.cells[0].settings["task"] == str((tmp_path / "tasks" / "mine.toml").resolve())
     assert [c.name for c in sweep.cells] == ["base"]

@@ -1,4 +1,4 @@
-"""Eligibility traces (rrcc.traces): the agent's Q(λ) and SARSA(λ) against the
+"""Eligibility traces (rrcc.agent.traces): the agent's Q(λ) and SARSA(λ) against the
 textbook accumulating-trace update computed densely, the trace's coefficients against
 (γλ)^k, and an agent with a trace saving and loading bit for bit."""
 
@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from test_agent import fake_env, obs, run
 
-from rrcc import qfunction, settings, traces
-from rrcc.agent import Agent
+from rrcc import schema
+from rrcc.agent import qfunction, traces
+from rrcc.agent.actor import Agent
 from rrcc.config import AgentConfig
 
 
@@ -143,10 +144,10 @@ def test_an_agent_with_a_trace_saves_and_loads_bit_exactly(make_box, tmp_path, r
 
 def test_the_cut_has_a_flag_and_its_negation():
     parser = argparse.ArgumentParser()
-    settings.add_flags(parser, AgentConfig, prefix="agent_")
+    schema.add_flags(parser, AgentConfig, prefix="agent_")
 
     def given(argv):
-        return settings.given_flags(parser.parse_args(argv), AgentConfig, prefix="agent_", what="agent setting")
+        return schema.given_flags(parser.parse_args(argv), AgentConfig, prefix="agent_", what="agent setting")
 
     assert given(["--no-trace-cut", "--trace-decay", "0.8"]) == {"trace_cut": False, "trace_decay": 0.8}
     assert given(["--trace-cut"]) == {"trace_cut": True}

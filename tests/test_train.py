@@ -13,7 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rrcc import cli, plots, resources, runs, train
+from rrcc import cli, resources
+from rrcc.runs import train
+from rrcc.runs.checkpoint import open_checkpoint
+from rrcc.runs.folder import write_settings
+from rrcc.runs.options import RunOptions
+from rrcc.view import plots
 
 TINY = [
     "--decisions",
@@ -102,7 +107,7 @@ def test_resume_equals_uninterrupted(tmp_path):
     whole = json.loads((_train(tmp_path, "whole") / "seed_0" / "result.json").read_text())
     part = tmp_path / "part"
     args = ["train", "arm3", "--out", str(part), *TINY]
-    options = runs.RunOptions(
+    options = RunOptions(
         task="arm3",
         out=str(part),
         decisions=300,
@@ -114,7 +119,7 @@ def test_resume_equals_uninterrupted(tmp_path):
     )
     spec = train._check(options, resume=False)
     part.mkdir()
-    runs.write_settings(options, spec)
+    write_settings(options, spec)
 
     def interrupt(report):
         if report["done"] == 100:
@@ -227,7 +232,7 @@ def test_eval_plot_q_and_compare(tmp_path, capsys):
 def test_q_grid_matches_q_value(tmp_path):
     """plot-q's grid is Q itself, component by component (checked pointwise)."""
     out = _train(tmp_path, "run")
-    spec, agent, _ = runs.open_checkpoint(str(out))
+    spec, agent, _ = open_checkpoint(str(out))
     state = spec.initial_qpos[spec.state_qpos]
     greedy = agent.act(state, temperature=0.0).action
     values, (ci, cj) = plots.q_grid(agent, spec, state, (0, 2), base=greedy)
@@ -243,9 +248,9 @@ def test_q_grid_matches_q_value(tmp_path):
 
 def test_run_options_validate():
     with pytest.raises(ValueError, match="--window"):
-        runs.RunOptions(task="arm3", out="x", window=0)
+        RunOptions(task="arm3", out="x", window=0)
     with pytest.raises(ValueError, match="--motion"):
-        runs.RunOptions(task="arm3", out="x", motion="teleport")
+        RunOptions(task="arm3", out="x", motion="teleport")
 
 
 def test_resume_takes_the_run_settings(tmp_path, capsys):

@@ -1,0 +1,603 @@
+"""Boltzmann action selection over the D^N action cells (Kimura 2007, eqs. 7-8).
+
+P(a) ∝ exp((Q(s, a) - offset(s)) / (T · width(s))), offset and width the mean and
+standard deviation of Q over M uniformly random actions (eq. 7). The offset
+cancels in every normalised distribution, so only the width is used. When the
+width is 0 (all M sampled Q equal, e.g. before any reward) Q is taken to be flat
+and the distribution uniform, the T·width → ∞ limit that is exact for a flat Q;
+T = 0 means greedy: argmax instead of sampling.
+
+Flat selection enumerates every cell (the baseline). Gibbs selection (eq. 8)
+resamples one dimension at a time from its conditional over that dimension's D
+cells, the others fixed, in a fixed order, K sweeps. It works on
+v = Σ_j F_j(s) w_j· (rrcc.agent.qfunction.action_weights), fixed for the decision:
+norm·Q(a) = v[T_a] + Σ_{k ∈ g(a)} v[k]. Along dimension n, only the action
+features sensitive to n and active on every other dimension change with the
+cell; their v[k] go into a difference array over the D cells, so a conditional
+costs O(#features sensitive to n + D), not O(T_a · D).
+
+The Boltzmann weights of a conditional are products of per-feature factors
+exp(v[k] / (T · width)), computed once per decision (``factors``), so a
+conditional multiplies instead of calling exp per cell; when a product could
+leave float range the exp per cell is used instead. Both give the same
+distribution; the draws agree except when a uniform falls within rounding of a
+CDF entry.
+
+Kernels take pre-drawn uniforms in [0, 1) (numpy's Generator), so the same
+draws give the same actions bit for bit, and work in arrays allocated once
+(``rrcc.agent.workspace``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
+
+from rrcc.agent.coding import Coding, active_words
+from rrcc.agent.workspace import Work, work_for, workspace
+from rrcc.spaces import GridBox
+
+START_CODES = {"best_random": 0, "previous": 1, "random": 2}
+_FLAT_WIDTH = 1e-12
+"""A width at or below this fraction of |offset| is float noise on a flat Q."""
+
+
+_RATIO_RANGE = 600.0
+"""Products of Boltzmann factors stay in float range (e^±709) while the sum of
+|v[k]| / (T · width) is at most this."""
+
+
+class Choice(NamedTuple):
+    """One selected action."""
+
+    action: np.ndarray
+    """Joint targets, the centre of the chosen cell (float64, shape (N,))."""
+    cell: np.ndarray
+    """Chosen cell index per action dimension (int64)."""
+    q: float
+    """Q(s, a) of the chosen action."""
+    best_q: float
+    """The largest Q met while selecting (all cells for flat; random actions and
+    every conditional's D cells for Gibbs): the max of Q-learning's target."""
+
+
+def draws(method: str, n_random: int, sweeps: int, ndim: int) -> int:
+    """Number of uniforms one selection consumes: M·N for the random actions, then
+    K·N for the Gibbs conditionals or 1 for the flat draw."""
+    return n_random * ndim + (sweeps * ndim if method == "gibbs" else 1)
+
+
+def check_flat(box: GridBox, flat_limit: int) -> None:
+    """Raise ValueError if flat selection would enumerate more than ``flat_limit`` cells."""
+    if box.size > flat_limit:
+        shape = "x".join(str(c) for c in box.cells.tolist())
+        raise ValueError(
+            f"flat selection: D^N = {shape} = {box.size:,} action cells exceeds "
+            f"agent setting 'flat_limit' = {flat_limit:,}; use selection = 'gibbs'"
+        )
+
+
+def start_code(start: str, previous: np.ndarray | None) -> int:
+    """The kernels' code (START_CODES) of chain start ``start``: "previous" with no
+    previous cell starts at random."""
+    code = START_CODES[start]
+    return START_CODES["random"] if code == 1 and previous is None else code
+
+
+def select(
+    coding: Coding,
+    box: GridBox,
+    v: np.ndarray,
+    norm: float,
+    uniforms: np.ndarray,
+    *,
+    method: str,
+    n_random: int,
+    sweeps: int,
+    temperature: float,
+    width_floor: float = 0.0,
+    start: str = "best_random",
+    previous: np.ndarray | None = None,
+    work: Work | None = None,
+) -> Choice:
+    """Select an action for the action weights ``v`` of one state (eqs. 7-8).
+
+    ``uniforms`` holds ``draws(method, n_random, sweeps, N)`` numbers in [0, 1).
+    ``start`` is where the Gibbs chain starts: "best_random" the best of the M
+    random actions, "random" the first of them (uniform, whatever Q is),
+    "previous" at ``previous`` (the random start when it is None). The width of
+    eq. 7 is at least ``width_floor`` (Q units; 0, the paper's, is no floor). Flat
+    selection allocates D^N values: check ``check_flat`` first. ``work`` is
+    ``workspace(coding, n_random)``, made here if not given.
+    """
+    cell = np.zeros(box.ndim, dtype=np.int64)
+    best_cell = np.zeros(box.ndim, dtype=np.int64)
+    code = start_code(start, previous)
+    if method == "gibbs" and code == 1:
+        cell[:] = previous
+    q, best_q = choose(
+        v,
+        float(norm),
+        coding.masks,
+        coding.sensitive_masks,
+        coding.lo_by_dim,
+        coding.hi_by_dim,
+        coding.cells,
+        uniforms,
+        method == "flat",
+        int(n_random),
+        int(sweeps),
+        float(temperature),
+        float(width_floor * norm),
+        code,
+        cell,
+        best_cell,
+        work if work is not None else workspace(coding, n_random),
+    )
+    return Choice(box.centre_of(cell), cell, q, best_q)
+
+
+@numba.njit(cache=True)
+def bit_sum(v: np.ndarray, words: np.ndarray) -> float:
+    """Σ v[k] over the set bits k of ``words``."""
+    # Two accumulators halve the chain of dependent float additions.
+    even, odd = 0.0, 0.0
+    for w in range(words.size):
+        word = words[w]
+        while word:
+            even += v[64 * w + np.int64(trailing_zeros(word))]
+            word &= word - np.uint64(1)
+            if not word:
+                break
+            odd += v[64 * w + np.int64(trailing_zeros(word))]
+            word &= word - np.uint64(1)
+    return even + odd
+
+
+@numba.njit(cache=True)
+def raw_value(v: np.ndarray, masks: np.ndarray, cell: np.ndarray) -> float:
+    """norm·Q(s, a) at the action ``cell``: v[T_a] plus v over the active features."""
+    return raw_value_in(v, masks, cell, np.empty(masks.shape[2], dtype=np.uint64))
+
+
+@numba.njit(cache=True)
+def raw_value_in(v: np.ndarray, masks: np.ndarray, cell: np.ndarray, words: np.ndarray) -> float:
+    """``raw_value`` with ``words`` (n_words uint64) as work space."""
+    active_words(masks, cell, words)
+    return v[v.size - 1] + bit_sum(v, words)
+
+
+@numba.njit(cache=True)
+def varying_part(
+    v: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    n: int,
+    size: int,
+    others: np.ndarray,
+    out: np.ndarray,
+    diff: np.ndarray,
+) -> int:
+    """The part of norm·Q(a) that changes with a[n]: out[d] (d < size) = Σ v[k] over the
+    features k in ``others`` (sensitive to n, active on every other dimension)
+    whose interval on n holds d. Returns the first argmax d."""
+    diff[: size + 1] = 0.0
+    for w in range(others.size):
+        word = others[w]
+        while word:
+            k = 64 * w + np.int64(trailing_zeros(word))
+            word &= word - np.uint64(1)
+            diff[lo[n, k]] += v[k]
+            diff[hi[n, k] + 1] -= v[k]
+    acc, top, top_value = 0.0, 0, -np.inf
+    for d in range(size):
+        acc += diff[d]
+        out[d] = acc
+        better = acc > top_value  # selects, not branches: the argmax is unpredictable
+        top = d if better else top
+        top_value = acc if better else top_value
+    return top
+
+
+@numba.njit(cache=True)
+def conditional(
+    v: np.ndarray,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    cell: np.ndarray,
+    n: int,
+) -> np.ndarray:
+    """norm·Q at ``cell`` with cell[n] set to each d < cells[n], by the Gibbs
+    kernel's route (``lo``, ``hi`` are (N, T_a)). For tests and inspection."""
+    others = sensitive[n].copy()
+    for m in range(cell.size):
+        if m != n:
+            others &= masks[m, cell[m]]
+    out = np.empty(cells[n])
+    varying_part(v, lo, hi, n, cells[n], others, out, np.empty(cells[n] + 1))
+    # Features not sensitive to n add the same to every cell: recover them from
+    # the value at cell itself instead of visiting them.
+    return out + (raw_value(v, masks, cell) - out[cell[n]])
+
+
+@numba.njit(cache=True)
+def draw(out: np.ndarray, size: int, scale: float, u: float, top: float, scratch: np.ndarray) -> int:
+    """Index d < size drawn with P(d) ∝ exp(scale·out[d]) by inverting the CDF at
+    ``u``; ``top`` is max(out[:size]), subtracted to keep exp in range."""
+    acc = 0.0
+    for d in range(size):
+        acc += math.exp(scale * (out[d] - top))
+        scratch[d] = acc
+    return _invert(scratch, size, u * acc)
+
+
+@numba.njit(cache=True)
+def draw_ratio(ratio: np.ndarray, size: int, u: float, scratch: np.ndarray) -> int:
+    """Index d < size drawn with P(d) ∝ ratio[0]·…·ratio[d] by inverting the CDF at ``u``."""
+    acc, p = 0.0, 1.0
+    for d in range(size):
+        p *= ratio[d]
+        acc += p
+        scratch[d] = acc
+    return _invert(scratch, size, u * acc)
+
+
+@numba.njit(cache=True)
+def _invert(cdf: np.ndarray, size: int, target: float) -> int:
+    # Count the CDF entries at or below the target rather than searching: a loop
+    # without a data-dependent exit avoids a mispredicted branch per draw.
+    count = 0
+    for d in range(size):
+        count += cdf[d] <= target
+    return min(count, size - 1)
+
+
+@numba.njit(cache=True)
+def factors(v: np.ndarray, scale: float, up: np.ndarray, down: np.ndarray) -> bool:
+    """up[k] = exp(scale·v[k]), down[k] = 1 / up[k] for the T_a features, so that a
+    conditional's Boltzmann weights are products of factors, one exp per feature and
+    decision instead of one per cell and conditional. Returns False (and sets them
+    to 1) when a product could leave float range: the caller then uses ``draw``."""
+    t_a = up.size
+    spread = 0.0
+    for k in range(t_a):
+        spread += abs(v[k])
+    usable = scale * spread <= _RATIO_RANGE
+    for k in range(t_a):
+        up[k] = math.exp(scale * v[k]) if usable else 1.0
+        down[k] = 1.0 / up[k]
+    return usable
+
+
+@numba.njit(cache=True)
+def gibbs_in(
+    v: np.ndarray,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    cell: np.ndarray,
+    uniforms: np.ndarray,
+    sweeps: int,
+    scale: float,
+    greedy: bool,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float]:
+    """K Gibbs sweeps from ``cell``, which ends as the sample; ``best_cell`` ends as
+    the best cell met. Greedy takes each conditional's argmax (keeping the current
+    cell on ties). Returns (norm·Q of the sample, norm·Q of the best met)."""
+    ndim, n_words = cells.size, masks.shape[2]
+    out, diff, ratio, scratch = work.out, work.diff, work.ratio, work.scratch
+    up, down = work.up, work.down
+    # others = AND of the masks of the dimensions before n (already resampled this
+    # sweep, kept in `before`) and after n (`after`, from the previous sweep).
+    after, before, others = work.after, work.before, work.others
+    ratios = False if greedy else factors(v, scale, up, down)
+    total = raw_value_in(v, masks, cell, work.words)
+    best = total
+    best_cell[:] = cell
+    for sweep in range(sweeps):
+        after[ndim] = ~np.uint64(0)
+        for n in range(ndim - 1, 0, -1):
+            for w in range(n_words):
+                after[n, w] = after[n + 1, w] & masks[n, cell[n], w]
+        before[:] = ~np.uint64(0)
+        for n in range(ndim):
+            size = cells[n]
+            for w in range(n_words):
+                others[w] = before[w] & after[n + 1, w] & sensitive[n, w]
+            # The part of norm·Q that changes with a[n] as a difference array over
+            # the cells (and its Boltzmann weights as a ratio array) from the
+            # features sensitive to n and active on every other dimension.
+            for d in range(size + 1):
+                diff[d] = 0.0
+                ratio[d] = 1.0
+            for w in range(n_words):
+                word = others[w]
+                while word:
+                    k = 64 * w + np.int64(trailing_zeros(word))
+                    word &= word - np.uint64(1)
+                    diff[lo[n, k]] += v[k]
+                    diff[hi[n, k] + 1] -= v[k]
+                    ratio[lo[n, k]] *= up[k]
+                    ratio[hi[n, k] + 1] *= down[k]
+            acc, top, top_value = 0.0, 0, -np.inf
+            for d in range(size):
+                acc += diff[d]
+                out[d] = acc
+                better = acc > top_value  # selects, not branches: the argmax is unpredictable
+                top = d if better else top
+                top_value = acc if better else top_value
+            base = total - out[cell[n]]
+            if out[top] + base > best:
+                best = out[top] + base
+                best_cell[:] = cell
+                best_cell[n] = top
+            u = uniforms[sweep * ndim + n]
+            if greedy:
+                new = cell[n] if out[cell[n]] >= out[top] else top
+            elif ratios:
+                new = draw_ratio(ratio, size, u, scratch)
+            else:
+                new = draw(out, size, scale, u, out[top], scratch)
+            total = out[new] + base
+            cell[n] = new
+            for w in range(n_words):
+                before[w] &= masks[n, new, w]
+    return total, best
+
+
+def gibbs(
+    v: np.ndarray,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    cell: np.ndarray,
+    uniforms: np.ndarray,
+    sweeps: int,
+    scale: float,
+    greedy: bool,
+    best_cell: np.ndarray,
+) -> tuple[float, float]:
+    """``gibbs_in`` with its own work arrays (for tests and inspection)."""
+    work = work_for(masks.shape[2], cells, v.size - 1, 1)
+    return gibbs_in(v, masks, sensitive, lo, hi, cells, cell, uniforms, sweeps, scale, greedy, best_cell, work)
+
+
+@numba.njit(cache=True)
+def uniform_cell(u: float, cells: int) -> int:
+    """The cell floor(u · cells) of a uniform u in [0, 1), uniform over the cells."""
+    return min(np.int64(u * cells), cells - 1)
+
+
+@numba.njit(cache=True)
+def random_stage(
+    v: np.ndarray,
+    masks: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float, float]:
+    """Q over M uniformly random cells (from uniforms[:M·N]): returns norm·Q of the
+    best, and the mean and standard deviation (ddof 0) of norm·Q; ``best_cell``
+    ends as the best."""
+    ndim, n_words = cells.size, masks.shape[2]
+    values, cell, words = work.values, work.cell, work.words
+    best, total = -np.inf, 0.0
+    for m in range(n_random):
+        for n in range(ndim):
+            cell[n] = uniform_cell(uniforms[m * ndim + n], cells[n])
+        # All words first, then the sums: the bit loops' mispredicted exits do
+        # not hold up the next word's masks.
+        for w in range(n_words):
+            words[w] = masks[0, cell[0], w]
+        for n in range(1, ndim):
+            for w in range(n_words):
+                words[w] &= masks[n, cell[n], w]
+        value = v[v.size - 1] + bit_sum(v, words)
+        values[m] = value
+        total += value
+        if value > best:
+            best = value
+            best_cell[:] = cell
+    mean = total / n_random
+    spread = 0.0
+    for m in range(n_random):
+        spread += (values[m] - mean) ** 2
+    return best, mean, np.sqrt(spread / n_random)
+
+
+@numba.njit(cache=True)
+def inverse_width(mean: float, std: float, temperature: float, floor: float) -> float:
+    """1 / (T · width) in norm·Q units, width = max(std, floor); 0 (uniform) when the
+    width is float noise."""
+    width = max(std, floor)
+    if temperature == 0.0 or width <= _FLAT_WIDTH * abs(mean):
+        return 0.0
+    return 1.0 / (temperature * width)
+
+
+@numba.njit(cache=True)
+def choose(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    flat: bool,
+    n_random: int,
+    sweeps: int,
+    temperature: float,
+    floor: float,
+    start: int,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float]:
+    """One selection (eqs. 7-8), flat or Gibbs, in the work arrays ``work``: see
+    ``select_gibbs`` and ``select_flat``. Returns (Q of the chosen cell, Q of the best met)."""
+    if flat:
+        return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell, best_cell, work)
+    ndim = cells.size
+    best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
+    if start == 0:
+        cell[:] = best_cell
+    elif start == 2:
+        for n in range(ndim):
+            cell[n] = uniform_cell(uniforms[n], cells[n])
+    chain_best = work.chain_best
+    scale = inverse_width(mean, std, temperature, floor)
+    _, met = gibbs_in(
+        v,
+        masks,
+        sensitive,
+        lo,
+        hi,
+        cells,
+        cell,
+        uniforms[n_random * ndim :],
+        sweeps,
+        scale,
+        temperature == 0.0,
+        chain_best,
+        work,
+    )
+    if met > best:
+        best_cell[:] = chain_best
+    # Exact sums for the two reported values (the chain's totals are running sums).
+    return (raw_value_in(v, masks, cell, work.words) / norm, raw_value_in(v, masks, best_cell, work.words) / norm)
+
+
+def select_gibbs(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    sensitive: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    sweeps: int,
+    temperature: float,
+    floor: float,
+    start: int,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+) -> tuple[float, float]:
+    """Random stage, then K Gibbs sweeps from ``start`` (START_CODES; 1 uses ``cell``
+    as given), the width at least ``floor`` (norm·Q units). ``cell`` ends as the chosen
+    cell, ``best_cell`` as the best met. Returns (Q of the chosen cell, Q of the best met)."""
+    work = work_for(masks.shape[2], cells, v.size - 1, n_random)
+    return choose(
+        v,
+        norm,
+        masks,
+        sensitive,
+        lo,
+        hi,
+        cells,
+        uniforms,
+        False,
+        n_random,
+        sweeps,
+        temperature,
+        floor,
+        start,
+        cell,
+        best_cell,
+        work,
+    )
+
+
+@numba.njit(cache=True)
+def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """norm·Q of every cell, C order (last dimension fastest)."""
+    ndim, n_words = cells.size, masks.shape[2]
+    size = 1
+    for c in cells:
+        size *= c
+    out = np.empty(size)
+    cell = np.zeros(ndim, dtype=np.int64)
+    prefix = np.empty((ndim, n_words), dtype=np.uint64)
+    changed = 0
+    for i in range(size):
+        for n in range(changed, ndim):
+            for w in range(n_words):
+                word = masks[n, cell[n], w]
+                prefix[n, w] = word & prefix[n - 1, w] if n > 0 else word
+        out[i] = v[v.size - 1] + bit_sum(v, prefix[ndim - 1])
+        changed = ndim - 1
+        while changed > 0 and cell[changed] == cells[changed] - 1:
+            cell[changed] = 0
+            changed -= 1
+        cell[changed] += 1
+    return out
+
+
+@numba.njit(cache=True)
+def _flat(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    temperature: float,
+    floor: float,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+    work: Work,
+) -> tuple[float, float]:
+    _, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
+    values = all_values(v, masks, cells)
+    top = values.argmax()
+    chosen = top
+    if temperature != 0.0:
+        chosen = draw(
+            values,
+            values.size,
+            inverse_width(mean, std, temperature, floor),
+            uniforms[n_random * cells.size],
+            values[top],
+            np.empty(values.size),
+        )
+    for n in range(cells.size - 1, -1, -1):
+        cell[n], chosen = chosen % cells[n], chosen // cells[n]
+        best_cell[n], top = top % cells[n], top // cells[n]
+    return (raw_value_in(v, masks, cell, work.words) / norm, raw_value_in(v, masks, best_cell, work.words) / norm)
+
+
+def select_flat(
+    v: np.ndarray,
+    norm: float,
+    masks: np.ndarray,
+    cells: np.ndarray,
+    uniforms: np.ndarray,
+    n_random: int,
+    temperature: float,
+    floor: float,
+    cell: np.ndarray,
+    best_cell: np.ndarray,
+) -> tuple[float, float]:
+    """Eq. 7 over all cells, width from the M random actions, drawn with
+    uniforms[M·N]. ``cell`` ends as the chosen, ``best_cell`` as the argmax.
+    Returns (Q of the chosen cell, the max of Q)."""
+    work = work_for(masks.shape[2], cells, v.size - 1, n_random)
+    return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell, best_cell, work)

@@ -1,0 +1,402 @@
+"""The decision-level environment: one step is one macro-motion (the paper's semi-MDP,
+docs/paper.md).
+
+``step(joint_targets)`` moves the robot from where it is toward the targets
+along a straight line in joint space, no joint moving more than its ``speed``
+allows per physics step, and ends the decision at the first of: a contact that
+counts as a collision, the reaching point entering the goal box, arrival at the
+targets, or the step cap. MuJoCo decides collisions (its contacts, filtered by
+``Physics.collisions``) in both motion modes; what an outcome means for the
+episode (reward, termination, truncation) is the task's to say
+(``Reach.timestep_after``):
+
+- ``dynamic``: the position servos track the moving reference under MuJoCo's
+  dynamics. Each physics step is split into ``mj_step1`` (kinematics and
+  contacts of the current state) and ``mj_step2`` (integration), so that
+  outcomes are decided from the state's own kinematics, not the previous one.
+- ``kinematic``: the paper's own motion model. qpos is set along the line in
+  the same steps, with ``mj_kinematics`` + ``mj_collision`` at each.
+
+After a collision the robot is put back at the last contact-free state on
+its path and, by default, backed off ``backoff`` further along the motion's
+line (measured on the joint that moved most; past the motion's start when the
+motion was shorter; not if that state is in contact), at rest: stopping right
+at the contact pins an 8-link arm against whatever it touched.
+
+Both motions run compiled where ``rrcc.env.kernels`` can (one call per decision,
+the same MuJoCo calls in the same order, so the very same decisions); the Python
+loops here are the reference they are tested against and the fallback. A
+dynamic motion that diverges (MuJoCo's bad-state warnings, a non-finite state or
+joints far beyond their limits: ``Physics.divergence``) raises ``UnstablePhysics``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import operator
+
+import dm_env
+import mujoco
+import numpy as np
+from dm_env import specs
+
+from rrcc.env import check, kernels, taskfile
+from rrcc.env.physics import Physics
+from rrcc.env.task import OUTCOMES, Outcome, Reach
+from rrcc.env.taskfile import TaskSpec
+from rrcc.spaces import as_slice
+
+__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "UnstablePhysics", "load"]
+_NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
+_NO_CONTACTS.setflags(write=False)
+_OUTCOME: dict[int, Outcome] = {
+    kernels.GOAL: "goal",
+    kernels.COLLIDED: "collision",
+    kernels.ARRIVED: "arrived",
+    kernels.RAN_OUT: "timeout",
+}
+_STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
+
+
+class UnstablePhysics(ValueError):
+    """A dynamic motion diverged: the model's numbers (its timestep, its servos' gains)
+    do not simulate stably. A ValueError, like any other unfit input: no decision is
+    returned, so nothing learns from the broken state, and ``rrcc`` reports it as an
+    error naming the task file."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Decision:
+    """What one macro-motion did."""
+
+    outcome: Outcome
+    steps: int
+    """Physics steps simulated (kinematic steps in kinematic mode)."""
+    qpos: np.ndarray
+    """Full qpos at the start and after each physics step, shape (steps + 1, nq); after
+    a collision one more row, where the robot was put back (the state it rests in)."""
+    targets: np.ndarray
+    contacts: np.ndarray
+    """Geom id pairs of the contacts that ended the motion (empty unless a collision)."""
+
+    @property
+    def final_qpos(self) -> np.ndarray:
+        return self.qpos[-1]
+
+
+def _decision(outcome: Outcome, steps: int, qpos: np.ndarray, targets: np.ndarray, contacts: np.ndarray) -> Decision:
+    """``Decision(...)``, built as the decision loop needs it once per decision: a frozen
+    dataclass's ``__init__`` pays an ``object.__setattr__`` per field, and filling the
+    new instance's ``__dict__`` gives the same object at half the cost."""
+    decision = object.__new__(Decision)
+    decision.__dict__.update(outcome=outcome, steps=steps, qpos=qpos, targets=targets, contacts=contacts)
+    return decision
+
+
+class DecisionEnvironment(dm_env.Environment):
+    """A dm_env environment whose actions are joint targets and whose steps are decisions."""
+
+    def __init__(self, spec: TaskSpec, *, seed=None, compiled: bool = True):
+        """``compiled=False`` runs the motions' Python loops (the reference) even where
+        ``rrcc.env.kernels`` is available."""
+        self._spec = spec
+        self._physics = Physics.for_task(spec)
+        self._task = Reach(spec, random=seed)
+        self._model = self._physics.model.ptr
+        self._data = self._physics.data.ptr
+        self._adr = as_slice(spec.action_qpos)
+        # The action box and the joints' step as Python floats: per-element loops over a
+        # handful of joints are cheaper than numpy calls on them.
+        self._low, self._high = spec.action.low.tolist(), spec.action.high.tolist()
+        self._slack = (1e-9 * (spec.action.high - spec.action.low)).tolist()
+        self._step = spec.joint_step.tolist()
+        self._dof = as_slice(spec.action_dof)
+        self._servos = as_slice(spec.servos)
+        self._qpos = self._data.qpos  # a view: MuJoCo never reallocates MjData's arrays
+        point, goal, pairs = self._physics.compiled_queries()
+        self._mj = kernels.handles(self._model, self._data, point) if compiled and kernels.available() else None
+        # What the kernels read of the task: the action joints' qpos, dof and servo
+        # indices, the action box and the joints' steps, the goal and the collision table.
+        index = np.array([spec.action_qpos, spec.action_dof, spec.servos], dtype=np.int64)
+        box = np.array([spec.action.low, spec.action.high, spec.joint_step], dtype=np.float64)
+        self._tables = (index, box, goal, pairs)
+        self._backoff = spec.motion.backoff if spec.motion.collision == "backoff" else 0.0
+        # The kernels' outputs, written in place: the trajectory and the collisions (as
+        # many as MjData's arena can hold).
+        self._traj = np.empty((spec.motion.max_steps + 2, spec.model.nq))
+        self._hits = np.empty((int(self._mj[kernels.MAXCON]) if self._mj is not None else 0, 2), dtype=np.int32)
+        self._kinematic = spec.motion.mode == "kinematic"
+        # The kernels' arguments that stay the same from decision to decision.
+        self._motion_args = (self._mj, *self._tables, self._traj, self._hits)
+        self._limits = (spec.motion.max_steps, self._backoff)
+        self._settle = (spec.motion.max_steps, spec.motion.settle_velocity, spec.motion.tolerance)
+        self._decisions = 0
+        self._reset_next = True
+        self.last_decision: Decision | None = None
+
+    # --- dm_env interface -------------------------------------------------
+    def reset(self) -> dm_env.TimeStep:
+        self._task.initialize_episode(self._physics)
+        self._decisions = 0
+        self._reset_next = False
+        self.last_decision = None
+        return dm_env.restart(self._task.get_observation(self._physics))
+
+    def step(self, action) -> dm_env.TimeStep:
+        if self._reset_next:
+            return self.reset()
+        targets = self._check_action(action)
+        decision = self._move_kinematic(targets) if self._kinematic else self._move_dynamic(targets)
+        self.last_decision = decision
+        self._decisions += 1
+        timestep = self._task.timestep_after(decision.outcome, self._decisions, self._physics)
+        self._reset_next = timestep.step_type is dm_env.StepType.LAST
+        return timestep
+
+    def observation_spec(self):
+        return self._task.observation_spec(self._physics)
+
+    def action_spec(self) -> specs.BoundedArray:
+        return self._task.action_spec(self._physics)
+
+    # --- what callers may read --------------------------------------------
+    @property
+    def physics(self) -> Physics:
+        """The dm-control Physics (its state is the robot's state between decisions)."""
+        return self._physics
+
+    @property
+    def task(self) -> Reach:
+        return self._task
+
+    @property
+    def task_spec(self) -> TaskSpec:
+        return self._spec
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the motions run as compiled kernels (else the Python reference)."""
+        return self._mj is not None
+
+    @property
+    def decisions(self) -> int:
+        """Decisions taken in the current episode."""
+        return self._decisions
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue this environment exactly: the physics state,
+        the decision count of the episode and the task's random state (for checkpoints)."""
+        data = self._data
+        state = {name: np.array(getattr(data, name), dtype=np.float64) for name in _STATE_FIELDS}
+        state["decisions"] = np.array([self._decisions, int(self._reset_next)], dtype=np.int64)
+        _, keys, pos, has_gauss, cached = self._task.random.get_state()
+        state["task_random"] = keys
+        state["task_random_meta"] = np.array([pos, has_gauss], dtype=np.int64)
+        state["task_random_gauss"] = np.array([cached], dtype=np.float64)
+        return state
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from a ``snapshot``."""
+        data = self._data
+        for name in _STATE_FIELDS[:-1]:
+            getattr(data, name)[...] = state[name]
+        data.time = float(state["time"])
+        self._decisions, reset_next = (int(v) for v in state["decisions"])
+        self._reset_next = bool(reset_next)
+        pos, has_gauss = (int(v) for v in state["task_random_meta"])
+        self._task.random.set_state(
+            ("MT19937", state["task_random"], pos, has_gauss, float(state["task_random_gauss"][0]))
+        )
+        mujoco.mj_forward(self._model, data)
+
+    # --- the macro-motion ------------------------------------------------
+    def _check_action(self, action) -> np.ndarray:
+        """The targets as a new float array, clipped into the action box; an error for
+        any target outside it (beyond a rounding slack) or not finite."""
+        targets = np.array(action, dtype=np.float64)
+        if targets.shape != (len(self._low),):
+            box = self._spec.action
+            raise ValueError(
+                f"{self._spec.name}: expected joint targets of shape ({box.ndim},) for "
+                f"{', '.join(box.names)}, found shape {targets.shape}"
+            )
+        values = targets.tolist()
+        if all(map(operator.le, self._low, values)) and all(map(operator.le, values, self._high)):
+            return targets  # the usual case, decided in C; nan and the rest below
+        clip = False
+        for x, lo, hi, slack in zip(values, self._low, self._high, self._slack):
+            if not lo <= x <= hi:  # also catches nan
+                if not lo - slack <= x <= hi + slack:
+                    raise self._action_error(targets)
+                clip = True
+        return np.clip(targets, self._spec.action.low, self._spec.action.high) if clip else targets
+
+    def _action_error(self, targets: np.ndarray) -> ValueError:
+        box, name = self._spec.action, self._spec.name
+        if not np.all(np.isfinite(targets)):
+            bad = box.names[int(np.flatnonzero(~np.isfinite(targets))[0])]
+            return ValueError(f"{name}: joint target for {bad!r} is not finite: {targets.tolist()}")
+        i = int(np.flatnonzero((targets < box.low) | (targets > box.high))[0])
+        return ValueError(
+            f"{name}: joint target {float(targets[i])!r} for {box.names[i]!r} is outside its "
+            f"range [{float(box.low[i])!r}, {float(box.high[i])!r}]"
+        )
+
+    def _steps_for(self, delta: np.ndarray) -> int:
+        """Physics steps that the motion by ``delta`` takes at the joints' speeds."""
+        steps = max(abs(d) / s for d, s in zip(delta.tolist(), self._step))
+        return int(math.ceil(steps - 1e-9))
+
+    def _move_kinematic(self, targets: np.ndarray) -> Decision:
+        if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
+            k, how, found = kernels.kinematic_motion(*self._motion_args, targets, *self._limits)
+            if how == kernels.UNREADABLE:
+                self._checked((k, how, found))  # raises
+            return self._compiled_decision(k, how, found, targets)
+        motion, data = self._spec.motion, self._data
+        qpos, adr = self._qpos, self._adr
+        delta = targets - qpos[adr]
+        n = self._steps_for(delta)
+        steps = min(n, motion.max_steps)
+        traj, k, how, hits = self._run_kinematic(delta, n, steps)
+        if how == kernels.COLLIDED:
+            return self._collided(traj, k, delta, targets, hits)
+        data.qvel[:] = 0.0
+        data.ctrl[self._servos] = qpos[adr]
+        return Decision(_OUTCOME[how], k, traj[: k + 1], targets, _NO_CONTACTS)
+
+    def _compiled_decision(self, k: int, how: int, found: int, targets: np.ndarray) -> Decision:
+        rows = k + 2 if how == kernels.COLLIDED else k + 1
+        hits = self._hits[:found].copy() if found else _NO_CONTACTS
+        return _decision(_OUTCOME[how], k, self._traj[:rows].copy(), targets, hits)
+
+    def _run_kinematic(self, delta: np.ndarray, n: int, steps: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """The reference of ``kernels.kinematic_motion``: the same motion, in Python,
+        returning the trajectory, the last row put, how it ended and the collisions."""
+        model, data, qpos, adr, physics = self._model, self._data, self._qpos, self._adr, self._physics
+        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
+        start = qpos.copy()
+        traj = np.repeat(start[None], steps + 1, axis=0)
+        traj[1:, adr] = start[adr] + (np.arange(1, steps + 1)[:, None] / max(n, 1)) * delta
+        for k in range(1, steps + 1):  # whole rows; contacts looked at only when there are any
+            qpos[:] = traj[k]
+            kinematics(model, data)
+            collision(model, data)
+            if data.ncon and len(hits := physics.collisions()):
+                return traj, k, kernels.COLLIDED, hits
+            if physics.in_goal():
+                return traj, k, kernels.GOAL, _NO_CONTACTS
+        return traj, steps, kernels.ARRIVED if steps == n else kernels.RAN_OUT, _NO_CONTACTS
+
+    def _move_dynamic(self, targets: np.ndarray) -> Decision:
+        if self._mj is not None:
+            k, how, found = kernels.dynamic_motion(*self._motion_args, targets, *self._settle)
+            if how == kernels.UNREADABLE:
+                self._checked((k, how, found))  # raises
+            self._check_stable(self._traj[: k + 1], k)
+            if how == kernels.COLLIDED:  # after the check: never put back from a diverged state
+                index, box, _, pairs = self._tables
+                kernels.put_back(self._mj, index, box, pairs, self._traj, targets, k, self._backoff)
+            return self._compiled_decision(k, how, found, targets)
+        delta = targets - self._qpos[self._adr]
+        traj, k, how, hits = self._run_dynamic(delta, targets, max(self._steps_for(delta), 1))
+        self._check_stable(traj[: k + 1], k)
+        if how == kernels.COLLIDED:
+            return self._collided(traj, k, delta, targets, hits)
+        return Decision(_OUTCOME[how], k, traj[: k + 1].copy(), targets, _NO_CONTACTS)
+
+    def _check_stable(self, traj: np.ndarray, k: int) -> None:
+        """Raise UnstablePhysics if the dynamic motion's states so far have diverged."""
+        reason = self._physics.divergence(traj)
+        if reason is not None:
+            raise UnstablePhysics(
+                f"{self._spec.path}: the dynamic motion of decision {self._decisions + 1} "
+                f"diverged by physics step {k}: {reason}; the model's timestep is "
+                f"{self._model.opt.timestep:g} s (a smaller timestep or gentler servos keep "
+                "it stable)"
+            )
+
+    def _run_dynamic(self, delta: np.ndarray, targets: np.ndarray, n: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+        """The reference of ``kernels.dynamic_motion``: physics steps with the servos
+        tracking the straight line (n steps), then holding the targets, until a
+        collision, the goal, arrival or the step cap; traj[k] is the state after step k."""
+        model, data, qpos, adr, dof, servos, physics = (
+            self._model,
+            self._data,
+            self._qpos,
+            self._adr,
+            self._dof,
+            self._servos,
+            self._physics,
+        )
+        motion, qvel, ctrl, step1, step2 = self._spec.motion, data.qvel, data.ctrl, mujoco.mj_step1, mujoco.mj_step2
+        start = qpos[adr].copy()
+        reference = start + delta * (np.arange(1, n + 1)[:, None] / n)  # the servos' reference per step
+        traj = np.empty((motion.max_steps + 1, qpos.size))
+        traj[0] = qpos
+        for k in range(motion.max_steps + 1):
+            step1(model, data)  # kinematics and contacts of the state reached by step k
+            if k > 0:
+                if data.ncon and len(hits := physics.collisions()):
+                    return traj, k, kernels.COLLIDED, hits
+                if physics.in_goal():
+                    return traj, k, kernels.GOAL, _NO_CONTACTS
+                if (
+                    k >= n
+                    and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
+                    and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance
+                ):
+                    return traj, k, kernels.ARRIVED, _NO_CONTACTS
+            if k == motion.max_steps:
+                break
+            ctrl[servos] = reference[k] if k < n else targets
+            step2(model, data)
+            traj[k + 1] = qpos
+        return traj, motion.max_steps, kernels.RAN_OUT, _NO_CONTACTS
+
+    def _checked(self, result: tuple[int, int, int]) -> tuple[int, int, int]:
+        """A kernel's (k, how, hits found), or the error if it could not read the contacts."""
+        if result[1] == kernels.UNREADABLE:  # kernels.available() checked the layout: a bug
+            raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {result[0]}")
+        return result
+
+    def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray, hits: np.ndarray) -> Decision:
+        """Put the robot back after the collision found at step k; the Decision that says so."""
+        data = self._data
+        free = traj[k - 1].copy()
+        rest = self._backed_off(free, delta)
+        if rest is not free and not self._physics.contact_free(rest):
+            rest = free  # contact-free: the step before the contact, or the start
+        data.qpos[:] = rest
+        data.qvel[:] = 0.0
+        data.act[:] = 0.0
+        data.ctrl[self._servos] = rest[self._adr]
+        mujoco.mj_forward(self._model, data)
+        return Decision("collision", k, np.vstack([traj[: k + 1], rest[None]]), targets, hits.copy())
+
+    def _backed_off(self, free: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """``free`` moved ``backoff`` back along the motion's line, measured on the joint
+        that moves most, and on past the motion's start when the motion was shorter
+        (a motion that collides on its first step would otherwise not move at all and
+        leave the robot pinned); less where the action box ends first."""
+        motion, adr = self._spec.motion, self._adr
+        moves = delta.tolist()
+        largest = max(map(abs, moves))
+        if motion.collision != "backoff" or motion.backoff == 0.0 or largest == 0.0:
+            return free
+        distance = motion.backoff  # on the joint that moves most; the others in proportion
+        for q, d, lo, hi in zip(free[adr].tolist(), moves, self._low, self._high):
+            if d != 0.0:
+                distance = min(distance, (q - lo if d > 0 else hi - q) * largest / abs(d))
+        rest = free.copy()
+        rest[adr] = free[adr] - max(distance, 0.0) / largest * delta
+        return rest
+
+
+def load(name_or_path, *, seed=None) -> DecisionEnvironment:
+    """The decision-level environment of a bundled task name or a task file path; a task
+    whose initial state is in collision or in the goal is refused (``TaskFileError``)."""
+    spec = taskfile.load(name_or_path)
+    check.refuse_bad_start(spec)
+    return DecisionEnvironment(spec, seed=seed)

@@ -1,0 +1,123 @@
+"""rrcc's decision environment as a gymnasium ``Env``, for deep-RL libraries.
+
+One ``step`` is one decision (a macro-motion, ``rrcc.env.environment``), as for rrcc's
+own agent. Observation: the state joints' positions scaled onto [-1, 1] by the
+state box (float32). Action: a point of [-1, 1]^N mapped affinely onto the action
+box, the joint targets (continuous: not snapped to the action grid, which rrcc's
+environment does not need). Reward as rrcc gives it (1 on reaching the goal, else
+0); ``terminated`` at the goal, ``truncated`` at the task's ``max_decisions``;
+``info`` holds the decision's ``outcome`` and the episode's ``decisions``.
+
+gymnasium is an optional extra (``pip install 'rrcc[gym]'``); nothing is
+registered with gymnasium: ``rrcc.env.gym.make(task)`` builds the environment.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as err:  # rrcc itself imports without it
+    raise ImportError(
+        "rrcc.env.gym needs gymnasium, rrcc's optional extra [gym]: "
+        "pip install 'rrcc[gym]' (or pip install 'gymnasium>=1.0')"
+    ) from err
+
+from rrcc.env.environment import DecisionEnvironment, load
+from rrcc.env.taskfile import TaskSpec
+from rrcc.spaces import GridBox
+
+__all__ = ["DecisionEnv", "make"]
+
+
+class DecisionEnv(gymnasium.Env):
+    """A ``DecisionEnvironment`` behind gymnasium's ``reset``/``step``."""
+
+    metadata: ClassVar[dict] = {"render_modes": []}
+
+    def __init__(self, env: DecisionEnvironment):
+        self._env = env
+        spec = env.task_spec
+        self._state, self._action = spec.state, spec.action
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(spec.state.ndim,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(spec.action.ndim,), dtype=np.float32)
+        self._needs_reset = True
+
+    @property
+    def decision_env(self) -> DecisionEnvironment:
+        """The rrcc environment underneath (``last_decision``, ``physics``, ``task_spec``)."""
+        return self._env
+
+    def observation_of(self, position: np.ndarray) -> np.ndarray:
+        """The observation (float32, in [-1, 1]) of the state joints at ``position`` (rad or m);
+        a position outside the state box is clipped onto its edge, as rrcc's coding does."""
+        return _to_unit(self._state, position).astype(np.float32)
+
+    def targets_of(self, action: np.ndarray) -> np.ndarray:
+        """The joint targets (float64, rad or m) of an action in [-1, 1]^N; components
+        outside [-1, 1] are clipped (a Gaussian policy's samples can fall outside)."""
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape:
+            raise ValueError(
+                f"{self._env.task_spec.name}: expected an action of shape "
+                f"{self.action_space.shape} for {', '.join(self._action.names)}, "
+                f"found shape {action.shape}"
+            )
+        return _from_unit(self._action, action)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """A new episode from the task's initial state: ``(observation, {"decisions": 0})``.
+        ``seed`` reseeds the task's random (which draws the initial state's ``jitter``)."""
+        super().reset(seed=seed)
+        if seed is not None:
+            # Any non-negative int, as gymnasium allows; RandomState.seed takes 32-bit words.
+            self._env.task.random.seed(np.random.SeedSequence(seed).generate_state(4))
+        timestep = self._env.reset()
+        self._needs_reset = False
+        return self.observation_of(timestep.observation["position"]), {"decisions": 0}
+
+    def step(self, action):
+        """One decision: ``(observation, reward, terminated, truncated, info)``."""
+        if self._needs_reset:
+            raise RuntimeError(
+                f"{self._env.task_spec.name}: step() after the episode ended "
+                "(or before the first reset): call reset() first"
+            )
+        timestep = self._env.step(self.targets_of(action))
+        terminated = timestep.last() and timestep.discount == 0.0
+        truncated = timestep.last() and not terminated
+        self._needs_reset = timestep.last()
+        info = {"outcome": self._env.last_decision.outcome, "decisions": self._env.decisions}
+        return (
+            self.observation_of(timestep.observation["position"]),
+            float(timestep.reward),
+            bool(terminated),
+            bool(truncated),
+            info,
+        )
+
+
+def make(task: str | Path | TaskSpec, *, seed: int | None = None) -> DecisionEnv:
+    """The gymnasium environment of a bundled task name, a task file path or a loaded
+    ``TaskSpec``; ``seed`` seeds the task's random until ``reset(seed=...)`` reseeds it."""
+    if isinstance(task, TaskSpec):
+        return DecisionEnv(DecisionEnvironment(task, seed=seed))
+    return DecisionEnv(load(task, seed=seed))
+
+
+def _to_unit(box: GridBox, x: np.ndarray) -> np.ndarray:
+    """``x`` in the box's units mapped affinely onto [-1, 1] (low to -1, high to 1), clipped."""
+    u = 2.0 * (np.asarray(x, dtype=np.float64) - box.low) / (box.high - box.low) - 1.0
+    return np.clip(u, -1.0, 1.0)
+
+
+def _from_unit(box: GridBox, u: np.ndarray) -> np.ndarray:
+    """``u`` in [-1, 1] (clipped) mapped affinely onto the box: -1 to low, 1 to high."""
+    t = 0.5 * (np.clip(u, -1.0, 1.0) + 1.0)
+    # low + t * (high - low) can round past high; this form gives low and high exactly.
+    return np.clip((1.0 - t) * box.low + t * box.high, box.low, box.high)

@@ -1,0 +1,244 @@
+"""The loop between a decision environment and an actor, after acme's EnvironmentLoop.
+
+``EnvironmentLoop`` is handed an environment, an actor (``select_action``,
+``observe_first``, ``observe``) and optionally a logger; it runs one episode or
+decisions up to a count, keeps the learning curve and the episode list in a
+``LoopState`` (which a checkpoint saves), and returns it. ``evaluate`` rolls out
+a trained agent's policy without learning, as docs/results.md judges runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import dm_env
+import numpy as np
+
+from rrcc.env.environment import Decision, DecisionEnvironment
+from rrcc.env.taskfile import TaskSpec
+
+
+class Actor(Protocol):
+    """What the loop needs of an agent (acme's actor interface)."""
+
+    def observe_first(self, timestep: dm_env.TimeStep) -> None: ...
+    def select_action(self, timestep: dm_env.TimeStep) -> np.ndarray: ...
+    def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep) -> None: ...
+
+
+class Logger(Protocol):
+    """Where the loop reports decisions and curve points (``rrcc.view.recording.Recorder`` is one)."""
+
+    def wants_episode(self, episode: int, *, greedy: bool = False) -> bool: ...
+    def log_decision(
+        self,
+        *,
+        seed: int,
+        episode: int,
+        decision: int,
+        step_in_episode: int,
+        record: Decision,
+        q: float | None,
+        td: float | None,
+        greedy: bool = False,
+    ) -> None: ...
+    def log_curve(self, *, seed: int, decision: int, reward_100: float, episode_length: int | None = None) -> None: ...
+
+
+@dataclasses.dataclass
+class LoopState:
+    """The loop's own state: what a checkpoint must hold besides agent and environment."""
+
+    done: int = 0
+    """Decisions taken in all."""
+    episode: int = 0
+    episode_length: int = 0
+    goals: int = 0
+    first_goal: int = -1
+    """The decision (1-based) that first reached the goal; -1 before it."""
+    window_sum: float = 0.0
+    curve: list = dataclasses.field(default_factory=list)
+    """Reward summed over each window of ``window`` decisions (the paper's y axis)."""
+    episodes: list = dataclasses.field(default_factory=list)
+    """(end decision, length, "goal" or "truncated") of each finished episode."""
+    seconds: float = 0.0
+    agent_seconds: float = 0.0
+
+    def record(self, reward: float, window: int) -> None:
+        self.done += 1
+        self.episode_length += 1
+        self.window_sum += reward
+        if reward > 0:
+            self.goals += 1
+            if self.first_goal < 0:
+                self.first_goal = self.done
+        if self.done % window == 0:
+            self.curve.append(self.window_sum)
+            self.window_sum = 0.0
+
+    def end_episode(self, outcome: str) -> None:
+        self.episodes.append((self.done, self.episode_length, outcome))
+        self.episode += 1
+        self.episode_length = 0
+
+    def reward_last(self, window: int) -> float:
+        """The latest curve point, or the window's rate so far before the first."""
+        return self.curve[-1] if self.curve else self.window_sum * window / max(self.done, 1)
+
+
+class EnvironmentLoop:
+    """Runs an actor in an environment, one decision at a time, keeping a ``LoopState``.
+
+    ``state`` and ``timestep`` continue a checkpointed loop; by default the loop
+    resets the environment and starts from nothing."""
+
+    def __init__(
+        self,
+        env: DecisionEnvironment,
+        actor: Actor,
+        *,
+        window: int = 100,
+        logger: Logger | None = None,
+        seed: int = 0,
+        state: LoopState | None = None,
+        timestep: dm_env.TimeStep | None = None,
+    ):
+        self.env, self.actor, self.window, self.logger, self.seed = env, actor, window, logger, seed
+        self.state = state if state is not None else LoopState()
+        if timestep is None:
+            timestep = env.reset()
+            actor.observe_first(timestep)
+        self.timestep = timestep
+
+    def step(self) -> dm_env.TimeStep:
+        """One decision: select, act, learn, log; a new episode after a LAST step.
+        Returns the decision's TimeStep."""
+        state, actor, env, logger, clock = self.state, self.actor, self.env, self.logger, time.perf_counter
+        t0 = clock()
+        action = actor.select_action(self.timestep)
+        t1 = clock()
+        timestep = env.step(action)
+        t2 = clock()
+        actor.observe(action, timestep)
+        t3 = clock()
+        state.agent_seconds += (t1 - t0) + (t3 - t2)
+        if logger is not None:
+            self._log_decision(timestep)
+        state.record(float(timestep.reward), self.window)
+        if logger is not None and state.done % self.window == 0:
+            logger.log_curve(
+                seed=self.seed,
+                decision=state.done,
+                reward_100=state.curve[-1],
+                episode_length=state.episodes[-1][1] if state.episodes else None,
+            )
+        self.timestep = timestep
+        if timestep.last():
+            state.end_episode("goal" if timestep.discount == 0 else "truncated")
+            self.timestep = env.reset()
+            actor.observe_first(self.timestep)
+        state.seconds += clock() - t0
+        return timestep
+
+    def _log_decision(self, timestep: dm_env.TimeStep) -> None:
+        state, logger = self.state, self.logger
+        if logger is None or not logger.wants_episode(state.episode):
+            return
+        actor = self.actor
+        logger.log_decision(
+            seed=self.seed,
+            episode=state.episode,
+            decision=state.done,
+            step_in_episode=state.episode_length,
+            record=self.env.last_decision,
+            q=getattr(actor, "last_q", float("nan")),
+            td=getattr(actor, "last_td", None),
+        )
+
+    def run(
+        self,
+        until: int,
+        *,
+        should_stop: Callable[[], bool] = lambda: False,
+        every: int = 0,
+        on_every: Callable[[LoopState], None] | None = None,
+    ) -> LoopState:
+        """Decisions until ``state.done`` reaches ``until`` or ``should_stop()`` says so
+        (checked between decisions); ``on_every(state)`` after every ``every``-th decision."""
+        state = self.state
+        while state.done < until and not should_stop():
+            self.step()
+            if every and on_every is not None and state.done % every == 0:
+                on_every(state)
+        return state
+
+    def run_episode(self) -> dict[str, Any]:
+        """Decisions until the current episode ends: its length, return and end."""
+        state = self.state
+        start, episodes, reward = state.done, state.episode, 0.0
+        while state.episode == episodes:
+            reward += float(self.step().reward)
+        return {"episode_length": state.done - start, "episode_return": reward, "end": state.episodes[-1][2]}
+
+
+def evaluate(
+    agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int = 0, logger: Logger | None = None
+) -> dict:
+    """One episode of the agent's policy at ``temperature`` from the initial state, without
+    learning: ``{"reached", "length", "path"}``, the path listing each decision's targets,
+    outcome and tip position. A greedy (T = 0) rollout that revisits a state stops there:
+    it would loop; every rollout stops at the episode's time limit (``max_decisions``)."""
+    env = DecisionEnvironment(spec, seed=seed)
+    timestep = env.reset()
+    path, seen = [], {env.physics.data.qpos.tobytes()}
+    for i in range(cap):
+        choice = agent.act(timestep.observation["position"], temperature=temperature)
+        timestep = env.step(choice.action)
+        decision = env.last_decision
+        path.append(
+            {
+                "targets": choice.action.tolist(),
+                "outcome": decision.outcome,
+                "tip": timestep.observation["tip"].tolist(),
+                "q": float(choice.q),
+            }
+        )
+        if logger is not None and logger.wants_episode(0, greedy=True):
+            logger.log_decision(
+                seed=seed,
+                episode=-1,
+                decision=i,
+                step_in_episode=i,
+                record=decision,
+                q=float(choice.q),
+                td=None,
+                greedy=True,
+            )
+        if decision.outcome == "goal":
+            return {"reached": True, "length": i + 1, "path": path}
+        if timestep.last():  # truncated: the episode's time limit came before the cap
+            break
+        key = env.physics.data.qpos.tobytes()
+        if temperature == 0.0 and key in seen:
+            break
+        seen.add(key)
+    return {"reached": False, "length": None, "path": path}
+
+
+class DecisionCollector:
+    """A Logger that keeps the ``Decision`` records of the episodes it is shown (to draw them)."""
+
+    def __init__(self):
+        self.decisions: list[Decision] = []
+
+    def wants_episode(self, episode: int, *, greedy: bool = False) -> bool:
+        return True
+
+    def log_decision(self, *, record: Decision, **_) -> None:
+        self.decisions.append(record)
+
+    def log_curve(self, **_) -> None:
+        pass
