@@ -14,9 +14,12 @@ import numpy as np
 import pytest
 
 from rrcc import cli, resources
+from rrcc.agent.actor import Agent
+from rrcc.env.environment import DecisionEnvironment
 from rrcc.runs import train
 from rrcc.runs.checkpoint import open_checkpoint
-from rrcc.runs.folder import write_settings
+from rrcc.runs.folder import agent_config, load_spec, write_settings
+from rrcc.runs.loop import DecisionCollector, EnvironmentLoop, Evaluation
 from rrcc.runs.options import RunOptions
 from rrcc.view import plots
 
@@ -391,3 +394,64 @@ def test_a_diverging_q_is_an_error_naming_the_decision_and_never_a_checkpoint(tm
     assert match and "Traceback" not in err, err
     assert int(match.group(1)) < 100  # before the first checkpoint
     assert not (out / "seed_0" / "checkpoint.npz").exists()
+
+
+def _rollout_in_a_new_environment(agent, spec, *, temperature: float, cap: int, seed: int) -> dict:
+    """An evaluation rollout computed without the loop: a new environment of ``seed``, and
+    ``agent.act`` and ``env.step`` by hand, to the goal, the time limit, a greedy revisit or the cap."""
+    env = DecisionEnvironment(spec, seed=seed)
+    timestep = env.reset()
+    path, seen = [], {env.physics.data.qpos.tobytes()}
+    for i in range(cap):
+        choice = agent.act(timestep.observation["position"], temperature=temperature)
+        timestep = env.step(choice.action)
+        outcome = env.last_decision.outcome
+        path.append(
+            {
+                "targets": choice.action.tolist(),
+                "outcome": outcome,
+                "tip": timestep.observation["tip"].tolist(),
+                "q": float(choice.q),
+            }
+        )
+        if outcome == "goal":
+            return {"reached": True, "length": i + 1, "path": path}
+        if timestep.last():
+            break
+        key = env.physics.data.qpos.tobytes()
+        if temperature == 0.0 and key in seen:
+            break
+        seen.add(key)
+    return {"reached": False, "length": None, "path": path}
+
+
+def test_evaluation_on_one_environment_gives_the_rollouts_of_new_environments(tmp_path):
+    """A jittered start, a goal some rollouts reach and a time limit (4 decisions) below the cap:
+    the loop's rollouts, one environment reset between them, are those of a new environment
+    each, and consume the agent's random stream alike."""
+    text = (resources.bundled_dir("tasks") / "arm3.toml").read_text()
+    for old, new in (
+        ("low = [0.3, 0.8]\nhigh = [0.5, 0.9]", "low = [-1.5, 0.45]\nhigh = [1.5, 2.0]"),
+        ("max_decisions = 500", "max_decisions = 4"),
+        ("qpos = { joint_1 = -2.356194490192345 }", "qpos = { joint_1 = -2.356194490192345 }\njitter = 0.05"),
+        ('model = "arm3.xml"', f'model = "{resources.bundled_dir("models") / "arm3.xml"}"'),
+    ):
+        assert old in text
+        text = text.replace(old, new)
+    (tmp_path / "jittered.toml").write_text(text)
+    options = RunOptions(task=str(tmp_path / "jittered.toml"), agent={"sweeps": 5, "width_samples": 20})
+    spec = load_spec(options)
+    agent = Agent.from_spaces(spec.state, spec.action, agent_config(spec, options), 0)
+    EnvironmentLoop(DecisionEnvironment(spec, seed=3), agent, seed=3).run(300)
+    agent.save(tmp_path / "agent.npz")
+    mine, theirs = Agent.load(tmp_path / "agent.npz"), Agent.load(tmp_path / "agent.npz")
+    evaluation = Evaluation(mine, spec, seed=3)
+    asked = [(t, 6) for t in (0.0, 0.0, 0.5, 0.5, 2.0, 2.0, 2.0, 2.0)] + [(2.0, 2)] * 3
+    collector = DecisionCollector()
+    got = [
+        evaluation.rollout(temperature=t, cap=c, logger=collector if i == 0 else None) for i, (t, c) in enumerate(asked)
+    ]
+    expected = [_rollout_in_a_new_environment(theirs, spec, temperature=t, cap=c, seed=3) for t, c in asked]
+    assert got == expected
+    assert {r["reached"] for r in got} == {True, False} and any(len(r["path"]) == 4 and not r["reached"] for r in got)
+    assert [d.outcome for d in collector.decisions] == [step["outcome"] for step in got[0]["path"]]

@@ -3,8 +3,10 @@
 ``EnvironmentLoop`` is handed an environment, an actor (``select_action``,
 ``observe_first``, ``observe``) and optionally a logger; it runs one episode or
 decisions up to a count, keeps the learning curve and the episode list in a
-``LoopState`` (which a checkpoint saves), and returns it. ``evaluate`` rolls out
-a trained agent's policy without learning, as docs/results.md judges runs.
+``LoopState`` (which a checkpoint saves), and returns it. An evaluation is the
+same loop with a non-learning actor (``Policy``): ``Evaluation`` rolls out a
+trained agent's policy from the task's initial state, as docs/results.md judges
+runs, on one environment reset between rollouts.
 """
 
 from __future__ import annotations
@@ -67,11 +69,12 @@ class LoopState:
     seconds: float = 0.0
     agent_seconds: float = 0.0
 
-    def record(self, reward: float, window: int) -> None:
+    def record(self, reward: float, window: int, *, goal: bool) -> None:
+        """Count one decision: its reward, and whether it reached the goal."""
         self.done += 1
         self.episode_length += 1
         self.window_sum += reward
-        if reward > 0:
+        if goal:
             self.goals += 1
             if self.first_goal < 0:
                 self.first_goal = self.done
@@ -93,7 +96,8 @@ class EnvironmentLoop:
     """Runs an actor in an environment, one decision at a time, keeping a ``LoopState``.
 
     ``state`` and ``timestep`` continue a checkpointed loop; by default the loop
-    resets the environment and starts from nothing."""
+    resets the environment and starts from nothing. An ``evaluation`` loop logs its
+    decisions as a greedy evaluation's (episode -1) and no curve points."""
 
     def __init__(
         self,
@@ -105,9 +109,13 @@ class EnvironmentLoop:
         seed: int = 0,
         state: LoopState | None = None,
         timestep: dm_env.TimeStep | None = None,
+        evaluation: bool = False,
     ):
         self.env, self.actor, self.window, self.logger, self.seed = env, actor, window, logger, seed
+        self.evaluation = evaluation
         self.state = state if state is not None else LoopState()
+        self.decision: Decision | None = None
+        """What the last decision did (the environment forgets it when it resets)."""
         if timestep is None:
             timestep = env.reset()
             actor.observe_first(timestep)
@@ -125,10 +133,11 @@ class EnvironmentLoop:
         actor.observe(action, timestep)
         t3 = clock()
         state.agent_seconds += (t1 - t0) + (t3 - t2)
+        decision = self.decision = env.last_decision
         if logger is not None:
-            self._log_decision(timestep)
-        state.record(float(timestep.reward), self.window)
-        if logger is not None and state.done % self.window == 0:
+            self._log_decision(decision)
+        state.record(float(timestep.reward), self.window, goal=decision.outcome == "goal")
+        if logger is not None and not self.evaluation and state.done % self.window == 0:
             logger.log_curve(
                 seed=self.seed,
                 decision=state.done,
@@ -136,26 +145,27 @@ class EnvironmentLoop:
                 episode_length=state.episodes[-1][1] if state.episodes else None,
             )
         self.timestep = timestep
-        if timestep.last():
-            state.end_episode("goal" if timestep.discount == 0 else "truncated")
+        if timestep.last():  # terminated (discount 0) by its outcome, or truncated
+            state.end_episode(decision.outcome if timestep.discount == 0 else "truncated")
             self.timestep = env.reset()
             actor.observe_first(self.timestep)
         state.seconds += clock() - t0
         return timestep
 
-    def _log_decision(self, timestep: dm_env.TimeStep) -> None:
-        state, logger = self.state, self.logger
-        if logger is None or not logger.wants_episode(state.episode):
+    def _log_decision(self, decision: Decision) -> None:
+        state, logger, evaluation = self.state, self.logger, self.evaluation
+        if logger is None or not logger.wants_episode(state.episode, greedy=evaluation):
             return
         actor = self.actor
         logger.log_decision(
             seed=self.seed,
-            episode=state.episode,
+            episode=-1 if evaluation else state.episode,
             decision=state.done,
             step_in_episode=state.episode_length,
-            record=self.env.last_decision,
+            record=decision,
             q=getattr(actor, "last_q", float("nan")),
             td=getattr(actor, "last_td", None),
+            greedy=evaluation,
         )
 
     def run(
@@ -184,48 +194,78 @@ class EnvironmentLoop:
         return {"episode_length": state.done - start, "episode_return": reward, "end": state.episodes[-1][2]}
 
 
+class Policy:
+    """A non-learning actor: the agent's policy at ``temperature`` (``agent.act``). It
+    observes nothing, so the agent is left as it was, but for its random stream."""
+
+    def __init__(self, agent, temperature: float):
+        self.agent, self.temperature = agent, temperature
+        self.choice = None
+        """The last ``agent.act`` choice: its ``action`` and ``q``."""
+
+    @property
+    def last_q(self) -> float:
+        return float(self.choice.q)
+
+    def observe_first(self, timestep: dm_env.TimeStep) -> None:
+        pass
+
+    def select_action(self, timestep: dm_env.TimeStep) -> np.ndarray:
+        self.choice = self.agent.act(timestep.observation["position"], temperature=self.temperature)
+        return self.choice.action
+
+    def observe(self, action: np.ndarray, next_timestep: dm_env.TimeStep) -> None:
+        pass
+
+
+class Evaluation:
+    """Rollouts of an agent's policy without learning, each from the initial state of the
+    environment of ``seed``: one environment, reset between rollouts, its task's random
+    stream (a jittered start's draw) put back each time, so that every rollout starts as
+    that environment's first episode does."""
+
+    def __init__(self, agent, spec: TaskSpec, *, seed: int = 0):
+        self.agent, self.seed = agent, seed
+        self.env = DecisionEnvironment(spec, seed=seed)
+        self._random = self.env.task.random.get_state()
+
+    def rollout(self, *, temperature: float, cap: int, logger: Logger | None = None) -> dict:
+        """One episode of the policy at ``temperature``: ``{"reached", "length", "path"}``, the
+        path listing each decision's targets, outcome, tip position and Q. A greedy (T = 0)
+        rollout that revisits a state stops there: it would loop; every rollout stops at the
+        episode's end (the goal, or the time limit ``max_decisions``) or after ``cap`` decisions."""
+        env = self.env
+        env.task.random.set_state(self._random)
+        actor = Policy(self.agent, temperature)
+        loop = EnvironmentLoop(env, actor, logger=logger, seed=self.seed, evaluation=True)
+        state, path, seen = loop.state, [], {env.physics.data.qpos.tobytes()}
+        while state.done < cap:
+            timestep = loop.step()
+            choice = actor.choice
+            path.append(
+                {
+                    "targets": choice.action.tolist(),
+                    "outcome": loop.decision.outcome,
+                    "tip": timestep.observation["tip"].tolist(),
+                    "q": float(choice.q),
+                }
+            )
+            if state.goals:
+                return {"reached": True, "length": state.done, "path": path}
+            if timestep.last():  # truncated: the episode's time limit came before the cap
+                break
+            key = env.physics.data.qpos.tobytes()
+            if temperature == 0.0 and key in seen:
+                break
+            seen.add(key)
+        return {"reached": False, "length": None, "path": path}
+
+
 def evaluate(
     agent, spec: TaskSpec, *, temperature: float, cap: int, seed: int = 0, logger: Logger | None = None
 ) -> dict:
-    """One episode of the agent's policy at ``temperature`` from the initial state, without
-    learning: ``{"reached", "length", "path"}``, the path listing each decision's targets,
-    outcome and tip position. A greedy (T = 0) rollout that revisits a state stops there:
-    it would loop; every rollout stops at the episode's time limit (``max_decisions``)."""
-    env = DecisionEnvironment(spec, seed=seed)
-    timestep = env.reset()
-    path, seen = [], {env.physics.data.qpos.tobytes()}
-    for i in range(cap):
-        choice = agent.act(timestep.observation["position"], temperature=temperature)
-        timestep = env.step(choice.action)
-        decision = env.last_decision
-        path.append(
-            {
-                "targets": choice.action.tolist(),
-                "outcome": decision.outcome,
-                "tip": timestep.observation["tip"].tolist(),
-                "q": float(choice.q),
-            }
-        )
-        if logger is not None and logger.wants_episode(0, greedy=True):
-            logger.log_decision(
-                seed=seed,
-                episode=-1,
-                decision=i,
-                step_in_episode=i,
-                record=decision,
-                q=float(choice.q),
-                td=None,
-                greedy=True,
-            )
-        if decision.outcome == "goal":
-            return {"reached": True, "length": i + 1, "path": path}
-        if timestep.last():  # truncated: the episode's time limit came before the cap
-            break
-        key = env.physics.data.qpos.tobytes()
-        if temperature == 0.0 and key in seen:
-            break
-        seen.add(key)
-    return {"reached": False, "length": None, "path": path}
+    """One rollout of the agent's policy (``Evaluation.rollout``) in a new environment of ``seed``."""
+    return Evaluation(agent, spec, seed=seed).rollout(temperature=temperature, cap=cap, logger=logger)
 
 
 class DecisionCollector:

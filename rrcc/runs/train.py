@@ -49,7 +49,7 @@ from rrcc.runs.folder import (
     write_json,
     write_settings,
 )
-from rrcc.runs.loop import EnvironmentLoop, Logger, LoopState, evaluate
+from rrcc.runs.loop import EnvironmentLoop, Evaluation, Logger, LoopState
 from rrcc.runs.names import CHECKPOINT, SUMMARY, seed_dir
 from rrcc.runs.options import RunOptions
 from rrcc.storage import RunError
@@ -257,12 +257,13 @@ def _finish(
 ) -> dict:
     """Evaluate the trained agent, write the seed's curve and result (episodes.csv is
     complete: the last checkpoint appended the rest); the result record."""
+    evaluation = Evaluation(agent, spec, seed=seed)
     greedy = [
-        evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=seed, logger=logger if i == 0 else None)
+        evaluation.rollout(temperature=0.0, cap=options.eval_cap, logger=logger if i == 0 else None)
         for i in range(max(options.eval_episodes, 1))
     ]
     sampled = [
-        evaluate(agent, spec, temperature=options.eval_temperature, cap=options.eval_cap, seed=seed)
+        evaluation.rollout(temperature=options.eval_temperature, cap=options.eval_cap)
         for _ in range(options.eval_episodes)
     ]
     result = {
