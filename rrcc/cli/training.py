@@ -17,6 +17,7 @@ from rrcc.runs import sweep as sweeps
 from rrcc.runs.checkpoint import open_checkpoint
 from rrcc.runs.folder import saved_options
 from rrcc.runs.loop import evaluate
+from rrcc.runs.names import CURVE_PNG, SUMMARY
 from rrcc.runs.options import RunOptions, task_argument
 from rrcc.view.recording import Recorder
 
@@ -26,8 +27,6 @@ def train_command(args: argparse.Namespace) -> int:
     overrides = schema.given_flags(args, config.AgentConfig, prefix="agent_", what="agent setting")
     if overrides:
         given["agent"] = overrides
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"option --workers: expected an integer >= 1, found {args.workers}")
     task = task_argument(args.task)
     options = RunOptions(task=task, **given)
     if args.resume:
@@ -98,7 +97,7 @@ def _print_summary(summary: dict, out: Path) -> None:
         f"greedy reached the goal in {summary['greedy_reached']}/{len(summary['seeds'])} seeds"
         + (f", median path {summary['greedy_median_length']:g}" if summary["greedy_median_length"] else "")
     )
-    print(f"written to {out}/ (summary.json, curve.png, seed_*/)")
+    print(f"written to {out}/ ({SUMMARY}, {CURVE_PNG}, seed_*/)")
 
 
 def eval_command(args: argparse.Namespace) -> int:
@@ -143,7 +142,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     print((Path(outcome["out"]) / sweeps.RESULTS_MD).read_text(), end="")
     print(
         f"{outcome['ran']} units trained, {outcome['skipped']} were already finished; "
-        f"written to {out}/ (results.csv, results.md, <cell>/seed_<n>/)"
+        f"written to {out}/ ({sweeps.RESULTS_CSV}, {sweeps.RESULTS_MD}, <cell>/seed_<n>/)"
     )
     return 0
 

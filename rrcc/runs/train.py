@@ -5,10 +5,9 @@ curve bit for bit, whether the run was interrupted and resumed or not, and
 whichever process trained it. The run's folder, options and checkpoints are
 ``rrcc.runs``'; the decisions themselves are ``rrcc.runs.loop``'s.
 
-Faults (docs/reliability.md): Ctrl-C (SIGINT) and SIGTERM both ask every seed to
-checkpoint after the decision in progress and stop; a worker dies with its parent
-(it is sent SIGTERM, so it checkpoints first); a worker that dies is named, and
-the other seeds go on to the end; a non-finite Q stops the seed before it is
+The seeds run in ``rrcc.runs.pool``'s ``Pool`` (as a sweep's units do), which
+stops them on Ctrl-C and SIGTERM and names a worker that dies. Faults
+(docs/reliability.md) besides those: a non-finite Q stops the seed before it is
 checkpointed; a full disk is a named ``DiskFull``. The run folder is locked while
 it is written (``rrcc.storage.lock``).
 """
@@ -16,19 +15,12 @@ it is written (``rrcc.storage.lock``).
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import errno
 import gc
 import math
-import multiprocessing
-import os
 import shutil
-import signal
-import sys
 import time
-import traceback
 from collections.abc import Callable, Iterator
-from multiprocessing.connection import wait
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +28,7 @@ import numpy as np
 from rrcc import storage
 from rrcc.agent.actor import Agent
 from rrcc.env.environment import DecisionEnvironment
-from rrcc.env.taskfile import TaskFileError, TaskSpec
+from rrcc.env.taskfile import TaskSpec
 from rrcc.runs.checkpoint import Checkpoints
 from rrcc.runs.folder import (
     agent_config,
@@ -50,45 +42,16 @@ from rrcc.runs.folder import (
     write_settings,
 )
 from rrcc.runs.loop import EnvironmentLoop, Evaluation, Logger, LoopState
-from rrcc.runs.names import CHECKPOINT, SUMMARY, seed_dir
+from rrcc.runs.names import CURVE, CURVE_PNG, RESULT, SUMMARY, seed_dir
 from rrcc.runs.options import RunOptions
+from rrcc.runs.pool import Pool, Stop, interrupted
 from rrcc.storage import RunError
 from rrcc.view import plots
 from rrcc.view.recording import Recorder
 
 Progress = Callable[[dict], None]
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 _RECORDING_KEPT = "the recording stops there, and holds what was written before"
 _FULL_BELOW = 1 << 20  # bytes free under which a failed write is taken for a full disk
-
-
-class Stop:
-    """Turns Ctrl-C (SIGINT) and SIGTERM into a request to checkpoint and stop between
-    decisions; ``on_request`` (if given) is called from the handler too."""
-
-    def __init__(self, on_request: Callable[[int], None] | None = None):
-        self.requested = False
-        self.signal: int | None = None
-        self._on_request = on_request
-        self._previous: dict[int, object] = {}
-
-    def __enter__(self) -> Stop:
-        def request(signum, frame):
-            self.requested, self.signal = True, signum
-            if self._on_request is not None:
-                self._on_request(signum)
-
-        try:
-            for signum in STOP_SIGNALS:
-                self._previous[signum] = signal.signal(signum, request)
-        except ValueError:  # not the main thread: signals stay as they were
-            self._previous = {}
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, previous in self._previous.items():
-            signal.signal(signum, previous)
 
 
 # --- one seed -------------------------------------------------------------------
@@ -98,12 +61,12 @@ def train_seed(
     options: RunOptions, seed: int, *, resume: bool = False, progress: Progress | None = None, stop: Stop | None = None
 ) -> dict:
     """Train one seed to ``options.decisions``; its result record (also written to disk),
-    or a record saying it was interrupted. ``stop`` is the run's; without one, the seed
-    handles Ctrl-C and SIGTERM itself."""
+    or its ``interrupted`` record. ``stop`` is the pool's; without one, the seed handles
+    Ctrl-C and SIGTERM itself."""
     folder = seed_dir(options.folder, seed)
     folder.mkdir(parents=True, exist_ok=True)
-    if resume and (folder / "result.json").exists():
-        result = read_json(folder / "result.json")
+    if resume and (folder / RESULT).exists():
+        result = read_json(folder / RESULT)
         if result["decisions"] >= options.decisions:
             return result
     spec = load_spec(options)
@@ -126,7 +89,7 @@ def train_seed(
         else:
             _run_with_checkpoints(loop, options, checkpoints, seed, progress, stop)
         if loop.state.done < options.decisions:
-            result = {"seed": seed, "interrupted": True, "decisions": loop.state.done}
+            result = interrupted(seed, loop.state.done)
         else:
             result = _finish(options, spec, seed, agent, loop.state, folder, recorder)
     except BaseException:
@@ -283,11 +246,11 @@ def _finish(
         "greedy_path": greedy[0]["path"],
     }
     write_csv(
-        folder / "curve.csv",
+        folder / CURVE,
         ["decisions", "reward"],
         [((i + 1) * options.window, r) for i, r in enumerate(state.curve)],
     )
-    write_json(folder / "result.json", result)
+    write_json(folder / RESULT, result)
     return result
 
 
@@ -308,161 +271,33 @@ def median_length(paths: list[dict]) -> float | None:
 def run(
     options: RunOptions, *, workers: int | None = None, resume: bool = False, progress: Progress | None = None
 ) -> dict:
-    """Train every seed (in ``workers`` processes), then write the summary and plot.
-    The run folder is locked meanwhile; RunError if another live process writes it."""
+    """Train every seed (in ``workers`` processes), then write the summary and plot; or,
+    stopped, ``{"interrupted": seeds, "out": folder}``. The run folder is locked meanwhile;
+    RunError if another live process writes it."""
+    pool = Pool(workers)  # --workers refused before anything is written
     spec = _check(options, resume)
+
+    def report(message: dict) -> None:
+        if progress is not None and message["event"] == "progress":
+            progress(message)
+
     out = options.folder
     with storage.writing(out):
         out.mkdir(parents=True, exist_ok=True)
     with storage.lock(out):
         write_settings(options, spec)
-        workers = max(1, min(workers or os.cpu_count() or 1, len(options.seeds)))
-        with Stop() as stop:
-            if workers == 1:
-                results = _run_serial(options, resume, progress, stop)
-            else:
-                results = _Pool(options, workers, resume, progress, stop).run()
-        interrupted = [r["seed"] for r in results if r.get("interrupted")]
-        if interrupted:
-            return {"interrupted": interrupted, "out": str(out)}
+        results = pool.run([(options, seed) for seed in options.seeds], train_seed, resume=resume, report=report)
+        stopped = [r["seed"] for r in results if r.get("interrupted")]
+        if stopped:
+            return {"interrupted": stopped, "out": str(out)}
         summary = summarise(options, spec, results)
         write_json(out / SUMMARY, summary)
         plots.learning_curves(
             [(f"{summary['coding']} coding", summary)],
-            out / "curve.png",
+            out / CURVE_PNG,
             title=f"{summary['task']}: {len(results)} seeds",
         )
     return summary
-
-
-def _run_serial(options: RunOptions, resume: bool, progress: Progress | None, stop: Stop) -> list[dict]:
-    results = []
-    for seed in options.seeds:
-        if stop.requested:  # a seed not started is interrupted at its last checkpoint
-            results.append({"seed": seed, "interrupted": True, "decisions": None})
-            continue
-        results.append(train_seed(options, seed, resume=resume, progress=progress, stop=stop))
-    return results
-
-
-class _Pool:
-    """Seeds in worker processes, at most ``workers`` at once, each reporting through a
-    pipe of its own (no lock shared with a process that may be killed holding it)."""
-
-    def __init__(self, options: RunOptions, workers: int, resume: bool, progress: Progress | None, stop: Stop):
-        self.options, self.workers, self.resume, self.progress, self.stop = options, workers, resume, progress, stop
-        self.context = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        self.results: dict[int, dict] = {}
-        self.failures: dict[int, str] = {}
-        self.running: dict[int, tuple] = {}  # seed -> (process, connection)
-        self._forwarded = False
-
-    def run(self) -> list[dict]:
-        pending = list(self.options.seeds)
-        try:
-            while pending or self.running:
-                while pending and len(self.running) < self.workers and not self.stop.requested:
-                    self._start(pending.pop(0))
-                if self.stop.requested:
-                    self._forward_stop()
-                    for seed in pending:
-                        self.results[seed] = {"seed": seed, "interrupted": True, "decisions": None}
-                    pending = []
-                self._collect(timeout=0.2)
-        finally:
-            for process, _ in self.running.values():  # an error in this process: leave no worker behind
-                process.terminate()
-                process.join()
-        if self.failures:
-            raise RunError("; ".join(self.failures[s] for s in sorted(self.failures)) + self._others())
-        return [self.results[s] for s in self.options.seeds]
-
-    def _start(self, seed: int) -> None:
-        reader, writer = self.context.Pipe(duplex=False)
-        process = self.context.Process(
-            target=_worker,
-            args=(self.options, seed, self.resume, writer, os.getpid()),
-            name=f"rrcc seed {seed}",
-            daemon=True,
-        )
-        process.start()
-        writer.close()  # the worker holds the only writing end: its death is an EOF here
-        self.running[seed] = (process, reader)
-
-    def _forward_stop(self) -> None:
-        """A stop asked of this process (SIGTERM is not sent to the workers by a terminal)."""
-        if not self._forwarded:
-            self._forwarded = True
-            for process, _ in self.running.values():
-                if process.is_alive():
-                    os.kill(process.pid, signal.SIGTERM)
-
-    def _collect(self, timeout: float) -> None:
-        readers = {conn: seed for seed, (_, conn) in self.running.items()}
-        for conn in wait(list(readers), timeout=timeout):
-            seed = readers[conn]
-            try:
-                kind, payload = conn.recv()
-            except (EOFError, OSError):
-                self._ended(seed)
-                continue
-            if kind == "progress":
-                if self.progress is not None:
-                    self.progress(payload)
-            elif kind == "result":
-                self.results[seed] = payload
-            else:
-                self.failures[seed] = payload
-
-    def _ended(self, seed: int) -> None:
-        process, conn = self.running.pop(seed)
-        conn.close()
-        process.join()
-        if seed in self.results or seed in self.failures:
-            return
-        code = process.exitcode
-        how = f"was killed by {signal.Signals(-code).name}" if code < 0 else f"exited with status {code}"
-        done = _checkpointed(self.options, seed)
-        self.failures[seed] = (
-            f"seed {seed}: its worker process (pid {process.pid}) {how} before it finished; "
-            f"its last checkpoint ({done}) is kept: continue with --resume"
-        )
-
-    def _others(self) -> str:
-        finished = [s for s, r in sorted(self.results.items()) if not r.get("interrupted")]
-        return f" (seeds {', '.join(map(str, finished))} finished)" if finished else ""
-
-
-def _checkpointed(options: RunOptions, seed: int) -> str:
-    path = seed_dir(options.folder, seed) / CHECKPOINT
-    return f"{path}" if path.exists() else "none: that seed starts again from nothing"
-
-
-def _worker(options: RunOptions, seed: int, resume: bool, conn, parent: int) -> None:
-    """One seed in a worker process; dies with ``parent`` (SIGTERM: it checkpoints first)."""
-    _die_with_parent(parent)
-
-    def report(message) -> None:
-        if os.getppid() == parent:  # nobody reads a dead parent's pipe: it would fill and block
-            conn.send(message)
-
-    try:
-        report(("result", train_seed(options, seed, resume=resume, progress=lambda r: report(("progress", r)))))
-    except (RunError, ValueError) as err:
-        report(("failed", f"seed {seed}: {err}"))
-    except BaseException:  # a bug: its traceback, in the error that names the seed
-        report(("failed", f"seed {seed} failed:\n{traceback.format_exc()}"))
-    finally:
-        conn.close()
-
-
-def _die_with_parent(parent: int) -> None:
-    """Ask the kernel for SIGTERM when the parent dies (Linux); exit now if it already has."""
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
-    if os.getppid() != parent:
-        os._exit(1)
 
 
 def _check(options: RunOptions, resume: bool) -> TaskSpec:
@@ -473,10 +308,7 @@ def _check(options: RunOptions, resume: bool) -> TaskSpec:
     if resume:
         check_resume(options, spec)
     Agent.from_spaces(spec.state, spec.action, agent_config(spec, options), options.seeds[0])
-    try:
-        DecisionEnvironment(spec, seed=options.seeds[0]).reset()
-    except RuntimeError as err:  # rrcc.env.task: no contact-free start found; a task file's fault
-        raise TaskFileError(str(err)) from None
+    DecisionEnvironment(spec, seed=options.seeds[0]).reset()  # a jittered start finds a contact-free draw
     return spec
 
 
