@@ -28,7 +28,7 @@ from rrcc import config, resources, schema
 from rrcc.env import taskfile
 from rrcc.runs import train
 from rrcc.runs.folder import agent_config, check_resume, load_spec, read_json, write_csv, write_json, write_settings
-from rrcc.runs.names import METRICS, SETTINGS, SUMMARY, seed_dir
+from rrcc.runs.names import CURVE_PNG, METRICS, RESULT, SETTINGS, SUMMARY, seed_dir
 from rrcc.runs.options import RunOptions
 from rrcc.view import plots
 
@@ -38,6 +38,8 @@ RUN_KEYS = tuple(
 )
 META_KEYS = {"sweep": ("description",), "cells": ("name",)}
 LAYOUT = "sweep.json"
+"""The sweep's folder: its cells, their seeds and values (what ``sweep-plot`` reads)."""
+SWEEP_COPY = "sweep.toml"
 RESULTS_CSV = "results.csv"
 RESULTS_MD = "results.md"
 
@@ -60,9 +62,9 @@ class Cell:
         return self.settings.get("seeds", (0,))
 
     def options(self, out: Path, seeds: tuple[int, ...] | None = None) -> RunOptions:
-        """The cell's run options; with one seed, those of its unit in ``out/<cell>/seed_<n>``."""
+        """The cell's run options; with one seed, those of its unit (``unit_folder``)."""
         seeds = self.seeds if seeds is None else seeds
-        folder = out / self.name / (f"seed_{seeds[0]}" if len(seeds) == 1 else "")
+        folder = unit_folder(out, self.name, seeds[0]) if len(seeds) == 1 else out / self.name
         agent = {k: v for k, v in self.settings.items() if k in AGENT_KEYS}
         run = {k: v for k, v in self.settings.items() if k in RUN_KEYS}
         return RunOptions(task=self.settings["task"], out=str(folder), seeds=seeds, agent=agent, **run)
@@ -84,6 +86,17 @@ class Sweep:
     def units(self, out: Path) -> list[RunOptions]:
         """Every (cell, seed) unit, cell by cell."""
         return [unit for cell in self.cells for unit in cell.units(out)]
+
+
+def unit_folder(out: Path, cell: str, seed: int) -> Path:
+    """The run folder of a cell's unit of ``seed``: ``out/<cell>/seed_<n>``, an ordinary run
+    of that one seed (whose own folder is ``seed_<n>`` again, inside it)."""
+    return seed_dir(out / cell, seed)
+
+
+def unit_result(options: RunOptions) -> Path:
+    """The result.json that a unit's seed writes when it has finished."""
+    return seed_dir(options.folder, options.seeds[0]) / RESULT
 
 
 # --- reading a sweep file ---------------------------------------------------------
@@ -264,7 +277,7 @@ def _spec(task: str, motion: str | None) -> taskfile.TaskSpec:
 
 def finished(options: RunOptions) -> bool:
     """Whether a unit has its result for its full budget (as ``train_seed`` judges it)."""
-    path = seed_dir(options.folder, options.seeds[0]) / "result.json"
+    path = unit_result(options)
     return path.is_file() and read_json(path)["decisions"] >= options.decisions
 
 
@@ -285,7 +298,7 @@ def prepare(sweep: Sweep, out: Path) -> list[RunOptions]:
         "cells": [{"name": c.name, "seeds": list(c.seeds), "values": cell_values(sweep, c)} for c in sweep.cells],
     }
     write_json(out / LAYOUT, record)
-    (out / "sweep.toml").write_bytes(sweep.path.read_bytes())
+    (out / SWEEP_COPY).write_bytes(sweep.path.read_bytes())
     return units
 
 
@@ -432,7 +445,7 @@ def cell_results(cell: Cell, out: Path) -> list[dict] | None:
     units = cell.units(out)
     if not all(finished(u) for u in units):
         return None
-    return [read_json(seed_dir(u.folder, u.seeds[0]) / "result.json") for u in units]
+    return [read_json(unit_result(u)) for u in units]
 
 
 def row(results: list[dict], decisions: int) -> dict[str, Any]:
@@ -475,7 +488,7 @@ def write_results(sweep: Sweep, out: Path) -> list[dict]:
         if not (out / cell.name / SUMMARY).exists() or read_json(out / cell.name / SUMMARY) != summary:
             write_json(out / cell.name / SUMMARY, summary)
             plots.learning_curves(
-                [(cell.name, summary)], out / cell.name / "curve.png", title=f"{cell.name}: {len(results)} seeds"
+                [(cell.name, summary)], out / cell.name / CURVE_PNG, title=f"{cell.name}: {len(results)} seeds"
             )
         rows.append({"cell": cell.name, **cell_values(sweep, cell), **row(results, options.decisions)})
     header = ["cell", "task", *[k for k in sweep.varied if k != "task"], *COLUMNS]
@@ -563,7 +576,7 @@ def plot(out: str | Path, x: str, y: str, png: str | Path) -> Path:
         others = ", ".join(f"{k}={_label(v)}" for k, v in cell["values"].items() if k != x and k in varied)
         points = lines.setdefault(others, {})
         for seed in cell["seeds"]:
-            path = out / cell["name"] / f"seed_{seed}" / f"seed_{seed}" / "result.json"
+            path = seed_dir(unit_folder(out, cell["name"], seed), seed) / RESULT
             if path.is_file():
                 value = METRICS[y](read_json(path))
                 if value is not None and math.isfinite(value):
