@@ -258,7 +258,7 @@ def _corrupt_flip(path: Path) -> None:
 
 
 def _corrupt_agent_only(path: Path) -> None:
-    """An agent file without the loop state (what an older rrcc wrote beside loop.npz)."""
+    """The checkpoint without the loop state: an agent's file alone, as ``rrcc.Agent.save`` writes one."""
     with zipfile.ZipFile(path) as old, zipfile.ZipFile(path.with_suffix(".new"), "w") as new:
         for info in old.infolist():
             if not info.filename.startswith("loop_"):
@@ -399,7 +399,7 @@ def _wait_progress(proc: subprocess.Popen, seeds: set[int]) -> None:
 
 # Long enough that a signal sent once both seeds have reported progress (the first report comes
 # after a second) always lands before either ends, even on an idle machine, where this loop
-# (K = 5, M = 20) runs several thousand decisions/s: 12,000 was once done before the signal came.
+# (K = 5, M = 20) runs several thousand decisions/s: 48,000 decisions take each seed several seconds.
 SLOW_RUN = [
     "--decisions",
     "48000",
@@ -429,6 +429,7 @@ def slow_reference(tmp_path_factory):
     return {s: _outcome(out, s) for s in (0, 1)}
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_killing_the_main_process_leaves_no_worker_and_resume_matches(tmp_path, slow_reference, capsys):
     out = tmp_path / "run"
@@ -454,6 +455,7 @@ def test_killing_the_main_process_leaves_no_worker_and_resume_matches(tmp_path, 
         assert _outcome(out, seed) == slow_reference[seed]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_a_killed_worker_is_named_and_the_other_seed_finishes(tmp_path, slow_reference):
     out = tmp_path / "run"
@@ -474,6 +476,7 @@ def test_a_killed_worker_is_named_and_the_other_seed_finishes(tmp_path, slow_ref
         assert _outcome(out, seed) == slow_reference[seed]
 
 
+@pytest.mark.slow
 def test_sigterm_to_the_main_process_stops_its_workers_with_checkpoints(tmp_path, slow_reference):
     out = tmp_path / "run"
     argv = ["train", TASK[0], "--out", str(out), *SLOW_RUN]
