@@ -34,7 +34,7 @@ def dense_q(agent, w, state_cell, dense_features):
         np.array(
             [f @ w @ dense_features(agent.action_coding, np.array(a)) for a in itertools.product(*map(range, cells))]
         )
-        / agent._norm
+        / agent.norm
     )
     return q.reshape(tuple(cells))
 

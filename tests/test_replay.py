@@ -2,6 +2,7 @@
 transition, the buffer holds what happened, and a replaying agent saves and loads
 bit for bit."""
 
+import copy
 import itertools
 
 import dm_env
@@ -70,9 +71,9 @@ def test_the_buffer_holds_the_stream_and_the_best_cell_met_in_s_next(make_box):
 
 
 def _with(agent, weights):
-    """A shallow view of ``agent`` with other weights, for reading Q."""
-    view = Agent.__new__(Agent)
-    view.__dict__.update(agent.__dict__, weights=weights)
+    """A shallow copy of ``agent`` with other weights, for reading Q."""
+    view = copy.copy(agent)
+    view.weights = weights
     return view
 
 

@@ -6,7 +6,8 @@ import itertools
 import numpy as np
 import pytest
 
-from rrcc.agent import coding, qfunction, selection
+from rrcc.agent import coding, qfunction, selection, workspace
+from rrcc.config import AgentConfig
 
 
 def problem(make_box, dense_features, cells, t_a=40, seed=0, scale=1.0):
@@ -24,8 +25,72 @@ def problem(make_box, dense_features, cells, t_a=40, seed=0, scale=1.0):
     return ac, action, v, norm, q
 
 
-def gibbs_args(ac):
-    return ac.masks, ac.sensitive_masks, ac.lo_by_dim, ac.hi_by_dim, ac.cells
+# The selection kernels called as a test calls them: each allocates its own work arrays.
+
+
+def work(table, n_random=1):
+    return workspace.work_views(workspace.work_buffers(table, n_random), table, n_random)
+
+
+def raw_value(v, masks, cell):
+    """norm·Q(s, a) at the action ``cell``."""
+    return selection.raw_value_in(v, masks, np.asarray(cell, dtype=np.int64), np.empty(masks.shape[2], np.uint64))
+
+
+def conditional(v, table, cell, n):
+    """norm·Q at ``cell`` with cell[n] set to each d < cells[n], by the Gibbs kernel's
+    route (``selection.varying_part``)."""
+    others = table.sensitive[n].copy()
+    for m in range(cell.size):
+        if m != n:
+            others &= table.masks[m, cell[m]]
+    room = work(table)
+    selection.varying_part(v, table, n, others, room)
+    out = room.out[: table.cells[n]].copy()
+    # Features not sensitive to n add the same to every cell: recover them from
+    # the value at cell itself instead of visiting them.
+    return out + (raw_value(v, table.masks, cell) - out[cell[n]])
+
+
+def gibbs(v, table, cell, uniforms, sweeps, scale, greedy, best_cell):
+    """K Gibbs sweeps from ``cell`` (``selection.gibbs_in``)."""
+    return selection.gibbs_in(v, table, cell, uniforms, sweeps, scale, greedy, best_cell, work(table))
+
+
+def choose(v, table, settings, uniforms, temperature, start, cell, best_cell):
+    """``selection.choose``: ``cell`` ends as the chosen cell, ``best_cell`` as the best met."""
+    room = work(table, settings.n_random)
+    return selection.choose(v, table, settings, uniforms, temperature, start, cell, best_cell, room)
+
+
+def settings(method, n_random, sweeps, width_floor, norm):
+    config = AgentConfig(selection=method, width_samples=n_random, sweeps=sweeps, width_floor=width_floor)
+    return selection.settings_for(config, norm)
+
+
+def select(
+    code,
+    box,
+    v,
+    norm,
+    uniforms,
+    *,
+    method,
+    n_random,
+    sweeps,
+    temperature,
+    width_floor=0.0,
+    start="best_random",
+    previous=None,
+):
+    """A Choice for the action weights ``v`` of one state, as the agent makes it."""
+    start, cell = selection.chain_start(start, previous, box.ndim)
+    best = np.zeros(box.ndim, dtype=np.int64)
+    table = coding.table_of(code, box)
+    q, best_q = choose(
+        v, table, settings(method, n_random, sweeps, width_floor, norm), uniforms, temperature, start, cell, best
+    )
+    return selection.Choice(box.centre_of(cell), cell, q, best_q)
 
 
 def axis_line(q, cell, n):
@@ -35,11 +100,12 @@ def axis_line(q, cell, n):
 
 def test_each_conditional_equals_brute_force(make_box, dense_features):
     cells = (5, 4, 6)
-    ac, _, v, norm, q = problem(make_box, dense_features, cells)
+    ac, box, v, norm, q = problem(make_box, dense_features, cells)
+    table = coding.table_of(ac, box)
     temperature, width, grid = 0.4, q.std(), 4000
     for cell in np.random.default_rng(1).integers(0, cells, size=(20, 3)):
         for n in range(3):
-            raw = selection.conditional(v, *gibbs_args(ac), cell, n)
+            raw = conditional(v, table, cell, n)
             line = axis_line(q, cell, n)
             np.testing.assert_allclose(raw / norm, line, rtol=0, atol=1e-12)
             # Eq. 8 by brute force, against the kernel's draw over a grid of uniforms.
@@ -55,7 +121,7 @@ def test_values_of_all_cells_equal_brute_force(make_box, dense_features):
     ac, _, v, norm, q = problem(make_box, dense_features, (3, 5, 4))
     np.testing.assert_allclose(selection.all_values(v, ac.masks, ac.cells) / norm, q.ravel(), atol=1e-12)
     for cell in itertools.product(range(3), range(5), range(4)):
-        assert selection.raw_value(v, ac.masks, np.array(cell)) / norm == pytest.approx(q[cell], abs=1e-12)
+        assert raw_value(v, ac.masks, np.array(cell)) / norm == pytest.approx(q[cell], abs=1e-12)
 
 
 def test_draw_inverts_the_boltzmann_cdf():
@@ -72,7 +138,8 @@ def total_variation(samples, p):
 
 @pytest.mark.parametrize("cells", [(4, 4), (3, 3, 3)])
 def test_gibbs_samples_follow_the_flat_distribution(make_box, dense_features, cells):
-    ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=2)
+    ac, box, v, norm, q = problem(make_box, dense_features, cells, seed=2)
+    table = coding.table_of(ac, box)
     flat = q.ravel() * norm
     scale = 1.0 / (0.5 * flat.std())  # T = 0.5, width = std of Q
     p = np.exp(scale * (flat - flat.max()))
@@ -84,9 +151,7 @@ def test_gibbs_samples_follow_the_flat_distribution(make_box, dense_features, ce
         samples = []
         for _ in range(chains):
             cell = np.array(start, dtype=np.int64)
-            selection.gibbs(
-                v, *gibbs_args(ac), cell, rng.random(sweeps * len(cells)), sweeps, scale, False, np.empty_like(cell)
-            )
+            gibbs(v, table, cell, rng.random(sweeps * len(cells)), sweeps, scale, False, np.empty_like(cell))
             samples.append(np.ravel_multi_index(tuple(cell), cells))
         tv[sweeps] = total_variation(np.array(samples), p)
     assert p.max() < 0.5, "the test distribution should not be nearly a point mass"
@@ -95,10 +160,11 @@ def test_gibbs_samples_follow_the_flat_distribution(make_box, dense_features, ce
 
 def test_greedy_gibbs_ends_at_a_coordinatewise_maximum(make_box, dense_features):
     cells = (6, 5, 4)
-    ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=4)
+    ac, box, v, norm, q = problem(make_box, dense_features, cells, seed=4)
     u = np.random.default_rng(5).random(selection.draws("gibbs", 30, 10, 3))
     cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
-    chosen, best_q = selection.select_gibbs(v, norm, *gibbs_args(ac), u, 30, 10, 0.0, 0.0, 0, cell, best)
+    gibbs_30_10 = settings("gibbs", 30, 10, 0.0, norm)
+    chosen, best_q = choose(v, coding.table_of(ac, box), gibbs_30_10, u, 0.0, 0, cell, best)
     for n in range(3):
         assert axis_line(q, cell, n).max() == pytest.approx(q[tuple(cell)], abs=1e-12)
     assert chosen == pytest.approx(q[tuple(cell)], abs=1e-12)
@@ -107,10 +173,11 @@ def test_greedy_gibbs_ends_at_a_coordinatewise_maximum(make_box, dense_features)
 
 def test_flat_selection_greedy_is_the_argmax(make_box, dense_features):
     cells = (4, 3, 5)
-    ac, _, v, norm, q = problem(make_box, dense_features, cells, seed=6)
+    ac, box, v, norm, q = problem(make_box, dense_features, cells, seed=6)
     u = np.random.default_rng(7).random(selection.draws("flat", 20, 0, 3))
     cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
-    chosen, best_q = selection.select_flat(v, norm, ac.masks, ac.cells, u, 20, 0.0, 0.0, cell, best)
+    flat_20 = settings("flat", 20, 0, 0.0, norm)
+    chosen, best_q = choose(v, coding.table_of(ac, box), flat_20, u, 0.0, 0, cell, best)
     assert tuple(cell) == np.unravel_index(q.argmax(), cells) == tuple(best)
     assert chosen == pytest.approx(q.max(), abs=1e-12) and best_q == pytest.approx(q.max(), abs=1e-12)
 
@@ -122,7 +189,7 @@ def test_select_reports_centres_and_values(make_box, dense_features):
     for method in ("gibbs", "flat"):
         for _ in range(20):
             u = rng.random(selection.draws(method, 10, 3, 2))
-            got = selection.select(ac, box, v, norm, u, method=method, n_random=10, sweeps=3, temperature=0.4)
+            got = select(ac, box, v, norm, u, method=method, n_random=10, sweeps=3, temperature=0.4)
             np.testing.assert_array_equal(got.action, box.centre_of(got.cell))
             assert got.q == pytest.approx(q[tuple(got.cell)], abs=1e-12)
             assert q[tuple(got.cell)] - 1e-12 <= got.best_q <= q.max() + 1e-12
@@ -134,15 +201,13 @@ def test_chain_starts(make_box, dense_features):
     ac, box, v, norm, _ = problem(make_box, dense_features, (6, 6), seed=10)
     u = np.random.default_rng(11).random(selection.draws("gibbs", 8, 0, 2))
     common = dict(method="gibbs", n_random=8, sweeps=0, temperature=0.4)
-    assert selection.select(
-        ac, box, v, norm, u, start="previous", previous=np.array([4, 1]), **common
-    ).cell.tolist() == [4, 1]
+    assert select(ac, box, v, norm, u, start="previous", previous=np.array([4, 1]), **common).cell.tolist() == [4, 1]
     first = [selection.uniform_cell(u[0], 6), selection.uniform_cell(u[1], 6)]
-    assert selection.select(ac, box, v, norm, u, start="random", **common).cell.tolist() == first
-    assert selection.select(ac, box, v, norm, u, start="previous", **common).cell.tolist() == first
+    assert select(ac, box, v, norm, u, start="random", **common).cell.tolist() == first
+    assert select(ac, box, v, norm, u, start="previous", **common).cell.tolist() == first
     randoms = [np.array([selection.uniform_cell(x, 6) for x in pair]) for pair in u[:16].reshape(8, 2)]
-    best = max(randoms, key=lambda c: selection.raw_value(v, ac.masks, c))
-    assert selection.select(ac, box, v, norm, u, start="best_random", **common).cell.tolist() == best.tolist()
+    best = max(randoms, key=lambda c: raw_value(v, ac.masks, c))
+    assert select(ac, box, v, norm, u, start="best_random", **common).cell.tolist() == best.tolist()
 
 
 def test_zero_width_selects_uniformly(make_box):
@@ -153,7 +218,7 @@ def test_zero_width_selects_uniformly(make_box):
     picks = [
         np.ravel_multi_index(
             tuple(
-                selection.select(
+                select(
                     ac,
                     box,
                     v,
@@ -198,7 +263,7 @@ def test_width_floor_flattens_a_shrunken_q(make_box, dense_features):
         picks = [
             np.ravel_multi_index(
                 tuple(
-                    selection.select(
+                    select(
                         ac,
                         box,
                         weights,

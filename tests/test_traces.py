@@ -19,7 +19,7 @@ from rrcc.config import AgentConfig
 
 def _dense_q(agent, w, dense_features, x, cell):
     f = dense_features(agent.state_coding, agent.state_space.cell_of(x))
-    return f @ w @ dense_features(agent.action_coding, cell) / agent._norm
+    return f @ w @ dense_features(agent.action_coding, cell) / agent.norm
 
 
 @pytest.mark.parametrize(("rule", "cut"), [("q", True), ("q", False), ("sarsa", True)])

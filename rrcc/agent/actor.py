@@ -3,23 +3,23 @@
 One decision: code the state (rrcc.agent.coding), sum the active weight rows into the
 action weights v (rrcc.agent.qfunction), select by Gibbs sampling or flat enumeration
 (rrcc.agent.selection), and after the outcome update Q(s, a) with the TD error
-(rrcc.agent.td). For Q-learning the max over a' in s' is the best Q met while
+(rrcc.agent.rule). For Q-learning the max over a' in s' is the best Q met while
 selecting in s', so ``observe`` selects in s' at once and keeps that choice for
 the ``select_action`` that follows on the same observation.
 
 Randomness: one seed, split by ``SeedSequence(seed).spawn(2)`` into the stream
 that draws the features and the stream that selects actions.
 
-Speed: a decision is one compiled call (``_decide``: the selection's uniforms, the
-state's features, the action weights, the selection and, from ``observe``, the update
-of the previous decision) on work arrays allocated once per agent
+Speed: a decision is one compiled call (``rrcc.agent.kernel.decide``: the selection's
+uniforms, the state's features, the action weights, the selection and, from ``observe``,
+the update of the previous decision) on records and work arrays built once per agent
 (benchmarks/bench_agent.py). The uniforms are the action stream's next ones, drawn in
 the kernel by ``rrcc.agent.pcg64`` on the Generator's own state where it can (else by
 ``rng.random(out=...)`` before the call): the same numbers either way.
 
 Replay (``replay`` > 0, rrcc.agent.replay): after each real update, ``observe`` stores the
 transition and makes ``replay`` more updates on stored ones, drawn from the action
-stream; with ``replay`` = 0 nothing is stored or drawn, and every run is as before.
+stream; with ``replay`` = 0 nothing is stored and nothing more is drawn.
 
 Traces (``trace_decay`` > 0, rrcc.agent.traces): ``observe`` applies each TD error to the
 episode's earlier decisions too, after the kernel's update of the newest.
@@ -30,11 +30,11 @@ from __future__ import annotations
 import json
 import math
 import os
+from typing import NamedTuple
 
-import numba
 import numpy as np
 
-from rrcc.agent import coding, pcg64, qfunction, replay, selection, traces, workspace
+from rrcc.agent import coding, kernel, pcg64, qfunction, replay, selection, traces
 from rrcc.agent.selection import Choice
 from rrcc.config import AgentConfig, from_mapping
 from rrcc.spaces import GridBox
@@ -42,95 +42,90 @@ from rrcc.spaces import GridBox
 FORMAT = "rrcc-agent-1"
 
 
+class Parts(NamedTuple):
+    """What an agent is made of, all else derived from it: drawn from a seed (``drawn``)
+    or read from an agent file (``Agent.load``)."""
+
+    config: AgentConfig
+    state_space: GridBox
+    action_space: GridBox
+    state_coding: coding.Coding
+    action_coding: coding.Coding
+    weights: np.ndarray
+    """(T_s + 2) x (T_a + 2), the compact form of rrcc.agent.qfunction."""
+    rng: np.random.Generator
+    """The action stream."""
+    decisions: int = 0
+
+
+def drawn(state: GridBox, action: GridBox, config: AgentConfig, seed: int) -> Parts:
+    """The parts of a new agent for these grids and settings, its features drawn from ``seed``."""
+    feature_seed, action_seed = np.random.SeedSequence(seed).spawn(2)
+    qfunction.check_size(coding.feature_count(state, config, "state"), coding.feature_count(action, config, "action"))
+    if config.selection == "flat":
+        selection.check_flat(action, config.flat_limit)
+    draw = np.random.default_rng(feature_seed)
+    state_coding = coding.from_config(state, config, "state", draw)
+    action_coding = coding.from_config(action, config, "action", draw)
+    weights = qfunction.constant(
+        state_coding.n_features, action_coding.n_features, config.initial_q, state_coding.norm * action_coding.norm
+    )
+    return Parts(config, state, action, state_coding, action_coding, weights, np.random.default_rng(action_seed))
+
+
 class Agent:
     """Q(s, a) on random rectangular (or grid) features of the state and action grids."""
 
-    def __init__(self, env, seed: int = 0, **overrides) -> None:
-        """An agent for ``env`` (its ``task_spec`` gives the spaces and the task
-        file's agent settings), with settings changed by ``overrides``."""
-        spec = env.task_spec
-        other = Agent.from_spaces(spec.state, spec.action, spec.agent.replace(**overrides), seed)
-        self.__dict__.update(other.__dict__)
+    def __init__(self, env=None, seed: int = 0, *, parts: Parts | None = None, **overrides) -> None:
+        """An agent for ``env`` (its ``task_spec`` gives the spaces and the task file's agent
+        settings) with settings changed by ``overrides``, its features drawn from ``seed``;
+        or the agent made of ``parts`` (as ``from_spaces`` and ``load`` make one)."""
+        if parts is None:
+            if env is None:
+                raise TypeError("Agent: expected an environment or parts, found neither")
+            spec = env.task_spec
+            parts = drawn(spec.state, spec.action, spec.agent.replace(**overrides), seed)
+        elif env is not None or overrides:
+            raise TypeError("Agent: expected an environment (and settings) or parts, found both")
+        config, action = parts.config, parts.action_space
+        self.config = config
+        self.state_space, self.action_space = parts.state_space, action
+        self.state_coding, self.action_coding = parts.state_coding, parts.action_coding
+        self.weights = parts.weights
+        self.rng = parts.rng
+        self.decisions = parts.decisions
+        self.last_td = math.nan
+        self.last_q = math.nan
+        self._kernel = kernel.build(config, parts.state_space, action, parts.state_coding, parts.action_coding)
+        self._plain = self._kernel.plain()  # what the compiled calls are handed
+        self._uniforms = np.empty(selection.draws(config.selection, config.width_samples, config.sweeps, action.ndim))
+        self._pending = None  # (state features, Choice) awaiting its outcome
+        self._next = None  # (observation, state features, Choice) chosen in s'
+        self._previous = None  # cell of the last decision, for chain_start "previous"
+        self._best = np.zeros(action.ndim, dtype=np.int64)  # best cell met by the last selection
+        self.buffer = (
+            replay.Buffer(config.replay_capacity, parts.state_space.ndim, action.ndim)
+            if config.replay or config.replay_backward
+            else None
+        )
+        self._episode_start = 0  # buffer.added when the episode began
+        self._pending_state = None  # s of the pending decision, for the replay buffer
+        self.trace = (
+            traces.Trace(config.gamma * config.trace_decay, parts.state_coding.n_features, action.ndim)
+            if config.trace_decay > 0
+            else None
+        )
 
     @classmethod
     def from_spaces(cls, state: GridBox, action: GridBox, config: AgentConfig, seed: int = 0) -> Agent:
         """An agent for the given state and action grids, its features drawn from ``seed``."""
-        feature_seed, action_seed = np.random.SeedSequence(seed).spawn(2)
-        qfunction.check_size(
-            coding.feature_count(state, config, "state"), coding.feature_count(action, config, "action")
-        )
-        if config.selection == "flat":
-            selection.check_flat(action, config.flat_limit)
-        draw = np.random.default_rng(feature_seed)
-        state_coding = coding.from_config(state, config, "state", draw)
-        action_coding = coding.from_config(action, config, "action", draw)
-        weights = qfunction.constant(
-            state_coding.n_features, action_coding.n_features, config.initial_q, state_coding.norm * action_coding.norm
-        )
-        return cls._assemble(
-            state, action, config, state_coding, action_coding, weights, np.random.default_rng(action_seed)
-        )
+        return cls(parts=drawn(state, action, config, seed))
 
-    @classmethod
-    def _assemble(cls, state, action, config, state_coding, action_coding, weights, rng, decisions: int = 0) -> Agent:
-        agent = cls.__new__(cls)
-        agent.config = config
-        agent.state_space, agent.action_space = state, action
-        agent.state_coding, agent.action_coding = state_coding, action_coding
-        agent.weights = weights  # (T_s + 2) x (T_a + 2), the compact form of rrcc.agent.qfunction
-        agent.rng = rng
-        agent.decisions = decisions
-        agent.last_td = math.nan
-        agent.last_q = math.nan
-        agent._norm = float(state_coding.norm * action_coding.norm)
-        # Writeable copies of the box bounds: numba dispatches read-only arrays slowly.
-        agent._low, agent._high = state.low.copy(), state.high.copy()
-        agent._work = workspace.workspace(action_coding, config.width_samples)
-        agent._uniforms = np.empty(selection.draws(config.selection, config.width_samples, config.sweeps, action.ndim))
-        agent._ndim, agent._n_state = action.ndim, state_coding.n_features
-        agent._start_code = selection.START_CODES[config.chain_start]
-        # What _decide reads besides the decision's own arguments, in its order.
-        sc, ac = state_coding, action_coding
-        agent._static = (
-            agent._low,
-            agent._high,
-            sc.masks,
-            sc.cells,
-            agent._norm,
-            ac.masks,
-            ac.sensitive_masks,
-            ac.lo_by_dim,
-            ac.hi_by_dim,
-            ac.cells,
-            action.low.copy(),
-            action.high.copy(),
-            config.selection == "flat",
-            config.width_samples,
-            config.sweeps,
-            float(config.width_floor * agent._norm),
-            config.rule == "sarsa",
-            config.alpha,
-            config.update == "literal",
-            sc.complement,
-            *workspace.work_buffers(ac, config.width_samples),
-        )
-        agent._pending = None  # (state features, Choice) awaiting its outcome
-        agent._next = None  # (observation, state features, Choice) chosen in s'
-        agent._previous = None  # cell of the last decision, for chain_start "previous"
-        agent._best = np.zeros(action.ndim, dtype=np.int64)  # best cell met by the last selection
-        agent.buffer = (
-            replay.Buffer(config.replay_capacity, state.ndim, action.ndim)
-            if config.replay or config.replay_backward
-            else None
-        )
-        agent._episode_start = 0  # buffer.added when the episode began
-        agent.trace = (
-            traces.Trace(config.gamma * config.trace_decay, state_coding.n_features, action.ndim)
-            if config.trace_decay > 0
-            else None
-        )
-        agent._pending_state = None  # s of the pending decision, for the replay buffer
-        return agent
+    @property
+    def norm(self) -> float:
+        """‖F‖₁‖G‖₁ (T_s·T_a with complements, 1 for the grid): Q(s, a) is the sum of its
+        active weights over it."""
+        return self._kernel.rule.norm
 
     @property
     def rng(self) -> np.random.Generator:
@@ -157,12 +152,12 @@ class Agent:
 
     def features(self, state: np.ndarray) -> np.ndarray:
         """Indices (int64) of the state's active base features."""
-        sc = self.state_coding
-        return coding.active_at_point(sc.masks, self._state_array(state), self._low, self._high, sc.cells)
+        table = self._kernel.state
+        return coding.active_at_point(table.masks, self._state_array(state), table.low, table.high, table.cells)
 
     def _state_array(self, state: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(state, dtype=np.float64)
-        if x.shape != self._low.shape:
+        if x.shape != self._kernel.state.low.shape:
             box = self.state_space
             raise ValueError(f"agent state: expected shape ({box.ndim},) for {list(box.names)}, found {x.shape}")
         return x
@@ -170,7 +165,7 @@ class Agent:
     def q_value(self, state: np.ndarray, action: np.ndarray) -> float:
         """Q(s, a) of eq. 6; ``action`` is joint targets, read as the cell holding them."""
         g = self.action_coding.active(self.action_space.cell_of(action))
-        return qfunction.value(self.weights, self.features(state), g, self._norm)
+        return qfunction.value(self.weights, self.features(state), g, self.norm)
 
     def act(self, state: np.ndarray, *, temperature: float | None = None) -> Choice:
         """Select an action in ``state`` without learning (consumes the action stream).
@@ -182,25 +177,14 @@ class Agent:
     def select(self, features: np.ndarray, *, temperature: float | None = None) -> Choice:
         """Select an action for a state given by its active ``features`` (``act`` without
         the coding of the state)."""
-        cfg = self.config
         if temperature is None:
-            temperature = cfg.temperature_at(self.decisions)
+            temperature = self.config.temperature_at(self.decisions)
         v = qfunction.action_weights(self.weights, features)
-        return selection.select(
-            self.action_coding,
-            self.action_space,
-            v,
-            self._norm,
-            self.rng.random(out=self._uniforms),
-            method=cfg.selection,
-            n_random=cfg.width_samples,
-            sweeps=cfg.sweeps,
-            temperature=temperature,
-            width_floor=cfg.width_floor,
-            start=cfg.chain_start,
-            previous=self._previous,
-            work=self._work,
-        )
+        start, cell = selection.chain_start(self.config.chain_start, self._previous, self._best.size)
+        best = np.zeros(self._best.size, dtype=np.int64)
+        uniforms = self.rng.random(out=self._uniforms)
+        q, best_q = kernel.select(v, uniforms, float(temperature), start, cell, best, self._plain)
+        return Choice(self.action_space.centre_of(cell), cell, q, best_q)
 
     def _decide(
         self,
@@ -216,31 +200,19 @@ class Agent:
         ``learn_f`` and ``learn_cell`` of the previous decision, its reward and discount,
         then ``learn`` on it with the choice's Q as q_t. Python work here is per
         decision: keep it short."""
-        code = self._start_code
-        if code == 1 and self._previous is not None:
-            cell = self._previous.copy()
-        else:
-            code = 2 if code == 1 else code
-            cell = np.empty(self._ndim, dtype=np.int64)
-        action, f = np.empty(self._ndim), np.empty(self._n_state, dtype=np.int64)
+        start, cell = selection.chain_start(self.config.chain_start, self._previous, self._best.size)
+        action, f = np.empty(cell.size), np.empty(self.state_coding.n_features, dtype=np.int64)
         learn, stream = learn_f is not None, self._stream
-        count, q, best_q, q_tm1, error = _decide(
+        count, q, best_q, q_tm1, error = kernel.decide(
             x,
-            f,
-            cell,
-            self._best,
-            action,
+            temperature,
+            start,
+            (f, cell, self._best, action),
+            (True, learn_f, learn_cell, r_t, discount_t) if learn else (False, _NO_FEATURES, cell, r_t, discount_t),
+            self.weights,
             stream,
             self._uniforms if stream else self._rng.random(out=self._uniforms),
-            self.weights,
-            temperature,
-            code,
-            learn,
-            learn_f if learn else _NO_FEATURES,
-            learn_cell if learn else cell,
-            r_t,
-            discount_t,
-            *self._static,
+            self._plain,
         )
         if learn:
             self.decisions += 1
@@ -296,7 +268,7 @@ class Agent:
             f_t, chosen_t = self._decide(obs, temperature, f, cell, r_t, discount_t)
             if not last:
                 self._next = (obs.copy(), f_t, chosen_t)
-            next_cell = chosen_t.cell if cfg.rule == "sarsa" else self._best
+            next_cell = chosen_t.cell if self._kernel.rule.sarsa else self._best
         else:
             self.learn(f, cell, r_t, discount_t, 0.0)
             next_cell = None
@@ -304,7 +276,7 @@ class Agent:
         if self.trace is not None:
             # The episode's end clears the trace; so does, for Q-learning with Watkins's cut,
             # an exploratory choice in s' (not the best cell the search met).
-            keep = not last and (cfg.rule == "sarsa" or not cfg.trace_cut or _same(self._best, chosen_t.cell))
+            keep = not last and (self._kernel.rule.sarsa or not cfg.trace_cut or _same(self._best, chosen_t.cell))
             self._trace_step(f, cell, keep)
         if self.buffer is not None:
             self.buffer.add(self._pending_state, cell, r_t, discount_t, _position(next_timestep), next_cell)
@@ -317,21 +289,8 @@ class Agent:
     def _trace_step(self, f: np.ndarray, cell: np.ndarray, keep: bool) -> None:
         """The last TD error applied to the trace's decisions; then the decision just
         learnt from joins the trace (``keep``) or the trace is cleared."""
-        cfg, t = self.config, self.trace
-        traces.apply(
-            self.weights,
-            self.last_td,
-            t.features,
-            t.counts,
-            t.cells,
-            t.coefficients,
-            t.size,
-            self.action_coding.masks,
-            cfg.alpha,
-            self._norm,
-            cfg.update == "literal",
-            self.state_coding.complement,
-        )
+        t = self.trace
+        kernel.trace(self.weights, self.last_td, tuple(t.rows()), t.size, self._plain)
         if keep:
             t.push(f, cell)
         else:
@@ -341,47 +300,16 @@ class Agent:
         """The TD updates of the replay buffer's transitions ``picks`` (row indices), in
         order, q_t read at the stored cell of s' (rrcc.agent.replay); the decision count and
         ``last_td`` stay as they are."""
-        buf, cfg, sc = self.buffer, self.config, self.state_coding
         picks = np.asarray(picks, dtype=np.int64)
-        replay.replay(
-            self.weights,
-            picks,
-            buf.states,
-            buf.cells,
-            buf.rewards,
-            buf.discounts,
-            buf.next_states,
-            buf.next_cells,
-            self._low,
-            self._high,
-            sc.masks,
-            sc.cells,
-            self.action_coding.masks,
-            self._norm,
-            cfg.rule == "sarsa",
-            cfg.alpha,
-            cfg.update == "literal",
-            sc.complement,
-        )
+        kernel.replay_rows(self.weights, picks, tuple(self.buffer.rows()), self._plain)
 
     def learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float, q_t: float) -> float:
         """One TD update of Q(s, a) (eqs. 9-11) for the active state ``features`` and
         the action ``cell``; ``q_t`` is the max (Q-learning) or the chosen Q (SARSA)
         in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
-        cfg = self.config
-        g = coding.active_at_cell(self.action_coding.masks, np.asarray(cell, dtype=np.int64))
-        q_tm1, error = replay.td_update(
-            self.weights,
-            features,
-            g,
-            float(r_t),
-            float(discount_t),
-            float(q_t),
-            cfg.rule == "sarsa",
-            cfg.alpha,
-            self._norm,
-            cfg.update == "literal",
-            self.state_coding.complement,
+        cell = np.asarray(cell, dtype=np.int64)
+        q_tm1, error = kernel.learn(
+            self.weights, features, cell, float(r_t), float(discount_t), float(q_t), self._plain
         )
         self.decisions += 1
         self.last_td, self.last_q = error, q_tm1
@@ -445,27 +373,33 @@ class Agent:
             raise ValueError(
                 f"{path}: weights: expected shape {shape} for the saved features, found {arrays['weights'].shape}"
             )
-        agent = cls._assemble(
+        parts = Parts(
+            config,
             spaces["state"],
             spaces["action"],
-            config,
             *codings,
             np.array(arrays["weights"]),
             np.random.Generator(bit_generator),
             int(arrays["decisions"]),
         )
-        agent._previous = arrays.get("previous_cell")
-        if agent.buffer is not None and "replay_added" in arrays:
-            agent.buffer.load_arrays(arrays)
-            agent._episode_start = int(arrays["replay_episode_start"])
-            agent._pending_state = arrays.get("pending_state")
-        if agent.trace is not None and "trace_counts" in arrays:
-            agent.trace.load_arrays(arrays)
-        if "pending_cell" in arrays:
-            agent._pending = _choice_from(arrays, "pending_", agent.action_space)
-        if "next_cell" in arrays:
-            agent._next = (arrays["next_observation"], *_choice_from(arrays, "next_", agent.action_space))
+        agent = cls(parts=parts)
+        agent._resume(arrays)
         return agent
+
+    def _resume(self, arrays: dict[str, np.ndarray]) -> None:
+        """What ``save`` wrote of a decision in flight: the previous cell, the pending and the
+        next choice, the replay buffer's and the trace's rows."""
+        self._previous = arrays.get("previous_cell")
+        if self.buffer is not None and "replay_added" in arrays:
+            self.buffer.load_arrays(arrays)
+            self._episode_start = int(arrays["replay_episode_start"])
+            self._pending_state = arrays.get("pending_state")
+        if self.trace is not None and "trace_counts" in arrays:
+            self.trace.load_arrays(arrays)
+        if "pending_cell" in arrays:
+            self._pending = _choice_from(arrays, "pending_", self.action_space)
+        if "next_cell" in arrays:
+            self._next = (arrays["next_observation"], *_choice_from(arrays, "next_", self.action_space))
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
@@ -506,89 +440,3 @@ def _check_spaces(path, saved: GridBox, env_box: GridBox, side: str) -> None:
 
 
 _NO_FEATURES = np.zeros(0, dtype=np.int64)
-
-
-@numba.njit(cache=True)
-def _decide(
-    x: np.ndarray,
-    f: np.ndarray,
-    cell: np.ndarray,
-    best_cell: np.ndarray,
-    action: np.ndarray,
-    stream: int,
-    uniforms: np.ndarray,
-    w: np.ndarray,
-    temperature: float,
-    start: int,
-    learn: bool,
-    learn_f: np.ndarray,
-    learn_cell: np.ndarray,
-    r_t: float,
-    discount_t: float,
-    low: np.ndarray,
-    high: np.ndarray,
-    state_masks: np.ndarray,
-    state_cells: np.ndarray,
-    norm: float,
-    masks: np.ndarray,
-    sensitive: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    cells: np.ndarray,
-    action_low: np.ndarray,
-    action_high: np.ndarray,
-    flat: bool,
-    n_random: int,
-    sweeps: int,
-    floor: float,
-    sarsa: bool,
-    alpha: float,
-    literal: bool,
-    complement: bool,
-    floats: np.ndarray,
-    words: np.ndarray,
-    ints: np.ndarray,
-) -> tuple[int, float, float, float, float]:
-    """One decision in state ``x``: the uniforms drawn (``pcg64.fill``) unless ``stream``
-    is 0 (drawn already), its active features into ``f``, then the selection
-    into ``cell`` and ``action`` (the cell's centre, as GridBox.centre_of computes it) and
-    the best cell met into ``best_cell``,
-    then, if ``learn``, eqs. 9-11 for (``learn_f``, ``learn_cell``) with q_t the best
-    Q met (Q-learning) or the chosen Q (SARSA), on the weights before this update.
-    The arguments from ``low`` on are Agent._static. Returns (number of features,
-    Q chosen, best Q met, Q(s, a) before the update, TD error)."""
-    if stream != 0:
-        pcg64.fill(stream, uniforms)
-    work = workspace.work_views(floats, words, ints, masks.shape[2], cells.size, lo.shape[1], cells.max() + 1, n_random)
-    state_cell = coding.cell_of(x, low, high, state_cells)
-    count = coding.active_into(state_masks, state_cell, np.empty(state_masks.shape[2], dtype=np.uint64), f)
-    qfunction.action_weights_into(w, f[:count], work.v)
-    q, best_q = selection.choose(
-        work.v,
-        norm,
-        masks,
-        sensitive,
-        lo,
-        hi,
-        cells,
-        uniforms,
-        flat,
-        n_random,
-        sweeps,
-        temperature,
-        floor,
-        start,
-        cell,
-        work.best,
-        work,
-    )
-    best_cell[:] = work.best
-    for n in range(cell.size):
-        action[n] = action_low[n] + (cell[n] + 0.5) * (action_high[n] - action_low[n]) / cells[n]
-    q_tm1, error = np.nan, np.nan
-    if learn:
-        g = work.g[: coding.active_into(masks, learn_cell, work.words, work.g)]
-        q_tm1, error = replay.td_update(
-            w, learn_f, g, r_t, discount_t, best_q if not sarsa else q, sarsa, alpha, norm, literal, complement
-        )
-    return count, q, best_q, q_tm1, error

@@ -11,12 +11,15 @@ handled by rrcc.agent.qfunction.
 Per dimension and cell, a bit mask (uint64 words) holds the features whose
 interval contains the cell; the features active at a point are the AND of one
 mask per dimension. The Gibbs conditionals in rrcc.agent.selection reuse the masks.
+
+Compiled kernels read a coding on its box as one ``Table`` (``table_of``), built once per
+agent.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal, get_args
+from typing import Literal, NamedTuple, get_args
 
 import numba
 import numpy as np
@@ -127,6 +130,33 @@ class Coding:
             hi=arrays[prefix + "hi"],
             sensitive=arrays[prefix + "sensitive"],
         )
+
+
+class Table(NamedTuple):
+    """A coding on its box, as compiled kernels read it (``table_of``)."""
+
+    masks: np.ndarray
+    """(N, max cells, words) uint64: ``Coding.masks``."""
+    sensitive: np.ndarray
+    """(N, words) uint64: ``Coding.sensitive_masks``."""
+    lo: np.ndarray
+    """(N, T) int64: ``Coding.lo_by_dim``."""
+    hi: np.ndarray
+    """(N, T) int64: ``Coding.hi_by_dim``."""
+    cells: np.ndarray
+    """(N,) int64: cells per dimension."""
+    low: np.ndarray
+    """(N,) float64: the box's lower bounds."""
+    high: np.ndarray
+    """(N,) float64: the box's upper bounds."""
+
+
+def table_of(code: Coding, box: GridBox) -> Table:
+    """``code`` on ``box`` for compiled kernels; the bounds copied, writeable (numba
+    dispatches a GridBox's read-only arrays slowly)."""
+    return Table(
+        code.masks, code.sensitive_masks, code.lo_by_dim, code.hi_by_dim, code.cells, box.low.copy(), box.high.copy()
+    )
 
 
 def random_coding(box: GridBox, n_features: int, sensitivity: float, rng: np.random.Generator) -> Coding:
@@ -268,6 +298,13 @@ def cell_of(x: np.ndarray, low: np.ndarray, high: np.ndarray, cells: np.ndarray)
         c = np.int64(np.floor((x[n] - low[n]) / (high[n] - low[n]) * cells[n]))
         cell[n] = min(max(c, 0), cells[n] - 1)
     return cell
+
+
+@numba.njit(cache=True)
+def centre_into(cell: np.ndarray, low: np.ndarray, high: np.ndarray, cells: np.ndarray, out: np.ndarray) -> None:
+    """GridBox.centre_of for one cell, written into ``out``: the same float operations in the same order."""
+    for n in range(cell.size):
+        out[n] = low[n] + (cell[n] + 0.5) * (high[n] - low[n]) / cells[n]
 
 
 @numba.njit(cache=True)

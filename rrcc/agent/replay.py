@@ -27,11 +27,31 @@ features are recomputed (~2 µs) so that a buffer of 10^5 arm16 transitions fits
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
 from rrcc.agent import coding, qfunction
-from rrcc.agent.td import q_learning_td, sarsa_td
+from rrcc.agent.coding import Table
+from rrcc.agent.rule import UpdateRule, td_update
+
+
+class Transitions(NamedTuple):
+    """A buffer's rows, as the replay kernel reads them (``Buffer.rows``)."""
+
+    states: np.ndarray
+    """(capacity, N_state) s."""
+    cells: np.ndarray
+    """(capacity, N_action) int64, the action's cell."""
+    rewards: np.ndarray
+    """(capacity,) r."""
+    discounts: np.ndarray
+    """(capacity,) gamma times the step's discount."""
+    next_states: np.ndarray
+    """(capacity, N_state) s'."""
+    next_cells: np.ndarray
+    """(capacity, N_action) int64: the best cell met in s' (Q-learning) or the one chosen (SARSA)."""
 
 
 class Buffer:
@@ -50,6 +70,10 @@ class Buffer:
     @property
     def capacity(self) -> int:
         return self.rewards.size
+
+    def rows(self) -> Transitions:
+        """Every row (those held: the first ``size``, in ring order)."""
+        return Transitions(self.states, self.cells, self.rewards, self.discounts, self.next_states, self.next_cells)
 
     def add(
         self,
@@ -102,61 +126,22 @@ class Buffer:
 
 
 @numba.njit(cache=True)
-def td_update(
-    w: np.ndarray,
-    f: np.ndarray,
-    g: np.ndarray,
-    r_t: float,
-    discount_t: float,
-    q_t: float,
-    sarsa: bool,
-    alpha: float,
-    norm: float,
-    literal: bool,
-    complement: bool,
-) -> tuple[float, float]:
-    """Eqs. 9-11 in place on ``w`` for the active state features ``f`` and action
-    features ``g``: returns (Q(s, a) before the update, the TD error)."""
-    q_tm1 = qfunction.value(w, f, g, norm)
-    error = sarsa_td(q_tm1, r_t, discount_t, q_t) if sarsa else q_learning_td(q_tm1, r_t, discount_t, q_t)
-    qfunction.update(w, f, g, qfunction.eta(alpha, error, norm, literal), complement)
-    return q_tm1, error
-
-
-@numba.njit(cache=True)
-def replay(
-    w: np.ndarray,
-    picks: np.ndarray,
-    states: np.ndarray,
-    cells: np.ndarray,
-    rewards: np.ndarray,
-    discounts: np.ndarray,
-    next_states: np.ndarray,
-    next_cells: np.ndarray,
-    low: np.ndarray,
-    high: np.ndarray,
-    state_masks: np.ndarray,
-    state_cells: np.ndarray,
-    action_masks: np.ndarray,
-    norm: float,
-    sarsa: bool,
-    alpha: float,
-    literal: bool,
-    complement: bool,
-) -> None:
-    """The TD update of each transition ``picks[i]`` in turn, on the weights as the
-    previous one left them; q_t is Q(s', cell') with those weights (0 if the
-    discount is 0)."""
-    f = np.empty(64 * state_masks.shape[2], dtype=np.int64)
-    g = np.empty(64 * action_masks.shape[2], dtype=np.int64)
-    swords = np.empty(state_masks.shape[2], dtype=np.uint64)
-    awords = np.empty(action_masks.shape[2], dtype=np.uint64)
+def replay(w: np.ndarray, picks: np.ndarray, rows: Transitions, state: Table, action: Table, rule: UpdateRule) -> None:
+    """The TD update of each transition ``rows[picks[i]]`` in turn, on the weights as the
+    previous one left them; q_t is Q(s', cell') with those weights (0 if the discount is 0)."""
+    f = np.empty(64 * state.masks.shape[2], dtype=np.int64)
+    g = np.empty(64 * action.masks.shape[2], dtype=np.int64)
+    swords = np.empty(state.masks.shape[2], dtype=np.uint64)
+    awords = np.empty(action.masks.shape[2], dtype=np.uint64)
     for i in picks:
         q_t = 0.0
-        if discounts[i] != 0.0:
-            nf = coding.active_into(state_masks, coding.cell_of(next_states[i], low, high, state_cells), swords, f)
-            ng = coding.active_into(action_masks, next_cells[i], awords, g)
-            q_t = qfunction.value(w, f[:nf], g[:ng], norm)
-        nf = coding.active_into(state_masks, coding.cell_of(states[i], low, high, state_cells), swords, f)
-        ng = coding.active_into(action_masks, cells[i], awords, g)
-        td_update(w, f[:nf], g[:ng], rewards[i], discounts[i], q_t, sarsa, alpha, norm, literal, complement)
+        if rows.discounts[i] != 0.0:
+            s_next = coding.cell_of(rows.next_states[i], state.low, state.high, state.cells)
+            nf = coding.active_into(state.masks, s_next, swords, f)
+            ng = coding.active_into(action.masks, rows.next_cells[i], awords, g)
+            q_t = qfunction.value(w, f[:nf], g[:ng], rule.norm)
+        nf = coding.active_into(
+            state.masks, coding.cell_of(rows.states[i], state.low, state.high, state.cells), swords, f
+        )
+        ng = coding.active_into(action.masks, rows.cells[i], awords, g)
+        td_update(w, f[:nf], g[:ng], rows.rewards[i], rows.discounts[i], q_t, rule)

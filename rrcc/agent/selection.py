@@ -24,8 +24,9 @@ distribution; the draws agree except when a uniform falls within rounding of a
 CDF entry.
 
 Kernels take pre-drawn uniforms in [0, 1) (numpy's Generator), so the same
-draws give the same actions bit for bit, and work in arrays allocated once
-(``rrcc.agent.workspace``).
+draws give the same actions bit for bit, the action coding as a ``coding.Table``, the
+search's settings as a ``Settings`` derived once per agent, and work in arrays allocated
+once (``rrcc.agent.workspace``).
 """
 
 from __future__ import annotations
@@ -37,8 +38,9 @@ import numba
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from rrcc.agent.coding import Coding, active_words
-from rrcc.agent.workspace import Work, work_for, workspace
+from rrcc.agent.coding import Table, active_words
+from rrcc.agent.workspace import Work
+from rrcc.config import AgentConfig
 from rrcc.spaces import GridBox
 
 START_CODES = {"best_random": 0, "previous": 1, "random": 2}
@@ -65,6 +67,33 @@ class Choice(NamedTuple):
     every conditional's D cells for Gibbs): the max of Q-learning's target."""
 
 
+class Settings(NamedTuple):
+    """How a selection searches, derived once from the agent settings (``settings_for``)."""
+
+    flat: bool
+    """Flat enumeration of every cell (agent setting ``selection`` = "flat"), else Gibbs sampling."""
+    n_random: int
+    """M, the random actions that set the width (``width_samples``)."""
+    sweeps: int
+    """K, the Gibbs sweeps (``sweeps``)."""
+    floor: float
+    """The least width of eq. 7 in norm·Q units (``width_floor`` times ``norm``)."""
+    norm: float
+    """‖F‖₁‖G‖₁: norm·Q is the sum of the active weights, Q that over norm."""
+
+
+def settings_for(config: AgentConfig, norm: float) -> Settings:
+    """The selection settings of ``config`` for codings of norm ‖F‖₁‖G‖₁ = ``norm``."""
+    norm = float(norm)
+    return Settings(
+        flat=config.selection == "flat",
+        n_random=int(config.width_samples),
+        sweeps=int(config.sweeps),
+        floor=float(config.width_floor * norm),
+        norm=norm,
+    )
+
+
 def draws(method: str, n_random: int, sweeps: int, ndim: int) -> int:
     """Number of uniforms one selection consumes: M·N for the random actions, then
     K·N for the Gibbs conditionals or 1 for the flat draw."""
@@ -81,64 +110,15 @@ def check_flat(box: GridBox, flat_limit: int) -> None:
         )
 
 
-def start_code(start: str, previous: np.ndarray | None) -> int:
-    """The kernels' code (START_CODES) of chain start ``start``: "previous" with no
-    previous cell starts at random."""
+def chain_start(start: str, previous: np.ndarray | None, ndim: int) -> tuple[int, np.ndarray]:
+    """The kernels' code (START_CODES) of chain start ``start`` and the cell the chain
+    starts from: "best_random" the best of the M random actions, "random" the first of
+    them, "previous" a copy of ``previous`` (the random start when it is None). Only
+    "previous" reads the cell; ``choose`` writes it for the others."""
     code = START_CODES[start]
-    return START_CODES["random"] if code == 1 and previous is None else code
-
-
-def select(
-    coding: Coding,
-    box: GridBox,
-    v: np.ndarray,
-    norm: float,
-    uniforms: np.ndarray,
-    *,
-    method: str,
-    n_random: int,
-    sweeps: int,
-    temperature: float,
-    width_floor: float = 0.0,
-    start: str = "best_random",
-    previous: np.ndarray | None = None,
-    work: Work | None = None,
-) -> Choice:
-    """Select an action for the action weights ``v`` of one state (eqs. 7-8).
-
-    ``uniforms`` holds ``draws(method, n_random, sweeps, N)`` numbers in [0, 1).
-    ``start`` is where the Gibbs chain starts: "best_random" the best of the M
-    random actions, "random" the first of them (uniform, whatever Q is),
-    "previous" at ``previous`` (the random start when it is None). The width of
-    eq. 7 is at least ``width_floor`` (Q units; 0, the paper's, is no floor). Flat
-    selection allocates D^N values: check ``check_flat`` first. ``work`` is
-    ``workspace(coding, n_random)``, made here if not given.
-    """
-    cell = np.zeros(box.ndim, dtype=np.int64)
-    best_cell = np.zeros(box.ndim, dtype=np.int64)
-    code = start_code(start, previous)
-    if method == "gibbs" and code == 1:
-        cell[:] = previous
-    q, best_q = choose(
-        v,
-        float(norm),
-        coding.masks,
-        coding.sensitive_masks,
-        coding.lo_by_dim,
-        coding.hi_by_dim,
-        coding.cells,
-        uniforms,
-        method == "flat",
-        int(n_random),
-        int(sweeps),
-        float(temperature),
-        float(width_floor * norm),
-        code,
-        cell,
-        best_cell,
-        work if work is not None else workspace(coding, n_random),
-    )
-    return Choice(box.centre_of(cell), cell, q, best_q)
+    if code == 1 and previous is not None:
+        return code, previous.copy()
+    return (START_CODES["random"] if code == 1 else code), np.empty(ndim, dtype=np.int64)
 
 
 @numba.njit(cache=True)
@@ -159,33 +139,25 @@ def bit_sum(v: np.ndarray, words: np.ndarray) -> float:
 
 
 @numba.njit(cache=True)
-def raw_value(v: np.ndarray, masks: np.ndarray, cell: np.ndarray) -> float:
-    """norm·Q(s, a) at the action ``cell``: v[T_a] plus v over the active features."""
-    return raw_value_in(v, masks, cell, np.empty(masks.shape[2], dtype=np.uint64))
-
-
-@numba.njit(cache=True)
 def raw_value_in(v: np.ndarray, masks: np.ndarray, cell: np.ndarray, words: np.ndarray) -> float:
-    """``raw_value`` with ``words`` (n_words uint64) as work space."""
+    """norm·Q(s, a) at the action ``cell``, v[T_a] plus v over the active features,
+    with ``words`` (n_words uint64) as work space."""
     active_words(masks, cell, words)
     return v[v.size - 1] + bit_sum(v, words)
 
 
 @numba.njit(cache=True)
-def varying_part(
-    v: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    n: int,
-    size: int,
-    others: np.ndarray,
-    out: np.ndarray,
-    diff: np.ndarray,
-) -> int:
-    """The part of norm·Q(a) that changes with a[n]: out[d] (d < size) = Σ v[k] over the
-    features k in ``others`` (sensitive to n, active on every other dimension)
-    whose interval on n holds d. Returns the first argmax d."""
-    diff[: size + 1] = 0.0
+def varying_part(v: np.ndarray, table: Table, n: int, others: np.ndarray, work: Work) -> int:
+    """The part of norm·Q(a) that changes with a[n], from the features in ``others``
+    (sensitive to n, active on every other dimension): work.out[d] (d < cells[n]) is
+    Σ v[k] over those whose interval on n holds d, built as a difference array
+    (work.diff); work.ratio[d] the same as a ratio array of the Boltzmann factors
+    work.up, work.down (``factors``). Returns the first argmax d."""
+    lo, hi, size = table.lo, table.hi, table.cells[n]
+    diff, ratio, out, up, down = work.diff, work.ratio, work.out, work.up, work.down
+    for d in range(size + 1):
+        diff[d] = 0.0
+        ratio[d] = 1.0
     for w in range(others.size):
         word = others[w]
         while word:
@@ -193,6 +165,8 @@ def varying_part(
             word &= word - np.uint64(1)
             diff[lo[n, k]] += v[k]
             diff[hi[n, k] + 1] -= v[k]
+            ratio[lo[n, k]] *= up[k]
+            ratio[hi[n, k] + 1] *= down[k]
     acc, top, top_value = 0.0, 0, -np.inf
     for d in range(size):
         acc += diff[d]
@@ -201,30 +175,6 @@ def varying_part(
         top = d if better else top
         top_value = acc if better else top_value
     return top
-
-
-@numba.njit(cache=True)
-def conditional(
-    v: np.ndarray,
-    masks: np.ndarray,
-    sensitive: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    cells: np.ndarray,
-    cell: np.ndarray,
-    n: int,
-) -> np.ndarray:
-    """norm·Q at ``cell`` with cell[n] set to each d < cells[n], by the Gibbs
-    kernel's route (``lo``, ``hi`` are (N, T_a)). For tests and inspection."""
-    others = sensitive[n].copy()
-    for m in range(cell.size):
-        if m != n:
-            others &= masks[m, cell[m]]
-    out = np.empty(cells[n])
-    varying_part(v, lo, hi, n, cells[n], others, out, np.empty(cells[n] + 1))
-    # Features not sensitive to n add the same to every cell: recover them from
-    # the value at cell itself instead of visiting them.
-    return out + (raw_value(v, masks, cell) - out[cell[n]])
 
 
 @numba.njit(cache=True)
@@ -277,13 +227,32 @@ def factors(v: np.ndarray, scale: float, up: np.ndarray, down: np.ndarray) -> bo
 
 
 @numba.njit(cache=True)
+def _masks_after(masks: np.ndarray, cell: np.ndarray, after: np.ndarray) -> None:
+    """after[n] = AND of the masks of ``cell``'s dimensions after n - 1 (after[N]: all ones)."""
+    ndim, n_words = cell.size, masks.shape[2]
+    after[ndim] = ~np.uint64(0)
+    for n in range(ndim - 1, 0, -1):
+        for w in range(n_words):
+            after[n, w] = after[n + 1, w] & masks[n, cell[n], w]
+
+
+@numba.njit(cache=True)
+def _resample(work: Work, size: int, current: int, top: int, u: float, scale: float, greedy: bool, ratios: bool) -> int:
+    """The new cell of a conditional (``varying_part`` in ``work``) drawn at the uniform ``u``:
+    greedy its argmax ``top`` (keeping ``current`` on ties), else by the ratio array when
+    ``ratios`` (``factors`` usable), else by one exp per cell."""
+    out = work.out
+    if greedy:
+        return current if out[current] >= out[top] else top
+    if ratios:
+        return draw_ratio(work.ratio, size, u, work.scratch)
+    return draw(out, size, scale, u, out[top], work.scratch)
+
+
+@numba.njit(cache=True)
 def gibbs_in(
     v: np.ndarray,
-    masks: np.ndarray,
-    sensitive: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    cells: np.ndarray,
+    table: Table,
     cell: np.ndarray,
     uniforms: np.ndarray,
     sweeps: int,
@@ -295,84 +264,34 @@ def gibbs_in(
     """K Gibbs sweeps from ``cell``, which ends as the sample; ``best_cell`` ends as
     the best cell met. Greedy takes each conditional's argmax (keeping the current
     cell on ties). Returns (norm·Q of the sample, norm·Q of the best met)."""
+    masks, sensitive, cells = table.masks, table.sensitive, table.cells
     ndim, n_words = cells.size, masks.shape[2]
-    out, diff, ratio, scratch = work.out, work.diff, work.ratio, work.scratch
-    up, down = work.up, work.down
+    out = work.out
     # others = AND of the masks of the dimensions before n (already resampled this
     # sweep, kept in `before`) and after n (`after`, from the previous sweep).
     after, before, others = work.after, work.before, work.others
-    ratios = False if greedy else factors(v, scale, up, down)
+    ratios = False if greedy else factors(v, scale, work.up, work.down)
     total = raw_value_in(v, masks, cell, work.words)
     best = total
     best_cell[:] = cell
     for sweep in range(sweeps):
-        after[ndim] = ~np.uint64(0)
-        for n in range(ndim - 1, 0, -1):
-            for w in range(n_words):
-                after[n, w] = after[n + 1, w] & masks[n, cell[n], w]
+        _masks_after(masks, cell, after)
         before[:] = ~np.uint64(0)
         for n in range(ndim):
-            size = cells[n]
             for w in range(n_words):
                 others[w] = before[w] & after[n + 1, w] & sensitive[n, w]
-            # The part of norm·Q that changes with a[n] as a difference array over
-            # the cells (and its Boltzmann weights as a ratio array) from the
-            # features sensitive to n and active on every other dimension.
-            for d in range(size + 1):
-                diff[d] = 0.0
-                ratio[d] = 1.0
-            for w in range(n_words):
-                word = others[w]
-                while word:
-                    k = 64 * w + np.int64(trailing_zeros(word))
-                    word &= word - np.uint64(1)
-                    diff[lo[n, k]] += v[k]
-                    diff[hi[n, k] + 1] -= v[k]
-                    ratio[lo[n, k]] *= up[k]
-                    ratio[hi[n, k] + 1] *= down[k]
-            acc, top, top_value = 0.0, 0, -np.inf
-            for d in range(size):
-                acc += diff[d]
-                out[d] = acc
-                better = acc > top_value  # selects, not branches: the argmax is unpredictable
-                top = d if better else top
-                top_value = acc if better else top_value
+            top = varying_part(v, table, n, others, work)
             base = total - out[cell[n]]
             if out[top] + base > best:
                 best = out[top] + base
                 best_cell[:] = cell
                 best_cell[n] = top
-            u = uniforms[sweep * ndim + n]
-            if greedy:
-                new = cell[n] if out[cell[n]] >= out[top] else top
-            elif ratios:
-                new = draw_ratio(ratio, size, u, scratch)
-            else:
-                new = draw(out, size, scale, u, out[top], scratch)
+            new = _resample(work, cells[n], cell[n], top, uniforms[sweep * ndim + n], scale, greedy, ratios)
             total = out[new] + base
             cell[n] = new
             for w in range(n_words):
                 before[w] &= masks[n, new, w]
     return total, best
-
-
-def gibbs(
-    v: np.ndarray,
-    masks: np.ndarray,
-    sensitive: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    cells: np.ndarray,
-    cell: np.ndarray,
-    uniforms: np.ndarray,
-    sweeps: int,
-    scale: float,
-    greedy: bool,
-    best_cell: np.ndarray,
-) -> tuple[float, float]:
-    """``gibbs_in`` with its own work arrays (for tests and inspection)."""
-    work = work_for(masks.shape[2], cells, v.size - 1, 1)
-    return gibbs_in(v, masks, sensitive, lo, hi, cells, cell, uniforms, sweeps, scale, greedy, best_cell, work)
 
 
 @numba.njit(cache=True)
@@ -433,27 +352,25 @@ def inverse_width(mean: float, std: float, temperature: float, floor: float) -> 
 @numba.njit(cache=True)
 def choose(
     v: np.ndarray,
-    norm: float,
-    masks: np.ndarray,
-    sensitive: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    cells: np.ndarray,
+    table: Table,
+    settings: Settings,
     uniforms: np.ndarray,
-    flat: bool,
-    n_random: int,
-    sweeps: int,
     temperature: float,
-    floor: float,
     start: int,
     cell: np.ndarray,
     best_cell: np.ndarray,
     work: Work,
 ) -> tuple[float, float]:
-    """One selection (eqs. 7-8), flat or Gibbs, in the work arrays ``work``: see
-    ``select_gibbs`` and ``select_flat``. Returns (Q of the chosen cell, Q of the best met)."""
-    if flat:
-        return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell, best_cell, work)
+    """One selection (eqs. 7-8) for the action weights ``v`` of one state, over the
+    action ``table``'s cells, in the work arrays ``work``. ``uniforms`` holds ``draws``
+    numbers in [0, 1). Gibbs: the random stage, then K sweeps from ``start``
+    (START_CODES; 1 starts at ``cell`` as given); flat: eq. 7 over every cell, the width
+    from the M random actions. The width is at least ``settings.floor``; T = 0 is
+    greedy. ``cell`` ends as the chosen cell, ``best_cell`` as the best met. Returns
+    (Q of the chosen cell, Q of the best met)."""
+    if settings.flat:
+        return _flat(v, table, settings, uniforms, temperature, cell, best_cell, work)
+    masks, cells, n_random = table.masks, table.cells, settings.n_random
     ndim = cells.size
     best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
     if start == 0:
@@ -462,68 +379,15 @@ def choose(
         for n in range(ndim):
             cell[n] = uniform_cell(uniforms[n], cells[n])
     chain_best = work.chain_best
-    scale = inverse_width(mean, std, temperature, floor)
+    scale = inverse_width(mean, std, temperature, settings.floor)
     _, met = gibbs_in(
-        v,
-        masks,
-        sensitive,
-        lo,
-        hi,
-        cells,
-        cell,
-        uniforms[n_random * ndim :],
-        sweeps,
-        scale,
-        temperature == 0.0,
-        chain_best,
-        work,
+        v, table, cell, uniforms[n_random * ndim :], settings.sweeps, scale, temperature == 0.0, chain_best, work
     )
     if met > best:
         best_cell[:] = chain_best
     # Exact sums for the two reported values (the chain's totals are running sums).
+    norm = settings.norm
     return (raw_value_in(v, masks, cell, work.words) / norm, raw_value_in(v, masks, best_cell, work.words) / norm)
-
-
-def select_gibbs(
-    v: np.ndarray,
-    norm: float,
-    masks: np.ndarray,
-    sensitive: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    cells: np.ndarray,
-    uniforms: np.ndarray,
-    n_random: int,
-    sweeps: int,
-    temperature: float,
-    floor: float,
-    start: int,
-    cell: np.ndarray,
-    best_cell: np.ndarray,
-) -> tuple[float, float]:
-    """Random stage, then K Gibbs sweeps from ``start`` (START_CODES; 1 uses ``cell``
-    as given), the width at least ``floor`` (norm·Q units). ``cell`` ends as the chosen
-    cell, ``best_cell`` as the best met. Returns (Q of the chosen cell, Q of the best met)."""
-    work = work_for(masks.shape[2], cells, v.size - 1, n_random)
-    return choose(
-        v,
-        norm,
-        masks,
-        sensitive,
-        lo,
-        hi,
-        cells,
-        uniforms,
-        False,
-        n_random,
-        sweeps,
-        temperature,
-        floor,
-        start,
-        cell,
-        best_cell,
-        work,
-    )
 
 
 @numba.njit(cache=True)
@@ -554,17 +418,17 @@ def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarra
 @numba.njit(cache=True)
 def _flat(
     v: np.ndarray,
-    norm: float,
-    masks: np.ndarray,
-    cells: np.ndarray,
+    table: Table,
+    settings: Settings,
     uniforms: np.ndarray,
-    n_random: int,
     temperature: float,
-    floor: float,
     cell: np.ndarray,
     best_cell: np.ndarray,
     work: Work,
 ) -> tuple[float, float]:
+    """Eq. 7 over all cells, the width from the M random actions, drawn with
+    uniforms[M·N]: ``choose`` for flat selection (``best_cell`` ends as the argmax)."""
+    masks, cells, n_random = table.masks, table.cells, settings.n_random
     _, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
     values = all_values(v, masks, cells)
     top = values.argmax()
@@ -573,7 +437,7 @@ def _flat(
         chosen = draw(
             values,
             values.size,
-            inverse_width(mean, std, temperature, floor),
+            inverse_width(mean, std, temperature, settings.floor),
             uniforms[n_random * cells.size],
             values[top],
             np.empty(values.size),
@@ -581,23 +445,5 @@ def _flat(
     for n in range(cells.size - 1, -1, -1):
         cell[n], chosen = chosen % cells[n], chosen // cells[n]
         best_cell[n], top = top % cells[n], top // cells[n]
+    norm = settings.norm
     return (raw_value_in(v, masks, cell, work.words) / norm, raw_value_in(v, masks, best_cell, work.words) / norm)
-
-
-def select_flat(
-    v: np.ndarray,
-    norm: float,
-    masks: np.ndarray,
-    cells: np.ndarray,
-    uniforms: np.ndarray,
-    n_random: int,
-    temperature: float,
-    floor: float,
-    cell: np.ndarray,
-    best_cell: np.ndarray,
-) -> tuple[float, float]:
-    """Eq. 7 over all cells, width from the M random actions, drawn with
-    uniforms[M·N]. ``cell`` ends as the chosen, ``best_cell`` as the argmax.
-    Returns (Q of the chosen cell, the max of Q)."""
-    work = work_for(masks.shape[2], cells, v.size - 1, n_random)
-    return _flat(v, norm, masks, cells, uniforms, n_random, temperature, floor, cell, best_cell, work)

@@ -19,11 +19,14 @@ the best the search met (``cut``); SARSA(λ) never does. An episode's end clears
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
 from rrcc.agent import coding, qfunction
+from rrcc.agent.coding import Table
+from rrcc.agent.rule import UpdateRule
 
 CUTOFF = 1e-3
 """The smallest coefficient (γλ)^k a trace keeps."""
@@ -40,6 +43,20 @@ def length(decay: float) -> int:
     return int(math.floor(math.log(CUTOFF) / math.log(decay))) + 1
 
 
+class Held(NamedTuple):
+    """A trace's rows, as ``apply`` reads them (``Trace.rows``): decision i of the first
+    ``size`` is (features[i, :counts[i]], cells[i]) with coefficient coefficients[i]."""
+
+    features: np.ndarray
+    """(rows, T_s) int64: the active state features, padded."""
+    counts: np.ndarray
+    """(rows,) int64: how many of each row's features are real."""
+    cells: np.ndarray
+    """(rows, N_action) int64: the action cells."""
+    coefficients: np.ndarray
+    """(rows,) float64: (γλ)^k of the decision k back."""
+
+
 class Trace:
     """The decisions of the current episode that still carry eligibility, oldest first."""
 
@@ -54,6 +71,10 @@ class Trace:
 
     def clear(self) -> None:
         self.size = 0
+
+    def rows(self) -> Held:
+        """Every row (the first ``size`` hold decisions)."""
+        return Held(self.features, self.counts, self.cells, self.coefficients)
 
     def push(self, features: np.ndarray, cell: np.ndarray) -> None:
         """Decay every held coefficient by γλ and add the decision just learnt from,
@@ -94,24 +115,12 @@ class Trace:
 
 
 @numba.njit(cache=True)
-def apply(
-    w: np.ndarray,
-    error: float,
-    features: np.ndarray,
-    counts: np.ndarray,
-    cells: np.ndarray,
-    coefficients: np.ndarray,
-    size: int,
-    action_masks: np.ndarray,
-    alpha: float,
-    norm: float,
-    literal: bool,
-    complement: bool,
-) -> None:
-    """w += α δ c_k φ_k for the held decisions k (eq. 11 with its step scaled by c_k)."""
-    g = np.empty(64 * action_masks.shape[2], dtype=np.int64)
-    words = np.empty(action_masks.shape[2], dtype=np.uint64)
+def apply(w: np.ndarray, error: float, held: Held, size: int, action: Table, rule: UpdateRule) -> None:
+    """w += α δ c_k φ_k for the first ``size`` decisions k of ``held`` (eq. 11 with its
+    step scaled by c_k), δ = ``error``."""
+    g = np.empty(64 * action.masks.shape[2], dtype=np.int64)
+    words = np.empty(action.masks.shape[2], dtype=np.uint64)
     for i in range(size):
-        ng = coding.active_into(action_masks, cells[i], words, g)
-        step = qfunction.eta(alpha, error * coefficients[i], norm, literal)
-        qfunction.update(w, features[i, : counts[i]], g[:ng], step, complement)
+        ng = coding.active_into(action.masks, held.cells[i], words, g)
+        step = qfunction.eta(rule.alpha, error * held.coefficients[i], rule.norm, rule.literal)
+        qfunction.update(w, held.features[i, : held.counts[i]], g[:ng], step, rule.complement)

@@ -1,5 +1,6 @@
 """The work arrays of the selection kernels (``rrcc.agent.selection``), allocated once per
-agent: three flat buffers (float64, uint64, int64) and the named views cut from them."""
+agent: three flat buffers (float64, uint64, int64, a ``Buffers``) and the named views cut
+from them in compiled code (a ``Work``)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from rrcc.agent.coding import Coding
+from rrcc.agent.coding import Table
 
 
 class Work(NamedTuple):
@@ -49,28 +50,40 @@ class Work(NamedTuple):
     """(T_a,) int64, the action features active at a cell."""
 
 
+class Buffers(NamedTuple):
+    """The three flat buffers a Work is cut from (``work_buffers``)."""
+
+    floats: np.ndarray
+    """float64: v, the random actions' values, the factors, the conditional's arrays."""
+    words: np.ndarray
+    """uint64: the bit sets."""
+    ints: np.ndarray
+    """int64: cells and action features."""
+
+
+@numba.njit(cache=True)
+def _dims(table: Table) -> tuple[int, int, int, int]:
+    """Words per bit set, N, T_a and D + 1 of selections over ``table``'s cells."""
+    return table.masks.shape[2], table.cells.size, table.lo.shape[1], table.cells.max() + 1
+
+
 @numba.njit(cache=True)
 def _layout(n_words: int, ndim: int, t_a: int, size: int, n_random: int) -> tuple[int, int, int]:
     """Lengths of the float64, uint64 and int64 buffers of a Work."""
     return (t_a + 1) + n_random + 2 * t_a + 4 * size, (ndim + 4) * n_words, 3 * ndim + t_a
 
 
-def work_buffers(coding: Coding, n_random: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The float64, uint64 and int64 buffers of selections over ``coding``'s cells with
-    M = ``n_random``, for ``work_views`` (three arrays dispatch quicker than a Work)."""
-    n_floats, n_words, n_ints = _layout(*_dims(coding.masks.shape[2], coding.cells, coding.n_features), n_random)
-    return np.ones(n_floats), np.zeros(n_words, dtype=np.uint64), np.zeros(n_ints, dtype=np.int64)
-
-
-def _dims(n_words: int, cells: np.ndarray, t_a: int) -> tuple[int, int, int, int]:
-    return n_words, cells.size, t_a, int(cells.max()) + 1
+def work_buffers(table: Table, n_random: int) -> Buffers:
+    """The buffers of selections over the action ``table``'s cells with M = ``n_random``."""
+    n_floats, n_words, n_ints = _layout(*_dims(table), n_random)
+    return Buffers(np.ones(n_floats), np.zeros(n_words, dtype=np.uint64), np.zeros(n_ints, dtype=np.int64))
 
 
 @numba.njit(cache=True)
-def work_views(
-    floats: np.ndarray, words: np.ndarray, ints: np.ndarray, n_words: int, ndim: int, t_a: int, size: int, n_random: int
-) -> Work:
-    """The Work cut from ``work_buffers`` (words per bit set, N, T_a, D + 1, M)."""
+def work_views(buffers: Buffers, table: Table, n_random: int) -> Work:
+    """The Work cut from ``buffers`` (``work_buffers`` of ``table`` and ``n_random``)."""
+    n_words, ndim, t_a, size = _dims(table)
+    floats, words, ints = buffers.floats, buffers.words, buffers.ints
     v, rest = floats[: t_a + 1], floats[t_a + 1 :]
     values, rest = rest[:n_random], rest[n_random:]
     up, down, rest = rest[:t_a], rest[t_a : 2 * t_a], rest[2 * t_a :]
@@ -92,16 +105,3 @@ def work_views(
         ints[2 * ndim : 3 * ndim],
         ints[3 * ndim :],
     )
-
-
-def workspace(coding: Coding, n_random: int) -> Work:
-    """Work arrays for selections over ``coding``'s cells with M = ``n_random``."""
-    return work_for(coding.masks.shape[2], coding.cells, coding.n_features, n_random)
-
-
-def work_for(n_words: int, cells: np.ndarray, t_a: int, n_random: int) -> Work:
-    """Work arrays for ``n_words`` words per bit set, these cells, T_a features and M = ``n_random``."""
-    dims = _dims(n_words, cells, t_a)
-    n_floats, n_u, n_i = _layout(*dims, n_random)
-    buffers = np.ones(n_floats), np.zeros(n_u, dtype=np.uint64), np.zeros(n_i, dtype=np.int64)
-    return work_views(*buffers, *dims, n_random)
