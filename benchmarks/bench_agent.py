@@ -408,6 +408,8 @@ class Reference:
     def __init__(self, agent: Agent, seed: int) -> None:
         sc, ac, cfg = agent.state_coding, agent.action_coding, agent.config
         self.agent, self.w = agent, agent.weights.copy()
+        # Writeable copies of the state box's bounds: numba dispatches read-only arrays slowly.
+        self.low, self.high = agent.state_space.low.copy(), agent.state_space.high.copy()
         n_words, ndim, size = ac.masks.shape[2], ac.cells.size, int(ac.cells.max()) + 1
         t_s, t_a = sc.n_features, ac.n_features
         self.fw = np.zeros(3 * t_a + 1 + cfg.width_samples + 3 * size)
@@ -419,12 +421,12 @@ class Reference:
         self.counter = np.uint64(0)
 
     def decide(self, x: np.ndarray, reward: float) -> None:
-        a, sc, ac, cfg = self.agent, self.agent.state_coding, self.agent.action_coding, self.agent.config
+        sc, ac, cfg = self.agent.state_coding, self.agent.action_coding, self.agent.config
         self.counter = np.uint64(
             reference_decision(
                 x,
-                a._low,
-                a._high,
+                self.low,
+                self.high,
                 self.w,
                 sc.masks,
                 sc.cells,

@@ -39,14 +39,15 @@ def raw_value(v, masks, cell):
 
 def conditional(v, table, cell, n):
     """norm·Q at ``cell`` with cell[n] set to each d < cells[n], by the Gibbs kernel's
-    route (``selection.varying_part``)."""
+    route (``selection.differences``, ``selection.prefix``)."""
     others = table.sensitive[n].copy()
     for m in range(cell.size):
         if m != n:
             others &= table.masks[m, cell[m]]
-    room = work(table)
-    selection.varying_part(v, table, n, others, room)
-    out = room.out[: table.cells[n]].copy()
+    room, size = work(table), table.cells[n]
+    selection.differences(v, table.lo, table.hi, n, size, others, room.up, room.down, room.diff, room.ratio)
+    out = np.empty(size)
+    selection.prefix(room.diff, size, out)
     # Features not sensitive to n add the same to every cell: recover them from
     # the value at cell itself instead of visiting them.
     return out + (raw_value(v, table.masks, cell) - out[cell[n]])

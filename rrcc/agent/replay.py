@@ -129,19 +129,20 @@ class Buffer:
 def replay(w: np.ndarray, picks: np.ndarray, rows: Transitions, state: Table, action: Table, rule: UpdateRule) -> None:
     """The TD update of each transition ``rows[picks[i]]`` in turn, on the weights as the
     previous one left them; q_t is Q(s', cell') with those weights (0 if the discount is 0)."""
-    f = np.empty(64 * state.masks.shape[2], dtype=np.int64)
-    g = np.empty(64 * action.masks.shape[2], dtype=np.int64)
-    swords = np.empty(state.masks.shape[2], dtype=np.uint64)
-    awords = np.empty(action.masks.shape[2], dtype=np.uint64)
+    # Arrays taken out of the records once: a field read in the loop counts a reference.
+    states, cells, rewards, discounts = rows.states, rows.cells, rows.rewards, rows.discounts
+    next_states, next_cells = rows.next_states, rows.next_cells
+    masks, low, high, state_cells, action_masks = state.masks, state.low, state.high, state.cells, action.masks
+    f = np.empty(64 * masks.shape[2], dtype=np.int64)
+    g = np.empty(64 * action_masks.shape[2], dtype=np.int64)
+    swords = np.empty(masks.shape[2], dtype=np.uint64)
+    awords = np.empty(action_masks.shape[2], dtype=np.uint64)
     for i in picks:
         q_t = 0.0
-        if rows.discounts[i] != 0.0:
-            s_next = coding.cell_of(rows.next_states[i], state.low, state.high, state.cells)
-            nf = coding.active_into(state.masks, s_next, swords, f)
-            ng = coding.active_into(action.masks, rows.next_cells[i], awords, g)
+        if discounts[i] != 0.0:
+            nf = coding.active_into(masks, coding.cell_of(next_states[i], low, high, state_cells), swords, f)
+            ng = coding.active_into(action_masks, next_cells[i], awords, g)
             q_t = qfunction.value(w, f[:nf], g[:ng], rule.norm)
-        nf = coding.active_into(
-            state.masks, coding.cell_of(rows.states[i], state.low, state.high, state.cells), swords, f
-        )
-        ng = coding.active_into(action.masks, rows.cells[i], awords, g)
-        td_update(w, f[:nf], g[:ng], rows.rewards[i], rows.discounts[i], q_t, rule)
+        nf = coding.active_into(masks, coding.cell_of(states[i], low, high, state_cells), swords, f)
+        ng = coding.active_into(action_masks, cells[i], awords, g)
+        td_update(w, f[:nf], g[:ng], rewards[i], discounts[i], q_t, rule)

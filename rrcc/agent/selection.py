@@ -146,15 +146,28 @@ def raw_value_in(v: np.ndarray, masks: np.ndarray, cell: np.ndarray, words: np.n
     return v[v.size - 1] + bit_sum(v, words)
 
 
-@numba.njit(cache=True)
-def varying_part(v: np.ndarray, table: Table, n: int, others: np.ndarray, work: Work) -> int:
+# The helpers of gibbs_in's loop take arrays, not records, and are inlined into it
+# (inline="always"): called once per conditional, a call or a record's field read there
+# costs several percent of a decision (benchmarks/bench_agent.py).
+
+
+@numba.njit(cache=True, inline="always")
+def differences(
+    v: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    n: int,
+    size: int,
+    others: np.ndarray,
+    up: np.ndarray,
+    down: np.ndarray,
+    diff: np.ndarray,
+    ratio: np.ndarray,
+) -> None:
     """The part of norm·Q(a) that changes with a[n], from the features in ``others``
-    (sensitive to n, active on every other dimension): work.out[d] (d < cells[n]) is
-    Σ v[k] over those whose interval on n holds d, built as a difference array
-    (work.diff); work.ratio[d] the same as a ratio array of the Boltzmann factors
-    work.up, work.down (``factors``). Returns the first argmax d."""
-    lo, hi, size = table.lo, table.hi, table.cells[n]
-    diff, ratio, out, up, down = work.diff, work.ratio, work.out, work.up, work.down
+    (sensitive to n, active on every other dimension; ``lo``, ``hi`` are (N, T_a)), as a
+    difference array over the ``size`` cells of n (``diff``, summed by ``prefix``), and
+    its Boltzmann weights as a ratio array of the factors ``up``, ``down`` (``factors``)."""
     for d in range(size + 1):
         diff[d] = 0.0
         ratio[d] = 1.0
@@ -167,6 +180,11 @@ def varying_part(v: np.ndarray, table: Table, n: int, others: np.ndarray, work: 
             diff[hi[n, k] + 1] -= v[k]
             ratio[lo[n, k]] *= up[k]
             ratio[hi[n, k] + 1] *= down[k]
+
+
+@numba.njit(cache=True, inline="always")
+def prefix(diff: np.ndarray, size: int, out: np.ndarray) -> int:
+    """out[d] = diff[0] + ... + diff[d] for d < size; returns the first argmax d."""
     acc, top, top_value = 0.0, 0, -np.inf
     for d in range(size):
         acc += diff[d]
@@ -226,7 +244,7 @@ def factors(v: np.ndarray, scale: float, up: np.ndarray, down: np.ndarray) -> bo
     return usable
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _masks_after(masks: np.ndarray, cell: np.ndarray, after: np.ndarray) -> None:
     """after[n] = AND of the masks of ``cell``'s dimensions after n - 1 (after[N]: all ones)."""
     ndim, n_words = cell.size, masks.shape[2]
@@ -234,19 +252,6 @@ def _masks_after(masks: np.ndarray, cell: np.ndarray, after: np.ndarray) -> None
     for n in range(ndim - 1, 0, -1):
         for w in range(n_words):
             after[n, w] = after[n + 1, w] & masks[n, cell[n], w]
-
-
-@numba.njit(cache=True)
-def _resample(work: Work, size: int, current: int, top: int, u: float, scale: float, greedy: bool, ratios: bool) -> int:
-    """The new cell of a conditional (``varying_part`` in ``work``) drawn at the uniform ``u``:
-    greedy its argmax ``top`` (keeping ``current`` on ties), else by the ratio array when
-    ``ratios`` (``factors`` usable), else by one exp per cell."""
-    out = work.out
-    if greedy:
-        return current if out[current] >= out[top] else top
-    if ratios:
-        return draw_ratio(work.ratio, size, u, work.scratch)
-    return draw(out, size, scale, u, out[top], work.scratch)
 
 
 @numba.njit(cache=True)
@@ -264,13 +269,15 @@ def gibbs_in(
     """K Gibbs sweeps from ``cell``, which ends as the sample; ``best_cell`` ends as
     the best cell met. Greedy takes each conditional's argmax (keeping the current
     cell on ties). Returns (norm·Q of the sample, norm·Q of the best met)."""
-    masks, sensitive, cells = table.masks, table.sensitive, table.cells
+    masks, sensitive, lo, hi, cells = table.masks, table.sensitive, table.lo, table.hi, table.cells
     ndim, n_words = cells.size, masks.shape[2]
-    out = work.out
+    # Arrays taken out of the records once: a record's field read in the loop would
+    # count a reference up and down each time.
+    out, diff, ratio, scratch, up, down = work.out, work.diff, work.ratio, work.scratch, work.up, work.down
     # others = AND of the masks of the dimensions before n (already resampled this
     # sweep, kept in `before`) and after n (`after`, from the previous sweep).
     after, before, others = work.after, work.before, work.others
-    ratios = False if greedy else factors(v, scale, work.up, work.down)
+    ratios = False if greedy else factors(v, scale, up, down)
     total = raw_value_in(v, masks, cell, work.words)
     best = total
     best_cell[:] = cell
@@ -278,15 +285,23 @@ def gibbs_in(
         _masks_after(masks, cell, after)
         before[:] = ~np.uint64(0)
         for n in range(ndim):
+            size = cells[n]
             for w in range(n_words):
                 others[w] = before[w] & after[n + 1, w] & sensitive[n, w]
-            top = varying_part(v, table, n, others, work)
+            differences(v, lo, hi, n, size, others, up, down, diff, ratio)
+            top = prefix(diff, size, out)
             base = total - out[cell[n]]
             if out[top] + base > best:
                 best = out[top] + base
                 best_cell[:] = cell
                 best_cell[n] = top
-            new = _resample(work, cells[n], cell[n], top, uniforms[sweep * ndim + n], scale, greedy, ratios)
+            u = uniforms[sweep * ndim + n]
+            if greedy:
+                new = cell[n] if out[cell[n]] >= out[top] else top
+            elif ratios:
+                new = draw_ratio(ratio, size, u, scratch)
+            else:
+                new = draw(out, size, scale, u, out[top], scratch)
             total = out[new] + base
             cell[n] = new
             for w in range(n_words):

@@ -118,9 +118,12 @@ class Trace:
 def apply(w: np.ndarray, error: float, held: Held, size: int, action: Table, rule: UpdateRule) -> None:
     """w += α δ c_k φ_k for the first ``size`` decisions k of ``held`` (eq. 11 with its
     step scaled by c_k), δ = ``error``."""
-    g = np.empty(64 * action.masks.shape[2], dtype=np.int64)
-    words = np.empty(action.masks.shape[2], dtype=np.uint64)
+    # Arrays taken out of the records once: a field read in the loop counts a reference.
+    features, counts, cells, coefficients = held.features, held.counts, held.cells, held.coefficients
+    masks = action.masks
+    g = np.empty(64 * masks.shape[2], dtype=np.int64)
+    words = np.empty(masks.shape[2], dtype=np.uint64)
     for i in range(size):
-        ng = coding.active_into(action.masks, held.cells[i], words, g)
-        step = qfunction.eta(rule.alpha, error * held.coefficients[i], rule.norm, rule.literal)
-        qfunction.update(w, held.features[i, : held.counts[i]], g[:ng], step, rule.complement)
+        ng = coding.active_into(masks, cells[i], words, g)
+        step = qfunction.eta(rule.alpha, error * coefficients[i], rule.norm, rule.literal)
+        qfunction.update(w, features[i, : counts[i]], g[:ng], step, rule.complement)
