@@ -115,15 +115,46 @@ def test_no_rrcc_import_hides_inside_a_function():
     assert hidden == []
 
 
+MAX_LINES = 60
+"""Lines of a function, compiled or not: a long kernel is split into helpers numba inlines or calls."""
+MAX_PARAMETERS = 12
+"""Parameters of a function, compiled or not (self and cls aside): more go in a record
+(a kernel takes typed records, as rrcc.agent.kernel's do)."""
+
+
+def _functions(tree: ast.AST):
+    return (n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)))
+
+
+def _parameters(node: ast.FunctionDef | ast.AsyncFunctionDef) -> list[str]:
+    args = node.args
+    names = [a.arg for a in (*args.posonlyargs, *args.args, *args.kwonlyargs)]
+    names += [a.arg for a in (args.vararg, args.kwarg) if a is not None]
+    return names[1:] if names[:1] in (["self"], ["cls"]) else names
+
+
 @pytest.mark.parametrize("path", MODULES, ids=_name)
 def test_module_and_functions_stay_readable(path):
     source = path.read_text()
     assert len(source.splitlines()) <= 620, f"{_name(path)} has {len(source.splitlines())} lines"
-    long = []
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            compiled = any("njit" in ast.unparse(d) or "jit" in ast.unparse(d) for d in node.decorator_list)
-            length = node.end_lineno - node.lineno + 1
-            if length > 60 and not compiled:
-                long.append(f"{node.name}: {length} lines")
+    long = [
+        f"{node.name}: {node.end_lineno - node.lineno + 1} lines"
+        for node in _functions(ast.parse(source))
+        if node.end_lineno - node.lineno + 1 > MAX_LINES
+    ]
     assert long == []
+
+
+@pytest.mark.parametrize("path", MODULES, ids=_name)
+def test_functions_take_few_parameters(path):
+    many = [
+        f"{node.name}: {len(_parameters(node))} parameters"
+        for node in _functions(ast.parse(path.read_text()))
+        if len(_parameters(node)) > MAX_PARAMETERS
+    ]
+    assert many == []
+
+
+def test_the_parameter_count_is_the_signatures():
+    tree = ast.parse("def f(a, /, b, *c, d, **e): pass\nclass K:\n    def m(self, x): pass\n    def n(cls): pass")
+    assert [_parameters(node) for node in _functions(tree)] == [["a", "b", "d", "c", "e"], ["x"], []]
