@@ -186,8 +186,8 @@ def by_dimension(repeats: int, budget: float) -> list[dict]:
 
 # ---------------------------------------------------------------------------------
 # The yardstick: one minimal fused kernel per decision, written for this benchmark
-# (not used by rrcc). It does an arm8 decision's work with every shortcut the issue
-# measured: features by 64-bit masks, M random actions and K Gibbs sweeps with
+# (not used by rrcc). It does an arm8 decision's work with every shortcut known to
+# pay: features by 64-bit masks, M random actions and K Gibbs sweeps with
 # in-kernel counter-based random numbers, Boltzmann weights as products of per-feature
 # factors (no exp per cell), Q(s, a) and eq. 11 on the compact weights, work arrays
 # allocated once. Random coding with complements only.

@@ -1,6 +1,6 @@
 """A box with a regular grid per dimension: the discretisation that the codings
-and the action selection share (READING.md: "each dimension split into D regular
-cells")."""
+and the action selection share (docs/paper.md, "Action grid": each action component
+is cut into D equal cells, and states are read as the cell of a state grid)."""
 
 from __future__ import annotations
 
