@@ -13,6 +13,10 @@
 4. ``--by-n 2,4,8,16,32``: instead of the above, the agent's whole cost per decision
    (select+update, as in 1) as the robot grows: N state and N action joints at D = 10,
    arm8's other settings, Gibbs and (while D^N is within ``flat_limit``) flat.
+5. ``--against PATH``: instead of the above, select+update (as in 1, arm8) of this
+   checkout's agent against the agent of the checkout at PATH, run in one worker process
+   (PYTHONPATH=PATH): the two take turns, ``--batch`` decisions each, on the same states
+   and rewards, so that a change in the machine's load falls on both alike.
 
 Each figure is the median over ``--repeats`` runs (seeds 0, 1, ...) of the
 per-run median; a ratio is the median of the per-run ratios. The machine is named
@@ -21,6 +25,7 @@ in the output and the JSON.
     python benchmarks/bench_agent.py [--decisions 3000] [--repeats 5] [--json out.json]
                                      [--reference-only]
     python benchmarks/bench_agent.py --by-n 2,4,6,8,12,16,24,32 [--repeats 3] [--json out.json]
+    python benchmarks/bench_agent.py --against ../other-checkout [--decisions 3000] [--repeats 5] [--batch 100]
 """
 
 from __future__ import annotations
@@ -28,7 +33,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -481,6 +489,82 @@ def reference_run(decisions: int, seed: int) -> dict[str, float]:
     return {"agent_us": a, "reference_us": b, "ratio": a / b}
 
 
+class Stepper:
+    """select+update of an arm8 agent on a fixed stream of random states and rewards, a few
+    decisions at a time (``--against``)."""
+
+    def __init__(self, seed: int, decisions: int) -> None:
+        self.agent = arm_agent(8, seed)
+        rng = np.random.default_rng(seed)
+        self.states = rng.uniform(-LIMIT, LIMIT, (decisions + 1, 8))
+        self.rewards = (rng.random(decisions) < 0.05).astype(float)
+        timestep = dm_env.restart({"position": self.states[0]})
+        self.agent.observe_first(timestep)
+        self.action = self.agent.select_action(timestep)
+        self.done = 0
+
+    def step(self, count: int) -> list[float]:
+        """Seconds of each of the next ``count`` decisions (``observe`` + ``select_action``)."""
+        seconds, agent = [], self.agent
+        for x, r in zip(self.states[self.done + 1 : self.done + 1 + count], self.rewards[self.done :]):
+            timestep = dm_env.transition(r, {"position": x})
+            t0 = time.perf_counter()
+            agent.observe(self.action, timestep)
+            self.action = agent.select_action(timestep)
+            seconds.append(time.perf_counter() - t0)
+        self.done += len(seconds)
+        return seconds
+
+
+def serve() -> None:
+    """The worker of ``--against``: "start SEED DECISIONS" makes a Stepper, "step K" answers
+    its K seconds as a JSON list, one line each."""
+    stepper = None
+    for line in sys.stdin:
+        command, *values = line.split()
+        if command == "start":
+            stepper = Stepper(int(values[0]), int(values[1]))
+            print("[]", flush=True)
+        else:
+            print(json.dumps(stepper.step(int(values[0]))), flush=True)
+
+
+def against(other: Path, decisions: int, repeats: int, batch: int) -> dict:
+    """Table 5, printed; returns its figures."""
+    env = {**os.environ, "PYTHONPATH": str(other.resolve())}
+    worker = subprocess.Popen(
+        [sys.executable, __file__, "--serve"], env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+
+    def ask(line: str) -> list[float]:
+        worker.stdin.write(line + "\n")
+        worker.stdin.flush()
+        return json.loads(worker.stdout.readline())
+
+    runs = []
+    try:
+        for seed in range(repeats):
+            here, there = Stepper(seed, decisions), []
+            ask(f"start {seed} {decisions}")
+            here.step(5), ask("step 5")  # compile (or load the numba cache) outside the timing
+            mine = []
+            for i in range(0, decisions - 5, batch):
+                for side in ("here", "there") if i // batch % 2 else ("there", "here"):  # alternate who goes first
+                    if side == "here":
+                        mine.extend(here.step(batch))
+                    else:
+                        there.extend(ask(f"step {batch}"))
+            runs.append({"this_us": us(mine), "other_us": us(there), "ratio": us(mine) / us(there)})
+    finally:
+        worker.stdin.close()
+        worker.wait()
+    report = {name: statistics.median(r[name] for r in runs) for name in runs[0]}
+    print(f"select+update (arm8, {decisions} decisions x {repeats} runs, turns of {batch}): this checkout vs {other}")
+    for name in runs[0]:
+        print(f"{name:<10}{report[name]:>10.3f}   " + " ".join(f"{r[name]:.3f}" for r in runs))
+    return {"machine": machine(), "settings": ARM8, "against": str(other), "batch": batch, "runs": runs, **report}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--decisions", type=int, default=3000, help="decisions per run (arm8 stages)")
@@ -491,7 +575,17 @@ def main() -> None:
         "--reference-only", action="store_true", help="only the comparison with the reference kernel (table 2)"
     )
     parser.add_argument("--by-n", metavar="N,N,...", help="only the cost per decision for these N (table 4)")
+    parser.add_argument("--against", metavar="PATH", type=Path, help="only this agent against PATH's, in turns (5)")
+    parser.add_argument("--batch", type=int, default=100, help="decisions per turn with --against")
+    parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.serve:
+        return serve()
+    if args.against:
+        report = against(args.against, args.decisions, args.repeats, args.batch)
+        if args.json:
+            Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+        return None
     if args.by_n:
         report = cost_by_n([int(n) for n in args.by_n.split(",")], args.repeats, args.budget)
         if args.json:

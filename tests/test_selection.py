@@ -85,7 +85,7 @@ def select(
     previous=None,
 ):
     """A Choice for the action weights ``v`` of one state, as the agent makes it."""
-    start, cell = selection.chain_start(start, previous, box.ndim)
+    start, cell = selection.chain_start(selection.START_CODES[start], previous, box.ndim)
     best = np.zeros(box.ndim, dtype=np.int64)
     table = coding.table_of(code, box)
     q, best_q = choose(

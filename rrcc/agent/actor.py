@@ -103,6 +103,7 @@ class Agent:
         self._next = None  # (observation, state features, Choice) chosen in s'
         self._previous = None  # cell of the last decision, for chain_start "previous"
         self._best = np.zeros(action.ndim, dtype=np.int64)  # best cell met by the last selection
+        self._n_state = parts.state_coding.n_features  # the most state features active at once
         self.buffer = (
             replay.Buffer(config.replay_capacity, parts.state_space.ndim, action.ndim)
             if config.replay or config.replay_backward
@@ -180,7 +181,7 @@ class Agent:
         if temperature is None:
             temperature = self.config.temperature_at(self.decisions)
         v = qfunction.action_weights(self.weights, features)
-        start, cell = selection.chain_start(self.config.chain_start, self._previous, self._best.size)
+        start, cell = selection.chain_start(self._kernel.selection.start, self._previous, self._best.size)
         best = np.zeros(self._best.size, dtype=np.int64)
         uniforms = self.rng.random(out=self._uniforms)
         q, best_q = kernel.select(v, uniforms, float(temperature), start, cell, best, self._plain)
@@ -200,8 +201,8 @@ class Agent:
         ``learn_f`` and ``learn_cell`` of the previous decision, its reward and discount,
         then ``learn`` on it with the choice's Q as q_t. Python work here is per
         decision: keep it short."""
-        start, cell = selection.chain_start(self.config.chain_start, self._previous, self._best.size)
-        action, f = np.empty(cell.size), np.empty(self.state_coding.n_features, dtype=np.int64)
+        start, cell = selection.chain_start(self._kernel.selection.start, self._previous, self._best.size)
+        action, f = np.empty(cell.size), np.empty(self._n_state, dtype=np.int64)
         learn, stream = learn_f is not None, self._stream
         count, q, best_q, q_tm1, error = kernel.decide(
             x,

@@ -89,20 +89,21 @@ def decide(
     ``w`` before this update. Returns (number of features, Q chosen, best Q met,
     Q(s, a) before the update, TD error; NaN for both when not learning)."""
     k = named(kernel)
+    state, table, settings, rule = k.state, k.action, k.selection, k.rule  # read once: see module docstring
     f, cell, best_cell, action = out
     if stream != 0:
         pcg64.fill(stream, uniforms)
-    work = workspace.work_views(k.buffers, k.action, k.selection.n_random)
-    count = _features_into(x, k.state, f)
+    work = workspace.work_views(k.buffers, table, settings.n_random)
+    count = _features_into(x, state, f)
     qfunction.action_weights_into(w, f[:count], work.v)
-    q, best_q = selection.choose(work.v, k.action, k.selection, uniforms, temperature, start, cell, work.best, work)
+    q, best_q = selection.choose(work.v, table, settings, uniforms, temperature, start, cell, work.best, work)
     best_cell[:] = work.best
-    coding.centre_into(cell, k.action.low, k.action.high, k.action.cells, action)
+    coding.centre_into(cell, table.low, table.high, table.cells, action)
     learn, learn_f, learn_cell, r_t, discount_t = previous
     q_tm1, error = np.nan, np.nan
     if learn:
-        g = work.g[: coding.active_into(k.action.masks, learn_cell, work.words, work.g)]
-        q_tm1, error = td_update(w, learn_f, g, r_t, discount_t, q if k.rule.sarsa else best_q, k.rule)
+        g = work.g[: coding.active_into(table.masks, learn_cell, work.words, work.g)]
+        q_tm1, error = td_update(w, learn_f, g, r_t, discount_t, q if rule.sarsa else best_q, rule)
     return count, q, best_q, q_tm1, error
 
 

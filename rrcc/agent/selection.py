@@ -80,6 +80,8 @@ class Settings(NamedTuple):
     """The least width of eq. 7 in norm·Q units (``width_floor`` times ``norm``)."""
     norm: float
     """‖F‖₁‖G‖₁: norm·Q is the sum of the active weights, Q that over norm."""
+    start: int
+    """Where the Gibbs chain starts (``chain_start``, as a START_CODES code)."""
 
 
 def settings_for(config: AgentConfig, norm: float) -> Settings:
@@ -91,6 +93,7 @@ def settings_for(config: AgentConfig, norm: float) -> Settings:
         sweeps=int(config.sweeps),
         floor=float(config.width_floor * norm),
         norm=norm,
+        start=START_CODES[config.chain_start],
     )
 
 
@@ -110,15 +113,17 @@ def check_flat(box: GridBox, flat_limit: int) -> None:
         )
 
 
-def chain_start(start: str, previous: np.ndarray | None, ndim: int) -> tuple[int, np.ndarray]:
-    """The kernels' code (START_CODES) of chain start ``start`` and the cell the chain
-    starts from: "best_random" the best of the M random actions, "random" the first of
-    them, "previous" a copy of ``previous`` (the random start when it is None). Only
-    "previous" reads the cell; ``choose`` writes it for the others."""
-    code = START_CODES[start]
-    if code == 1 and previous is not None:
-        return code, previous.copy()
-    return (START_CODES["random"] if code == 1 else code), np.empty(ndim, dtype=np.int64)
+def chain_start(start: int, previous: np.ndarray | None, ndim: int) -> tuple[int, np.ndarray]:
+    """The kernels' code of this decision's chain start and the cell the chain starts
+    from, for the chain start ``start`` (a START_CODES code): "best_random" the best of
+    the M random actions, "random" the first of them, "previous" a copy of ``previous``
+    (the random start when it is None). Only "previous" reads the cell; ``choose``
+    writes it for the others."""
+    if start != 1:
+        return start, np.empty(ndim, dtype=np.int64)
+    if previous is None:
+        return 2, np.empty(ndim, dtype=np.int64)
+    return 1, previous.copy()
 
 
 @numba.njit(cache=True)
