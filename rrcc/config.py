@@ -45,6 +45,9 @@ SENSITIVE_COMPONENTS = 2.4
 p = 2.4 / n, the paper's p = 0.3 at N = 8; arm16 learns with 0.15 and not with 0.3 (docs/results.md)."""
 MAX_DEFAULT_SENSITIVITY = 0.6
 """The default p for a coding of few components (n <= 4): the paper's rod's."""
+UNBUDGETED_ANNEAL_DECISIONS = 40_000
+"""The anneal's span where none is set and no budget is known (``AgentConfig.anneal_span``): the span every run had
+before the anneal followed the budget, and ``rrcc train``'s default budget."""
 DEFAULT_GRID_CELLS = 256
 """The default regular grid has at most this many cells per side: the paper's baselines (6^3, 4^4, 2^8)."""
 
@@ -75,9 +78,11 @@ class AgentConfig:
     """T of eq. 7 at the start of the run (0 means greedy)."""
     temperature_end: float | None = 0.1
     """If set, T is annealed linearly to this value over ``anneal_decisions`` (none: T stays constant, the paper's)."""
-    anneal_decisions: int = 40_000
-    """Decisions over which T goes linearly from ``temperature`` to ``temperature_end`` (needed with
-    ``temperature_end``); T stays at ``temperature_end`` after them."""
+    anneal_decisions: int | None = None
+    """Decisions over which T goes linearly from ``temperature`` to ``temperature_end`` (> 0 with ``temperature_end``);
+    T stays at ``temperature_end`` after them. None: the run's own budget (``rrcc train --decisions``, a sweep cell's
+    ``decisions``; a resumed run keeps the span it started with), or 40,000 where no budget is known (an agent made
+    in Python: pass ``anneal_decisions`` to match a run)."""
     selection: Selection = "gibbs"
     """Gibbs sampling (eq. 8) or flat enumeration of all D^N action cells (eq. 7)."""
     sweeps: int = 40
@@ -149,8 +154,13 @@ class AgentConfig:
             "a finite number >= 0 or none",
             self.temperature_end,
         )
-        _check(self.anneal_decisions >= 0, "anneal_decisions", "an integer >= 0", self.anneal_decisions)
-        if self.temperature_end is not None and self.anneal_decisions <= 0:
+        _check(
+            self.anneal_decisions is None or self.anneal_decisions >= 0,
+            "anneal_decisions",
+            "an integer >= 0 or none (the run's budget)",
+            self.anneal_decisions,
+        )
+        if self.temperature_end is not None and self.anneal_decisions is not None and self.anneal_decisions <= 0:
             raise ValueError(
                 f"agent setting 'temperature_end' ({self.temperature_end!r}) needs a positive "
                 f"'anneal_decisions' to anneal over, found anneal_decisions = {self.anneal_decisions!r}"
@@ -194,11 +204,23 @@ class AgentConfig:
             return self.sensitivity
         return max(MIN_SENSITIVITY, min(MAX_DEFAULT_SENSITIVITY, SENSITIVE_COMPONENTS / ndim))
 
+    def for_budget(self, decisions: int) -> AgentConfig:
+        """These settings for a run of ``decisions`` decisions: an anneal span left unset (none) spans the budget;
+        one that is set, by a task file, a preset or a flag, stays as it is."""
+        if self.anneal_decisions is not None:
+            return self
+        return self.replace(anneal_decisions=decisions)
+
+    @property
+    def anneal_span(self) -> int:
+        """The decisions the anneal of T spans: ``anneal_decisions``, or 40,000 where it is unset (no budget known)."""
+        return UNBUDGETED_ANNEAL_DECISIONS if self.anneal_decisions is None else self.anneal_decisions
+
     def temperature_at(self, decision: int) -> float:
         """The temperature T in force at the given decision index (0-based)."""
         if self.temperature_end is None:
             return self.temperature
-        frac = min(decision / self.anneal_decisions, 1.0)
+        frac = min(decision / self.anneal_span, 1.0)
         return self.temperature + frac * (self.temperature_end - self.temperature)
 
     def replace(self, **changes: Any) -> AgentConfig:

@@ -25,8 +25,14 @@ def load_spec(options: RunOptions) -> taskfile.TaskSpec:
 
 
 def agent_config(spec: taskfile.TaskSpec, options: RunOptions) -> config.AgentConfig:
-    """The agent settings of a run: the task file's, with the run's overrides."""
-    return spec.agent.replace(**options.agent)
+    """The agent settings of a run: the task file's, with the run's overrides, for the run's budget
+    (``AgentConfig.for_budget``). The budget is the one the run started with: a run resumed with a larger
+    ``--decisions`` keeps the schedule its settings.json records, so its checkpoints go on as they were."""
+    settings = spec.agent.replace(**options.agent)
+    if settings.anneal_decisions is None and (options.folder / SETTINGS).is_file():
+        started = read_settings(options.folder).get("agent", {}).get("anneal_decisions")
+        return settings.for_budget(options.decisions if started is None else started)
+    return settings.for_budget(options.decisions)
 
 
 def read_settings(out: str | Path) -> dict[str, Any]:
