@@ -3,9 +3,13 @@ task whose geometry is checked by hand, and on the bundled tasks."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+import tomllib
 import warnings
+from importlib import metadata
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -184,3 +188,80 @@ def test_importing_rrcc_does_not_import_gymnasium():
     code = "import sys, rrcc, rrcc.env.environment; print('gymnasium' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+# --- gymnasium ids ----------------------------------------------------------------
+
+PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
+# What a peer's script runs: gymnasium alone, the environment named by its id.
+PEER_SCRIPT = """
+import sys, gymnasium
+import numpy as np
+env = gymnasium.make(sys.argv[1], **dict(a.split("=", 1) for a in sys.argv[2:]))
+observation, _ = env.reset(seed=3)
+step = env.step(np.linspace(-1, 1, env.action_space.shape[0], dtype=np.float32))
+print(env.spec.id, observation.tolist(), step[0].tolist(), step[1], step[4]["outcome"])
+"""
+
+
+def _peer(*args: str, prelude: str = "", env: dict | None = None) -> list[str]:
+    code = prelude + PEER_SCRIPT
+    run = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env)
+    assert run.returncode == 0, run.stderr
+    return run.stdout.split(" ", 1)
+
+
+def _direct(task) -> str:
+    """What ``PEER_SCRIPT`` prints after its id, from ``rrcc.env.gym.make`` in this process."""
+    env = rrcc.env.gym.make(task)
+    observation, _ = env.reset(seed=3)
+    step = env.step(np.linspace(-1, 1, env.action_space.shape[0], dtype=np.float32))
+    return f"{observation.tolist()} {step[0].tolist()} {step[1]} {step[4]['outcome']}\n"
+
+
+def test_the_pyproject_entry_point_is_register_envs():
+    table = tomllib.loads(PYPROJECT.read_text())["project"]["entry-points"]["gymnasium.envs"]
+    assert table == {"rrcc": "rrcc.env.gym:register_envs"}
+    point = metadata.EntryPoint(name="rrcc", value=table["rrcc"], group="gymnasium.envs")
+    assert point.load() is rrcc.env.gym.register_envs
+
+
+def test_every_bundled_task_is_registered_and_a_task_file_through_a_kwarg(tmp_path):
+    rrcc.env.gym.register_envs()  # again: changes nothing
+    for task in resources.bundled_tasks():
+        assert gymnasium.spec(f"rrcc/{task}-v0").kwargs == {"task": task}
+    puck(tmp_path)  # writes puck.toml
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # rrcc adds the servos the puck has none of
+        env = gymnasium.make("rrcc/Task-v0", task=str(tmp_path / "puck.toml"))
+    assert env.unwrapped.decision_env.task_spec.name == "puck"
+    with pytest.raises(ValueError, match="expected task= a task file path"):
+        gymnasium.make("rrcc/Task-v0")
+
+
+def test_a_script_that_imports_only_gymnasium_makes_the_tasks_by_id(tmp_path):
+    """gymnasium 1.x imports the module an id names before ``module:`` (``make`` then builds it)."""
+    assert _peer("rrcc.env.gym:rrcc/arm8-v0") == ["rrcc/arm8-v0", _direct("arm8")]
+    puck(tmp_path)
+    task = f"task={tmp_path / 'puck.toml'}"
+    assert _peer("rrcc.env.gym:rrcc/Task-v0", task) == ["rrcc/Task-v0", _direct(tmp_path / "puck.toml")]
+
+
+def test_gymnasiums_plugin_loader_registers_the_tasks_from_the_entry_point(tmp_path):
+    """The ``gymnasium.envs`` entry point as installed metadata (a dist-info made from this
+    pyproject.toml, not the one installed here), loaded as gymnasium 0.26-0.29 did at import:
+    then ``gymnasium.make("rrcc/arm8-v0")`` with no import of rrcc in the script."""
+    table = tomllib.loads(PYPROJECT.read_text())["project"]["entry-points"]["gymnasium.envs"]
+    info = tmp_path / "rrcc_entry_point-0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: rrcc-entry-point\nVersion: 0\n")
+    (info / "entry_points.txt").write_text("[gymnasium.envs]\n" + "".join(f"{k} = {v}\n" for k, v in table.items()))
+    loader = (
+        "from importlib.metadata import entry_points\n"
+        "import gymnasium\n"
+        "for plugin in entry_points(group='gymnasium.envs'):\n"
+        "    with gymnasium.envs.registration.namespace(plugin.name):\n"
+        "        plugin.load()()\n"
+    )
+    environ = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
+    assert _peer("rrcc/arm8-v0", prelude=loader, env=environ) == ["rrcc/arm8-v0", _direct("arm8")]

@@ -8,8 +8,14 @@ environment does not need). Reward as rrcc gives it (1 on reaching the goal, els
 0); ``terminated`` at the goal, ``truncated`` at the task's ``max_decisions``;
 ``info`` holds the decision's ``outcome`` and the episode's ``decisions``.
 
-gymnasium is an optional extra (``pip install 'rrcc[gym]'``); nothing is
-registered with gymnasium: ``rrcc.env.gym.make(task)`` builds the environment.
+gymnasium is an optional extra (``pip install 'rrcc[gym]'``). ``rrcc.env.gym.make(task)``
+builds the environment; ``register_envs`` registers every bundled task with gymnasium as
+``rrcc/<task>-v0`` and any task file as ``rrcc/Task-v0`` (``task="path.toml"``), so a
+deep-RL script that takes an environment id trains on them unchanged. It runs when this
+module is imported, and from the ``gymnasium.envs`` entry point of rrcc's pyproject.toml
+where gymnasium loads those (0.26-0.29; gymnasium 1.x has no plugin loader). With
+gymnasium 1.x an id names this module, which gymnasium then imports:
+``gymnasium.make("rrcc.env.gym:rrcc/arm8-v0")``.
 """
 
 from __future__ import annotations
@@ -28,11 +34,17 @@ except ImportError as err:  # rrcc itself imports without it
         "pip install 'rrcc[gym]' (or pip install 'gymnasium>=1.0')"
     ) from err
 
+from rrcc import resources
 from rrcc.env.environment import DecisionEnvironment, load
 from rrcc.env.taskfile import TaskSpec
 from rrcc.spaces import GridBox
 
-__all__ = ["DecisionEnv", "make"]
+__all__ = ["TASK_ID", "DecisionEnv", "env_id", "make", "make_registered", "register_envs"]
+
+NAMESPACE = "rrcc"
+"""The gymnasium namespace of rrcc's tasks (``rrcc/arm8-v0``)."""
+TASK_ID = f"{NAMESPACE}/Task-v0"
+"""The gymnasium id of a task file's environment: ``gymnasium.make(TASK_ID, task="path.toml")``."""
 
 
 class DecisionEnv(gymnasium.Env):
@@ -110,6 +122,32 @@ def make(task: str | Path | TaskSpec, *, seed: int | None = None) -> DecisionEnv
     return DecisionEnv(load(task, seed=seed))
 
 
+def env_id(task: str) -> str:
+    """The gymnasium id of a bundled task: ``rrcc/<task>-v0``."""
+    return f"{NAMESPACE}/{task}-v0"
+
+
+def register_envs() -> None:
+    """Register every bundled task with gymnasium as ``env_id(task)`` and ``TASK_ID`` for a task
+    file given as ``task=``; the entry point of rrcc's ``gymnasium.envs`` plugin (calling it again
+    changes nothing). ``seed=`` passes on to ``make``."""
+    for task in resources.bundled_tasks():
+        if env_id(task) not in gymnasium.registry:
+            gymnasium.register(id=env_id(task), entry_point=f"{__name__}:make_registered", kwargs={"task": task})
+    if TASK_ID not in gymnasium.registry:
+        gymnasium.register(id=TASK_ID, entry_point=f"{__name__}:make_registered")
+
+
+def make_registered(task: str | Path | None = None, seed: int | None = None) -> DecisionEnv:
+    """The environment that ``gymnasium.make`` builds for rrcc's ids (``register_envs``): ``make(task, seed=seed)``."""
+    if task is None:
+        raise ValueError(
+            f"gymnasium.make({TASK_ID!r}): expected task= a task file path or a bundled task name "
+            f"(one of {', '.join(resources.bundled_tasks())}), found none"
+        )
+    return make(task, seed=seed)
+
+
 def _to_unit(box: GridBox, x: np.ndarray) -> np.ndarray:
     """``x`` in the box's units mapped affinely onto [-1, 1] (low to -1, high to 1), clipped."""
     u = 2.0 * (np.asarray(x, dtype=np.float64) - box.low) / (box.high - box.low) - 1.0
@@ -121,3 +159,6 @@ def _from_unit(box: GridBox, u: np.ndarray) -> np.ndarray:
     t = 0.5 * (np.clip(u, -1.0, 1.0) + 1.0)
     # low + t * (high - low) can round past high; this form gives low and high exactly.
     return np.clip((1.0 - t) * box.low + t * box.high, box.low, box.high)
+
+
+register_envs()  # importing the module registers the ids, as ``gymnasium.make("rrcc.env.gym:<id>")`` expects
