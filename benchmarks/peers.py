@@ -21,8 +21,8 @@ give one path, so one rollout is the same figure.
 SAC and PPO use stable-baselines3's defaults (MlpPolicy; PPO collects 2048-step
 rollouts, SAC starts learning after 100 random steps) with the task file's
 ``gamma`` (0.9 for the bundled tasks), torch on ``--threads`` threads. rrcc uses
-the task file's ``[agent]`` settings (rrcc's defaults where it has none), as
-``rrcc train`` does.
+the task file's ``[agent]`` settings (rrcc's defaults where it has none) for the
+budget, as ``rrcc train --decisions`` does (an unset anneal spans ``--decisions``).
 
 Tasks are bundled names or task file paths. A longer arm: ``rrcc make-arm
 --links 16 > /tmp/arm16.xml`` and a copy of ``tasks/arm8.toml`` beside it whose
@@ -51,6 +51,7 @@ import numpy as np
 
 import rrcc
 from rrcc import config
+from rrcc.agent.actor import Agent
 from rrcc.env import taskfile
 from rrcc.runs import loop, train
 
@@ -149,7 +150,10 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
     """rrcc's agent through its Python API; the run's record."""
     env = rrcc.load(task, seed=seed)
     spec = env.task_spec
-    agent = rrcc.Agent(env, seed=seed, **_overrides(settings))  # the task file's settings, as under rrcc train
+    # The task file's settings with --rrcc-set over them, for this budget: as `rrcc train --decisions` resolves them.
+    agent = Agent.from_spaces(
+        spec.state, spec.action, spec.agent.replace(**_overrides(settings)).for_budget(settings.decisions), seed
+    )
 
     def evaluate() -> float | None:
         state = agent.rng.bit_generator.state  # evaluation draws from a copy of the stream
