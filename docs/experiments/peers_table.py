@@ -1,23 +1,39 @@
-"""Print docs/results.md's peers table from benchmarks/peers.py's JSON files.
+"""docs/results.md's peers tables from benchmarks/peers.py's JSON files (its per-seed records).
 
     python docs/experiments/peers_table.py benchmarks/results/peers_*.json
+    python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png runs/peers/*.json
 
-One row per file, task, algorithm and budget: the seeds, the decisions of training, the
-decisions after which the greedy path was first at most 4 (a range over seeds;
-"never" for a seed that did not get there), the final greedy paths, and the
-training decisions/s and wall time per seed (ranges). rrcc rows name the agent
-settings that differ from the defaults.
+Without --stats: one row per file, task, algorithm and budget: the seeds, the decisions of
+training, the decisions after which the greedy path was first at most 4 (over seeds; "never"
+for a seed that did not get there), the final greedy paths, and the training decisions/s and
+wall time per seed (ranges). rrcc rows name the agent settings that differ from the defaults.
+
+With --stats (rliable, the [peers] extra): one row per task and algorithm over all the files'
+seeds. A run's figure is the decisions to a greedy path of at most 4, censored at the task's
+horizon H (--horizon TASK=DECISIONS; by default the largest budget of the task's runs): a run
+that did not get there within its budget, or got there after H, counts as H, so an algorithm
+whose budget is shorter than H is judged as not reaching it after its budget. The row gives the
+interquartile mean (IQM) of that figure over the seeds with its 95% stratified bootstrap
+confidence interval (rliable.library.get_interval_estimates, percentile method), and the
+seeds within H. --plot draws one performance profile per task (rliable): the fraction of runs
+whose score 1 - decisions/H (0: not within H) exceeds tau, with its bootstrap band.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
+import statistics
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 from rrcc.config import AgentConfig
 
 DEFAULTS = AgentConfig().to_dict()
+REPS = 50_000
+"""Bootstrap resamples of each interval (rliable's default)."""
 
 
 def _span(values: list[float], fmt: str = "{:,.0f}") -> str:
@@ -34,15 +50,22 @@ def _seeds(seeds: list[int]) -> str:
 def _label(run: dict) -> str:
     if run["algo"] != "rrcc":
         return run["algo"].upper()
-    changed = {k: v for k, v in run.get("agent", {}).items() if DEFAULTS.get(k) != v}
+    agent = run.get("agent", {})
+    changed = {k: v for k, v in agent.items() if DEFAULTS.get(k) != v}
+    if changed.get("anneal_decisions") == run["decisions"] and DEFAULTS["anneal_decisions"] is None:
+        del changed["anneal_decisions"]  # the default span: the run's budget
     return "rrcc, " + (", ".join(f"{k} {v}" for k, v in changed.items()) or "defaults")
+
+
+def _runs(path: str) -> list[dict]:
+    return json.loads(Path(path).read_text())["runs"]
 
 
 def rows(paths: list[str]) -> list[str]:
     out = []
     for path in paths:
         groups: dict[tuple[str, str, int], list[dict]] = {}
-        for run in json.loads(Path(path).read_text())["runs"]:
+        for run in _runs(path):
             groups.setdefault((run["task"], _label(run), run["decisions"]), []).append(run)
         for (task, label, _), runs in groups.items():
             firsts = [r["first_path_within_threshold"] for r in runs]
@@ -64,5 +87,124 @@ def rows(paths: list[str]) -> list[str]:
     return out
 
 
+# --- statistics over seeds (rliable) ------------------------------------------------
+
+
+def groups(paths: list[str]) -> dict[str, dict[str, list[dict]]]:
+    """Every file's runs by task, then by algorithm label (in the order first met)."""
+    out: dict[str, dict[str, list[dict]]] = {}
+    for path in paths:
+        for run in _runs(path):
+            out.setdefault(run["task"], {}).setdefault(_label(run), []).append(run)
+    return out
+
+
+def censored(run: dict, horizon: int) -> float:
+    """Decisions to a greedy path <= 4, or ``horizon`` if not within it (nor within the run's budget)."""
+    first = run["first_path_within_threshold"]
+    return float(horizon) if first is None or first > horizon else float(first)
+
+
+def horizons(tasks: dict[str, dict[str, list[dict]]], given: dict[str, int]) -> dict[str, int]:
+    """Each task's horizon: the one given, else the largest budget of its runs."""
+    return {t: given.get(t, max(r["decisions"] for runs in by.values() for r in runs)) for t, by in tasks.items()}
+
+
+def interval_table(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int], reps: int = REPS) -> list[str]:
+    """The IQM rows: task, algorithm, seeds, horizon, IQM [95% CI], seeds within H, decisions/s (median)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    head = [
+        "| task | algorithm | seeds | horizon H | decisions to a greedy path <= 4: IQM [95% CI] | within H "
+        "| training decisions/s (median) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    out = []
+    for task, by in tasks.items():
+        h = horizon[task]
+        scores = {label: np.array([[censored(r, h)] for r in runs]) for label, runs in by.items()}
+        with warnings.catch_warnings():  # arch 7 asks for a Generator; rliable 1.2 hands it a RandomState
+            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            points, intervals = rly.get_interval_estimates(
+                scores, metrics.aggregate_iqm, reps=reps, random_state=np.random.RandomState(0)
+            )
+        for label, runs in by.items():
+            lo, hi = np.ravel(intervals[label])
+            within = sum(
+                r["first_path_within_threshold"] is not None and r["first_path_within_threshold"] <= h for r in runs
+            )
+            cells = [
+                task,
+                label,
+                f"{len(runs)} ({_seeds(sorted(r['seed'] for r in runs))})",
+                f"{h:,}",
+                f"{points[label]:,.0f} [{lo:,.0f}, {hi:,.0f}]",
+                f"{within}/{len(runs)}",
+                f"{statistics.median(r['decisions_per_second'] for r in runs):,.0f}",
+            ]
+            out.append("| " + " | ".join(cells) + " |")
+    return head + out
+
+
+def profile_plot(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int], path: str, reps: int) -> None:
+    """One performance profile per task: the fraction of runs whose score 1 - decisions/H exceeds tau."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    taus = np.linspace(0.0, 1.0, 101)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
+    for ax, (task, by) in zip(axes[0], tasks.items()):
+        h = horizon[task]
+        scores = {label: np.array([[1.0 - censored(r, h) / h] for r in runs]) for label, runs in by.items()}
+        profiles, cis = rly.create_performance_profile(scores, taus, reps=reps)
+        colors = dict(zip(scores, plt.get_cmap("tab10").colors))
+        plot_utils.plot_performance_profiles(
+            profiles,
+            taus,
+            performance_profile_cis=cis,
+            colors=colors,
+            ax=ax,
+            xlabel=r"score $\tau$ (1 - decisions / H)",
+            ylabel="fraction of runs > $\\tau$" if ax is axes[0][0] else "",
+        )
+        ax.set_title(f"{task}, H = {h:,}", fontsize="medium")
+        handles = [Line2D([0], [0], color=colors[label]) for label in by]
+        labels = [f"{label} ({len(runs)} seeds)" for label, runs in by.items()]
+        ax.legend(handles, labels, fontsize="x-small", loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def _horizon(text: str) -> tuple[str, int]:
+    task, sep, value = text.partition("=")
+    if not sep or not value.isdigit() or int(value) < 1:
+        raise argparse.ArgumentTypeError(f"expected TASK=DECISIONS (a positive integer), found {text!r}")
+    return task, int(value)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("files", nargs="+", help="benchmarks/peers.py JSON files")
+    parser.add_argument("--stats", action="store_true", help="the IQM table over seeds (rliable)")
+    parser.add_argument("--horizon", nargs="+", type=_horizon, default=[], metavar="TASK=DECISIONS")
+    parser.add_argument("--plot", default=None, help="with --stats: write the performance profiles here")
+    parser.add_argument("--reps", type=int, default=REPS, help="bootstrap resamples")
+    args = parser.parse_args(argv)
+    if not args.stats:
+        print("\n".join(rows(args.files)))
+        return
+    tasks = groups(args.files)
+    horizon = horizons(tasks, dict(args.horizon))
+    print("\n".join(interval_table(tasks, horizon, args.reps)))
+    if args.plot:
+        profile_plot(tasks, horizon, args.plot, min(args.reps, 2_000))
+
+
 if __name__ == "__main__":
-    print("\n".join(rows(sys.argv[1:])))
+    main()

@@ -18,16 +18,16 @@ rrcc sweep docs/experiments/defaults.toml --out "$runs/defaults"
 
 # Fewer decisions: 15,000-decision arm8 runs (4 seeds each unless named -10), the
 # levers of AgentConfig alone and together (docs/results.md, "Learning in fewer decisions").
-train arm8-15k                     arm8 --seeds 4 --decisions 15000
+train arm8-15k                     arm8 --seeds 4 --decisions 15000 --anneal-decisions 40000
 train arm8-15k-anneal15k           arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000
 train arm8-15k-anneal10k           arm8 --seeds 4 --decisions 15000 --anneal-decisions 10000
 train arm8-15k-fast-10             arm8 --seeds 10 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05
 train arm8-15k-fast-p015-10        arm8 --seeds 10 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --sensitivity 0.15
 train arm8-15k-fast10k             arm8 --seeds 4 --decisions 15000 --anneal-decisions 10000 --temperature-end 0.05
-train arm8-15k-replay2             arm8 --seeds 4 --decisions 15000 --replay 2
-train arm8-15k-replay16            arm8 --seeds 4 --decisions 15000 --replay 16
+train arm8-15k-replay2             arm8 --seeds 4 --decisions 15000 --replay 2 --anneal-decisions 40000
+train arm8-15k-replay16            arm8 --seeds 4 --decisions 15000 --replay 16 --anneal-decisions 40000
 train arm8-15k-replay16-anneal15k  arm8 --seeds 4 --decisions 15000 --replay 16 --anneal-decisions 15000
-train arm8-15k-backward            arm8 --seeds 4 --decisions 15000 --replay-backward 1
+train arm8-15k-backward            arm8 --seeds 4 --decisions 15000 --replay-backward 1 --anneal-decisions 40000
 train arm8-15k-backward-anneal15k  arm8 --seeds 4 --decisions 15000 --replay-backward 1 --anneal-decisions 15000
 train arm8-15k-fast-replay1        arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --replay 1
 # arm16, one seed each: the schedule over the whole 100k budget with arm8's p = 0.3, and p halved
@@ -52,7 +52,7 @@ for t in rod_maze arm3 arm4 jaco; do
   train "choose-defaults-$t" $t --seeds 4 --decisions 40000 $common --sensitivity 0.6 --temperature-end 0.1 --anneal-decisions 40000
 done
 train choose-defaults-arm16 arm16 --seeds 1 --decisions 100000 $common --sensitivity 0.15 --temperature-end 0.1 --anneal-decisions 40000
-rrcc train arm32 --seeds 1 --decisions 200000 --out "$runs/defaults-arm32"
+rrcc train arm32 --seeds 1 --decisions 200000 --anneal-decisions 40000 --out "$runs/defaults-arm32"
 
 # Short schedules (docs/results.md, "One short schedule for the small tasks?"): the defaults with
 # the anneal matched to a 15k (rod: 10k) budget, then one setting changed.
@@ -91,10 +91,10 @@ short arm3-15k-opt05-w08-10 arm3 15000 --seeds 10 --trace-decay 0.8 --initial-q 
 short arm8-15k-fastp015-w08-10 arm8 15000 --seeds 10 --temperature-end 0.05 --sensitivity 0.15 --trace-decay 0.8
 short arm4-15k-w09-end005-10 arm4 15000 --seeds 10 --trace-decay 0.9 --temperature-end 0.05
 train arm16-20k-a15k-w08 arm16 --seeds 4 --decisions 20000 --anneal-decisions 15000 --trace-decay 0.8
-train arm16-100k-w08-6 arm16 --seeds 6 --decisions 100000 --trace-decay 0.8
+train arm16-100k-w08-6 arm16 --seeds 6 --decisions 100000 --trace-decay 0.8 --anneal-decisions 40000
 train arm16-30k-a20k arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000
 train arm16-30k-a20k-w08 arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000 --trace-decay 0.8
-train arm32-200k-w08 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8
+train arm32-200k-w08 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8 --anneal-decisions 40000
 # Each task's best lambda above, and its baseline, again on seeds 10-19 and 20-39 (held out:
 # chosen on 0-9); the run folders end in -held and -more.
 for seed_set in "held 10,11,12,13,14,15,16,17,18,19" "more $(seq -s, 20 39)"; do
@@ -110,19 +110,19 @@ for seed_set in "held 10,11,12,13,14,15,16,17,18,19" "more $(seq -s, 20 39)"; do
 done
 short arm8-15k-fast-p015-more arm8 15000 --seeds $(seq -s, 10 39) --temperature-end 0.05 --sensitivity 0.15
 # arm32 with more features (one seed, 200k decisions each)
-train arm32-200k-f400 arm32 --seeds 1 --decisions 200000 --state-features 400 --action-features 400
-train arm32-200k-w08-f400 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8 --state-features 400 --action-features 400
-train arm32-200k-w09-f800 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 800 --action-features 800
-train arm32-200k-w09-f1600 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600
-train arm32-200k-w09-f1600-k100 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100
-train arm32-200k-w09-f1600-k100-s1to4 arm32 --seeds 1,2,3,4 --workers 2 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100
+train arm32-200k-f400 arm32 --seeds 1 --decisions 200000 --state-features 400 --action-features 400 --anneal-decisions 40000
+train arm32-200k-w08-f400 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8 --state-features 400 --action-features 400 --anneal-decisions 40000
+train arm32-200k-w09-f800 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 800 --action-features 800 --anneal-decisions 40000
+train arm32-200k-w09-f1600 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --anneal-decisions 40000
+train arm32-200k-w09-f1600-k100 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100 --anneal-decisions 40000
+train arm32-200k-w09-f1600-k100-s1to4 arm32 --seeds 1,2,3,4 --workers 2 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --sweeps 100 --anneal-decisions 40000
 python docs/experiments/unused_features.py rod_maze arm3 arm8 arm16 arm32
 
 # The deep-RL peers (extra [peers]; about 30 minutes on one core): docs/results.md, "The deep-RL peers".
 # Each invocation writes its own JSON; benchmarks/results/peers_<task>.json holds both of a task's.
 if python -c "import stable_baselines3" 2>/dev/null; then
-  python benchmarks/peers.py --tasks rod_maze --algos rrcc --decisions 40000 --seeds 0 --threads 1 --json "$runs/peers_rrcc_rod_maze.json"
-  python benchmarks/peers.py --tasks arm16 --algos rrcc --decisions 100000 --seeds 0 --threads 1 --json "$runs/peers_rrcc_arm16.json"
+  python benchmarks/peers.py --tasks rod_maze --algos rrcc --decisions 40000 --seeds 0 --threads 1 --rrcc-set anneal_decisions=40000 --json "$runs/peers_rrcc_rod_maze.json"
+  python benchmarks/peers.py --tasks arm16 --algos rrcc --decisions 100000 --seeds 0 --threads 1 --rrcc-set anneal_decisions=40000 --json "$runs/peers_rrcc_arm16.json"
   for t in rod_maze arm16; do
     python benchmarks/peers.py --tasks $t --algos ppo sac --decisions 20000 --seeds 0 --threads 1 --json "$runs/peers_deep_$t.json"
   done
@@ -135,14 +135,15 @@ if python -c "import stable_baselines3" 2>/dev/null; then
   peers peers_deep_arm8 --tasks arm8 --algos ppo sac --decisions 30000 --seeds 0
   peers peers_sac_arm16_seed1 --tasks arm16 --algos sac --decisions 30000 --seeds 1
   peers peers_sac_arm8_seed1 --tasks arm8 --algos sac --decisions 30000 --seeds 1
-  peers peers_jaco --tasks jaco --algos rrcc sac ppo --decisions 5000 --eval-every 500 --seeds 0
+  peers peers_jaco --tasks jaco --algos rrcc sac ppo --decisions 5000 --eval-every 500 --seeds 0 \
+    --rrcc-set anneal_decisions=40000
   peers peers_rrcc_rod_s08 --tasks rod_maze --algos rrcc --decisions 10000 --seeds 0 1 2 3 \
     --rrcc-set anneal_decisions=10000 trace_decay=0.8 rule=sarsa
   peers peers_rrcc_arm3_w08 --tasks arm3 --algos rrcc --decisions 15000 --seeds 0 1 2 3 \
     --rrcc-set anneal_decisions=15000 trace_decay=0.8
   peers peers_rrcc_arm4_w095 --tasks arm4 --algos rrcc --decisions 15000 --seeds 0 1 2 3 \
     --rrcc-set anneal_decisions=15000 trace_decay=0.95
-  peers peers_rrcc_arm8_defaults --tasks arm8 --algos rrcc --decisions 40000 --seeds 0
+  peers peers_rrcc_arm8_defaults --tasks arm8 --algos rrcc --decisions 40000 --seeds 0 --rrcc-set anneal_decisions=40000
   peers peers_rrcc_arm8_fast --tasks arm8 --algos rrcc --decisions 20000 --seeds 0 1 2 3 \
     --rrcc-set anneal_decisions=15000 temperature_end=0.05 sensitivity=0.15
   peers peers_rrcc_arm8_w09 --tasks arm8 --algos rrcc --decisions 15000 --seeds 0 1 2 3 \
