@@ -249,3 +249,34 @@ def test_the_compiled_kernels_read_mujocos_contacts_as_its_bindings_do(name):
         assert pairs == [tuple(g) for g in data.contact.geom.tolist()]
         counts.append(data.ncon)
     assert min(counts) == 0 and max(counts) >= 3  # states with none and with several
+
+
+def test_the_environment_says_how_each_decision_ends_the_episode(tmp_path):
+    """``Decision.reached`` and ``episode_end`` (what the loop and the gym wrapper ask) agree
+    with the TimeStep by dm_env's rules and with the goal box by coordinates: a decision
+    reached the goal only with the tip inside it (a collision's back-off may leave it
+    there too: its way back is not tested for the goal), and an episode ends only by the
+    goal (discount 0) or by its time limit (discount 1, after max_decisions)."""
+    task = tmp_path / "near.toml"  # arm3 with a goal box where random decisions go now and then
+    text = (resources.bundled_dir("tasks") / "arm3.toml").read_text()
+    text = text.replace("low = [0.3, 0.8]", "low = [0.45, 0.2]").replace("high = [0.5, 0.9]", "high = [0.75, 0.42]")
+    task.write_text(text.replace("max_decisions = 500", "max_decisions = 8"))
+    spec = taskfile.load(task)
+    env = DecisionEnvironment(spec, seed=0)
+    rng, box, goal = np.random.default_rng(3), spec.action, ((0.45, 0.2), (0.75, 0.42))
+    env.reset()
+    ends = {"goal": 0, "truncated": 0, None: 0}
+    for _ in range(300):
+        timestep = env.step(rng.uniform(box.low, box.high))
+        decision = env.last_decision
+        if decision is None:  # the step after a LAST step starts a new episode
+            assert timestep.first() and env.episode_end is None
+            continue
+        inside = planar.in_box(timestep.observation["tip"], goal)
+        assert decision.reached <= inside
+        assert decision.reached or not inside or decision.outcome == "collision"
+        expected = None if timestep.mid() else "goal" if timestep.discount == 0.0 else "truncated"
+        assert env.episode_end == expected and timestep.reward == float(decision.reached)
+        assert (expected == "truncated") == (env.decisions == 8 and not decision.reached)
+        ends[env.episode_end] += 1
+    assert all(ends.values()), ends

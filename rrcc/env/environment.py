@@ -42,19 +42,20 @@ import numpy as np
 from dm_env import specs
 
 from rrcc.env import check, kernels, taskfile
+from rrcc.env.kernels import Ending
 from rrcc.env.physics import Physics
-from rrcc.env.task import OUTCOMES, Outcome, Reach
+from rrcc.env.task import OUTCOMES, EpisodeEnd, Outcome, Reach
 from rrcc.env.taskfile import TaskSpec
 from rrcc.spaces import as_slice
 
-__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "Outcome", "UnstablePhysics", "load"]
+__all__ = ["OUTCOMES", "Decision", "DecisionEnvironment", "EpisodeEnd", "Outcome", "UnstablePhysics", "load"]
 _NO_CONTACTS = np.zeros((0, 2), dtype=np.int64)
 _NO_CONTACTS.setflags(write=False)
-_OUTCOME: dict[int, Outcome] = {
-    kernels.GOAL: "goal",
-    kernels.COLLIDED: "collision",
-    kernels.ARRIVED: "arrived",
-    kernels.RAN_OUT: "timeout",
+_OUTCOME: dict[Ending, Outcome] = {
+    Ending.GOAL: "goal",
+    Ending.COLLIDED: "collision",
+    Ending.ARRIVED: "arrived",
+    Ending.RAN_OUT: "timeout",
 }
 _STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")  # time last: a scalar
 
@@ -83,6 +84,11 @@ class Decision:
     @property
     def final_qpos(self) -> np.ndarray:
         return self.qpos[-1]
+
+    @property
+    def reached(self) -> bool:
+        """Whether the decision reached the goal (the task's test, ``Reach.reached``)."""
+        return Reach.reached(self.outcome)
 
 
 def _decision(outcome: Outcome, steps: int, qpos: np.ndarray, targets: np.ndarray, contacts: np.ndarray) -> Decision:
@@ -114,32 +120,24 @@ class DecisionEnvironment(dm_env.Environment):
         self._dof = as_slice(spec.action_dof)
         self._servos = as_slice(spec.servos)
         self._qpos = self._data.qpos  # a view: MuJoCo never reallocates MjData's arrays
-        point, goal, pairs = self._physics.compiled_queries()
-        self._mj = kernels.handles(self._model, self._data, point) if compiled and kernels.available() else None
-        # What the kernels read of the task: the action joints' qpos, dof and servo
-        # indices, the action box and the joints' steps, the goal and the collision table.
-        index = np.array([spec.action_qpos, spec.action_dof, spec.servos], dtype=np.int64)
-        box = np.array([spec.action.low, spec.action.high, spec.joint_step], dtype=np.float64)
-        self._tables = (index, box, goal, pairs)
-        self._backoff = spec.motion.backoff if spec.motion.collision == "backoff" else 0.0
-        # The kernels' outputs, written in place: the trajectory and the collisions (as
-        # many as MjData's arena can hold).
-        self._traj = np.empty((spec.motion.max_steps + 2, spec.model.nq))
-        self._hits = np.empty((int(self._mj[kernels.MAXCON]) if self._mj is not None else 0, 2), dtype=np.int32)
         self._kinematic = spec.motion.mode == "kinematic"
-        # The kernels' arguments that stay the same from decision to decision.
-        self._motion_args = (self._mj, *self._tables, self._traj, self._hits)
-        self._limits = (spec.motion.max_steps, self._backoff)
-        self._settle = (spec.motion.max_steps, spec.motion.settle_velocity, spec.motion.tolerance)
+        self._motion = self._compiled_motion() if compiled and kernels.available() else None
         self._decisions = 0
         self._reset_next = True
+        self._episode_end: EpisodeEnd | None = None
         self.last_decision: Decision | None = None
+
+    def _compiled_motion(self) -> kernels.Motion:
+        """What the kernels read and write."""
+        queries = self._physics.compiled_queries()
+        return kernels.motion(self._spec, kernels.handles(self._model, self._data, queries.point), queries)
 
     # --- dm_env interface -------------------------------------------------
     def reset(self) -> dm_env.TimeStep:
         self._task.initialize_episode(self._physics)
         self._decisions = 0
         self._reset_next = False
+        self._episode_end = None
         self.last_decision = None
         return dm_env.restart(self._task.get_observation(self._physics))
 
@@ -150,6 +148,7 @@ class DecisionEnvironment(dm_env.Environment):
         decision = self._move_kinematic(targets) if self._kinematic else self._move_dynamic(targets)
         self.last_decision = decision
         self._decisions += 1
+        self._episode_end = self._task.episode_end(decision.outcome, self._decisions)
         timestep = self._task.timestep_after(decision.outcome, self._decisions, self._physics)
         self._reset_next = timestep.step_type is dm_env.StepType.LAST
         return timestep
@@ -177,7 +176,13 @@ class DecisionEnvironment(dm_env.Environment):
     @property
     def compiled(self) -> bool:
         """Whether the motions run as compiled kernels (else the Python reference)."""
-        return self._mj is not None
+        return self._motion is not None
+
+    @property
+    def episode_end(self) -> EpisodeEnd | None:
+        """How the episode ended with the last decision, as the task says (``Reach.episode_end``):
+        "goal", "truncated", or None while it goes on (and after a reset)."""
+        return self._episode_end
 
     @property
     def decisions(self) -> int:
@@ -204,6 +209,7 @@ class DecisionEnvironment(dm_env.Environment):
         data.time = float(state["time"])
         self._decisions, reset_next = (int(v) for v in state["decisions"])
         self._reset_next = bool(reset_next)
+        self._episode_end = None
         pos, has_gauss = (int(v) for v in state["task_random_meta"])
         self._task.random.set_state(
             ("MT19937", state["task_random"], pos, has_gauss, float(state["task_random_gauss"][0]))
@@ -249,10 +255,10 @@ class DecisionEnvironment(dm_env.Environment):
         return int(math.ceil(steps - 1e-9))
 
     def _move_kinematic(self, targets: np.ndarray) -> Decision:
-        if self._mj is not None:  # the motion, and the robot at rest where it ended, in one call
-            k, how, found = kernels.kinematic_motion(*self._motion_args, targets, *self._limits)
-            if how == kernels.UNREADABLE:
-                self._checked((k, how, found))  # raises
+        if self._motion is not None:  # the motion, and the robot at rest where it ended, in one call
+            k, how, found = kernels.kinematic_motion(self._motion, targets)
+            if how == Ending.UNREADABLE:
+                self._unreadable(k)
             return self._compiled_decision(k, how, found, targets)
         motion, data = self._spec.motion, self._data
         qpos, adr = self._qpos, self._adr
@@ -260,18 +266,18 @@ class DecisionEnvironment(dm_env.Environment):
         n = self._steps_for(delta)
         steps = min(n, motion.max_steps)
         traj, k, how, hits = self._run_kinematic(delta, n, steps)
-        if how == kernels.COLLIDED:
+        if how == Ending.COLLIDED:
             return self._collided(traj, k, delta, targets, hits)
         data.qvel[:] = 0.0
         data.ctrl[self._servos] = qpos[adr]
         return Decision(_OUTCOME[how], k, traj[: k + 1], targets, _NO_CONTACTS)
 
-    def _compiled_decision(self, k: int, how: int, found: int, targets: np.ndarray) -> Decision:
-        rows = k + 2 if how == kernels.COLLIDED else k + 1
-        hits = self._hits[:found].copy() if found else _NO_CONTACTS
-        return _decision(_OUTCOME[how], k, self._traj[:rows].copy(), targets, hits)
+    def _compiled_decision(self, k: int, how: Ending, found: int, targets: np.ndarray) -> Decision:
+        rows = k + 2 if how == Ending.COLLIDED else k + 1
+        hits = self._motion.hits[:found].copy() if found else _NO_CONTACTS
+        return _decision(_OUTCOME[how], k, self._motion.traj[:rows].copy(), targets, hits)
 
-    def _run_kinematic(self, delta: np.ndarray, n: int, steps: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+    def _run_kinematic(self, delta: np.ndarray, n: int, steps: int) -> tuple[np.ndarray, int, Ending, np.ndarray]:
         """The reference of ``kernels.kinematic_motion``: the same motion, in Python,
         returning the trajectory, the last row put, how it ended and the collisions."""
         model, data, qpos, adr, physics = self._model, self._data, self._qpos, self._adr, self._physics
@@ -284,25 +290,24 @@ class DecisionEnvironment(dm_env.Environment):
             kinematics(model, data)
             collision(model, data)
             if data.ncon and len(hits := physics.collisions()):
-                return traj, k, kernels.COLLIDED, hits
+                return traj, k, Ending.COLLIDED, hits
             if physics.in_goal():
-                return traj, k, kernels.GOAL, _NO_CONTACTS
-        return traj, steps, kernels.ARRIVED if steps == n else kernels.RAN_OUT, _NO_CONTACTS
+                return traj, k, Ending.GOAL, _NO_CONTACTS
+        return traj, steps, Ending.ARRIVED if steps == n else Ending.RAN_OUT, _NO_CONTACTS
 
     def _move_dynamic(self, targets: np.ndarray) -> Decision:
-        if self._mj is not None:
-            k, how, found = kernels.dynamic_motion(*self._motion_args, targets, *self._settle)
-            if how == kernels.UNREADABLE:
-                self._checked((k, how, found))  # raises
-            self._check_stable(self._traj[: k + 1], k)
-            if how == kernels.COLLIDED:  # after the check: never put back from a diverged state
-                index, box, _, pairs = self._tables
-                kernels.put_back(self._mj, index, box, pairs, self._traj, targets, k, self._backoff)
+        if self._motion is not None:
+            k, how, found = kernels.dynamic_motion(self._motion, targets)
+            if how == Ending.UNREADABLE:
+                self._unreadable(k)
+            self._check_stable(self._motion.traj[: k + 1], k)
+            if how == Ending.COLLIDED:  # after the check: never put back from a diverged state
+                kernels.put_back(self._motion, targets, k)
             return self._compiled_decision(k, how, found, targets)
         delta = targets - self._qpos[self._adr]
         traj, k, how, hits = self._run_dynamic(delta, targets, max(self._steps_for(delta), 1))
         self._check_stable(traj[: k + 1], k)
-        if how == kernels.COLLIDED:
+        if how == Ending.COLLIDED:
             return self._collided(traj, k, delta, targets, hits)
         return Decision(_OUTCOME[how], k, traj[: k + 1].copy(), targets, _NO_CONTACTS)
 
@@ -317,7 +322,9 @@ class DecisionEnvironment(dm_env.Environment):
                 "it stable)"
             )
 
-    def _run_dynamic(self, delta: np.ndarray, targets: np.ndarray, n: int) -> tuple[np.ndarray, int, int, np.ndarray]:
+    def _run_dynamic(
+        self, delta: np.ndarray, targets: np.ndarray, n: int
+    ) -> tuple[np.ndarray, int, Ending, np.ndarray]:
         """The reference of ``kernels.dynamic_motion``: physics steps with the servos
         tracking the straight line (n steps), then holding the targets, until a
         collision, the goal, arrival or the step cap; traj[k] is the state after step k."""
@@ -339,27 +346,26 @@ class DecisionEnvironment(dm_env.Environment):
             step1(model, data)  # kinematics and contacts of the state reached by step k
             if k > 0:
                 if data.ncon and len(hits := physics.collisions()):
-                    return traj, k, kernels.COLLIDED, hits
+                    return traj, k, Ending.COLLIDED, hits
                 if physics.in_goal():
-                    return traj, k, kernels.GOAL, _NO_CONTACTS
+                    return traj, k, Ending.GOAL, _NO_CONTACTS
                 if (
                     k >= n
                     and np.max(np.abs(qvel[dof])) <= motion.settle_velocity
                     and np.max(np.abs(qpos[adr] - targets)) <= motion.tolerance
                 ):
-                    return traj, k, kernels.ARRIVED, _NO_CONTACTS
+                    return traj, k, Ending.ARRIVED, _NO_CONTACTS
             if k == motion.max_steps:
                 break
             ctrl[servos] = reference[k] if k < n else targets
             step2(model, data)
             traj[k + 1] = qpos
-        return traj, motion.max_steps, kernels.RAN_OUT, _NO_CONTACTS
+        return traj, motion.max_steps, Ending.RAN_OUT, _NO_CONTACTS
 
-    def _checked(self, result: tuple[int, int, int]) -> tuple[int, int, int]:
-        """A kernel's (k, how, hits found), or the error if it could not read the contacts."""
-        if result[1] == kernels.UNREADABLE:  # kernels.available() checked the layout: a bug
-            raise RuntimeError(f"{self._spec.name}: mjkernels read an ncon beyond MjData's arena at step {result[0]}")
-        return result
+    def _unreadable(self, k: int) -> None:
+        """The error of a kernel that could not read the contacts (kernels.available() checked
+        the layout: a bug)."""
+        raise RuntimeError(f"{self._spec.name}: rrcc.env.kernels read an ncon beyond MjData's arena at step {k}")
 
     def _collided(self, traj: np.ndarray, k: int, delta: np.ndarray, targets: np.ndarray, hits: np.ndarray) -> Decision:
         """Put the robot back after the collision found at step k; the Decision that says so."""

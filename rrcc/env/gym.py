@@ -89,7 +89,7 @@ class DecisionEnv(gymnasium.Env):
                 "(or before the first reset): call reset() first"
             )
         timestep = self._env.step(self.targets_of(action))
-        terminated = timestep.last() and timestep.discount == 0.0
+        terminated = self._env.episode_end == "goal"
         truncated = timestep.last() and not terminated
         self._needs_reset = timestep.last()
         info = {"outcome": self._env.last_decision.outcome, "decisions": self._env.decisions}

@@ -13,19 +13,26 @@ mjData are not assumed from a header but found at start-up (``layout``): ``ncon`
 by writing distinctive values through the bindings and finding the one word that
 changes with them, the pointer as the word holding the address of the contacts'
 array as the bindings show it, and the per-contact stride and ``geom`` offset
-from the bindings' own numpy views. ``self_test`` then checks every reading
+from the bindings' own numpy views. ``available`` then checks every reading
 against the bindings on states with and without contacts. Written against
 mujoco 4.1.0 (mjData as of that release); if any of it fails on another release,
 ``available()`` is False and ``rrcc.env.environment`` runs its pure-Python loop, which
 is also the reference these kernels are tested against, decision for decision.
+
+A motion kernel takes its targets and one record, ``Motion``: the handles of the
+model and data (an int64 array of named slots), the action joints' table
+(``JOINTS``), the goal box and the collision table of ``rrcc.env.physics.Queries``,
+the settings (``LIMITS``) and the arrays it writes.
 """
 
 from __future__ import annotations
 
 import ctypes
+import enum
 import functools
 import glob
 import os
+from typing import NamedTuple
 
 import mujoco
 import numba
@@ -33,6 +40,9 @@ import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
+
+from rrcc.env.physics import Queries, in_box
+from rrcc.env.taskfile import TaskSpec
 
 # Slots of the handle array passed to every kernel (int64 addresses and sizes).
 (
@@ -58,12 +68,81 @@ from numba.extending import intrinsic
     NA,
     NU,
 ) = range(21)
-# Rows of a motion's index table (int64: qpos address, dof address, servo of each
-# action joint) and of its box table (float64: the action box, each joint's step).
-ADR, DOF, SERVO = range(3)
-LOW, HIGH, STEP = range(3)
-# What a kernel's motion ended in (its second return value).
-RAN_OUT, GOAL, COLLIDED, ARRIVED, UNREADABLE = range(5)
+
+
+class Ending(enum.IntEnum):
+    """How a compiled motion ended (the second value it returns)."""
+
+    GOING = 0
+    """Not yet: no contact that counts and the point outside the goal."""
+    RAN_OUT = 1
+    GOAL = 2
+    COLLIDED = 3
+    ARRIVED = 4
+    UNREADABLE = 5
+    """ncon beyond what MjData's arena can hold (a bug: ``available`` checked the layout)."""
+
+
+JOINTS = np.dtype(
+    [
+        ("adr", np.int64),
+        ("dof", np.int64),
+        ("servo", np.int64),
+        ("low", np.float64),
+        ("high", np.float64),
+        ("step", np.float64),
+    ]
+)
+"""A motion's table of its action joints, one row each: qpos address, dof address, the
+servo driving it, the action box (low, high) and its largest step per physics step."""
+LIMITS = np.dtype(
+    [
+        ("max_steps", np.int64),
+        ("backoff", np.float64),
+        ("settle_velocity", np.float64),
+        ("tolerance", np.float64),
+    ]
+)
+"""A motion's settings (``rrcc.config.Motion``; backoff 0 for ``collision = "stop"``)."""
+
+
+class Motion(NamedTuple):
+    """Everything a compiled motion reads and writes but its targets, built once per
+    environment (``DecisionEnvironment``)."""
+
+    mj: np.ndarray
+    """The handles of the task's model and data (``handles``)."""
+    joints: np.ndarray
+    """(n,) JOINTS."""
+    goal: np.ndarray
+    """The goal box, for ``rrcc.env.physics.in_box`` (``Queries.goal``)."""
+    pairs: np.ndarray
+    """(ngeom, ngeom) bool: the pairs whose contact ends a motion (``Queries.pairs``)."""
+    limits: np.ndarray
+    """(1,) LIMITS."""
+    traj: np.ndarray
+    """(max_steps + 2, nq) out: the motion's states."""
+    hits: np.ndarray
+    """(contacts MjData can hold, 2) int32 out: the geom pairs of the contacts that ended it."""
+
+
+def motion(spec: TaskSpec, mj: np.ndarray, queries: Queries) -> Motion:
+    """The Motion of a task's compiled motions on the model and data of handles ``mj``."""
+    joints = np.zeros(spec.action.ndim, dtype=JOINTS)
+    joints["adr"], joints["dof"], joints["servo"] = spec.action_qpos, spec.action_dof, spec.servos
+    joints["low"], joints["high"], joints["step"] = spec.action.low, spec.action.high, spec.joint_step
+    settings = spec.motion
+    limits = np.zeros(1, dtype=LIMITS)
+    limits[0] = (
+        settings.max_steps,
+        settings.backoff if settings.collision == "backoff" else 0.0,
+        settings.settle_velocity,
+        settings.tolerance,
+    )
+    traj = np.empty((settings.max_steps + 2, spec.model.nq))
+    hits = np.empty((int(mj[MAXCON]), 2), dtype=np.int32)
+    return Motion(mj, joints, queries.goal, queries.pairs, limits, traj, hits)
+
 
 _PROBE = """<mujoco><worldbody>
   <geom name="floor" type="plane" size="2 2 .1"/>
@@ -170,154 +249,159 @@ def _record_hits(mj: np.ndarray, pairs: np.ndarray, hits: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _ended(mj, pairs, goal, hits):
-    """After kinematics and contacts: (COLLIDED, hits recorded), (GOAL, 0), (UNREADABLE,
-    0) or (0, 0). The goal test is Physics.in_goal's: goal = (x0, x1, y0, y1, z0, z1)."""
-    hit = _collides(mj, pairs)
-    if hit > 0:
-        return COLLIDED, _record_hits(mj, pairs, hits)
-    if hit < 0:
-        return UNREADABLE, 0
-    point = numba.carray(_doubles(mj[POINT]), 3)
-    if goal[0] <= point[0] <= goal[1] and goal[2] <= point[1] <= goal[3] and goal[4] <= point[2] <= goal[5]:
-        return GOAL, 0
-    return 0, 0
+def _views(mj: np.ndarray):
+    """MjData's qpos, qvel and ctrl."""
+    return (
+        numba.carray(_doubles(mj[QPOS]), mj[NQ]),
+        numba.carray(_doubles(mj[QVEL]), mj[NV]),
+        numba.carray(_doubles(mj[CTRL]), mj[NU]),
+    )
 
 
 @numba.njit(cache=True)
-def _line(mj, index, box, targets):
-    """The motion's joint-space line from the current state: (delta, n), n the
-    physics steps it takes at the joints' speeds (DecisionEnvironment._steps_for)."""
-    qpos = numba.carray(_doubles(mj[QPOS]), mj[NQ])
+def _put(mj: np.ndarray, row: np.ndarray) -> None:
+    """qpos = row, then its kinematics and contacts."""
+    numba.carray(_doubles(mj[QPOS]), mj[NQ])[:] = row
+    _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
+    _call(mj[COLLISION], mj[MODEL], mj[DATA])
+
+
+@numba.njit(cache=True)
+def _ended(mj, pairs, goal, hits):
+    """After kinematics and contacts: (COLLIDED, hits recorded), (GOAL, 0), (UNREADABLE,
+    0) or (GOING, 0); the goal test is ``in_box`` of the reaching point."""
+    hit = _collides(mj, pairs)
+    if hit > 0:
+        return Ending.COLLIDED, _record_hits(mj, pairs, hits)
+    if hit < 0:
+        return Ending.UNREADABLE, 0
+    if in_box(numba.carray(_doubles(mj[POINT]), 3), goal):
+        return Ending.GOAL, 0
+    return Ending.GOING, 0
+
+
+@numba.njit(cache=True)
+def _line(qpos: np.ndarray, joints: np.ndarray, targets: np.ndarray):
+    """The motion's joint-space line from ``qpos``: (delta, n), n the physics steps it
+    takes at the joints' speeds (DecisionEnvironment._steps_for)."""
     delta = np.empty(targets.size)
     most = 0.0
     for i in range(targets.size):
-        delta[i] = targets[i] - qpos[index[ADR, i]]
-        ratio = abs(delta[i]) / box[STEP, i]
+        delta[i] = targets[i] - qpos[joints[i].adr]
+        ratio = abs(delta[i]) / joints[i].step
         if i == 0 or ratio > most:
             most = ratio
     return delta, int(np.ceil(most - 1e-9))
 
 
 @numba.njit(cache=True)
-def kinematic_motion(mj, index, box, goal, pairs, traj, hits, targets, max_steps, backoff):
-    """The kinematic macro-motion: qpos set to start + (k / n) delta on the action
-    joints for k = 1, 2, ..., kinematics and contacts at each, until a contact marked
-    in ``pairs``, the point in the goal, the targets or ``max_steps``; then the robot
-    at rest where it ended (``put_back`` after a collision). traj gets the start and
-    each row put (after a collision, where it rests in row k + 1). Returns (k, how,
-    hits found): the last row put, and COLLIDED, GOAL, ARRIVED, RAN_OUT or UNREADABLE."""
-    qpos, qvel, ctrl = (
-        numba.carray(_doubles(mj[QPOS]), mj[NQ]),
-        numba.carray(_doubles(mj[QVEL]), mj[NV]),
-        numba.carray(_doubles(mj[CTRL]), mj[NU]),
-    )
-    delta, n = _line(mj, index, box, targets)
-    steps, divisor = min(n, max_steps), max(n, 1)
+def kinematic_motion(motion: Motion, targets: np.ndarray):
+    """The kinematic macro-motion: qpos set to start + (k / n) delta on the action joints
+    for k = 1, 2, ..., kinematics and contacts at each, until a contact that counts, the
+    point in the goal, the targets or ``max_steps``; then the robot at rest where it
+    ended (``put_back`` after a collision). motion.traj gets the start and each row put
+    (after a collision, where it rests in row k + 1). Returns (k, how, hits found): the
+    last row put, and COLLIDED, GOAL, ARRIVED, RAN_OUT or UNREADABLE."""
+    mj, joints, limits, traj = motion.mj, motion.joints, motion.limits[0], motion.traj
+    qpos, qvel, ctrl = _views(mj)
+    delta, n = _line(qpos, joints, targets)
+    steps, divisor = min(n, limits.max_steps), max(n, 1)
     traj[0] = qpos
-    k, how, found = 0, 0, 0
+    k, how, found = 0, Ending.GOING, 0
     for k in range(1, steps + 1):  # the same float operations as the numpy of the Python loop
         traj[k] = traj[0]
         for i in range(targets.size):
-            traj[k, index[ADR, i]] = traj[0, index[ADR, i]] + (k / divisor) * delta[i]
-        qpos[:] = traj[k]
-        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
-        _call(mj[COLLISION], mj[MODEL], mj[DATA])
-        how, found = _ended(mj, pairs, goal, hits)
-        if how != 0:
+            adr = joints[i].adr
+            traj[k, adr] = traj[0, adr] + (k / divisor) * delta[i]
+        _put(mj, traj[k])
+        how, found = _ended(mj, motion.pairs, motion.goal, motion.hits)
+        if how != Ending.GOING:
             break
-    if how == COLLIDED:
-        put_back(mj, index, box, pairs, traj, targets, k, backoff)
+    if how == Ending.COLLIDED:
+        put_back(motion, targets, k)
         return k, how, found
     qvel[:] = 0.0
     for i in range(targets.size):
-        ctrl[index[SERVO, i]] = qpos[index[ADR, i]]
-    return k, how if how != 0 else ARRIVED if steps == n else RAN_OUT, found
+        ctrl[joints[i].servo] = qpos[joints[i].adr]
+    return k, how if how != Ending.GOING else Ending.ARRIVED if steps == n else Ending.RAN_OUT, found
 
 
 @numba.njit(cache=True)
-def dynamic_motion(mj, index, box, goal, pairs, traj, hits, targets, max_steps, settle_velocity, tolerance):
+def dynamic_motion(motion: Motion, targets: np.ndarray):
     """The dynamic macro-motion: the servos track start + delta (k / n) for k = 1 .. n,
     then hold ``targets``; each physics step is mj_step1 (kinematics and contacts of
     the state reached), the tests in DecisionEnvironment's order, the control, then
-    mj_step2. traj[k] is the state after step k. Returns (k, how, hits found) as
+    mj_step2. motion.traj[k] is the state after step k. Returns (k, how, hits found) as
     ``kinematic_motion``, RAN_OUT after ``max_steps``; the robot is left where it is
     (the caller checks for divergence, then calls ``put_back`` after a collision)."""
-    qpos, qvel, ctrl = (
-        numba.carray(_doubles(mj[QPOS]), mj[NQ]),
-        numba.carray(_doubles(mj[QVEL]), mj[NV]),
-        numba.carray(_doubles(mj[CTRL]), mj[NU]),
-    )
-    delta, n = _line(mj, index, box, targets)
+    mj, joints, limits, traj = motion.mj, motion.joints, motion.limits[0], motion.traj
+    qpos, qvel, ctrl = _views(mj)
+    delta, n = _line(qpos, joints, targets)
     n = max(n, 1)
     traj[0] = qpos
-    for k in range(max_steps + 1):
+    for k in range(limits.max_steps + 1):
         _call(mj[STEP1], mj[MODEL], mj[DATA])
         if k > 0:
-            how, found = _ended(mj, pairs, goal, hits)
-            if how != 0:
+            how, found = _ended(mj, motion.pairs, motion.goal, motion.hits)
+            if how != Ending.GOING:
                 return k, how, found
-            if k >= n and _settled(qpos, qvel, index, targets, settle_velocity, tolerance):
-                return k, ARRIVED, 0
-        if k == max_steps:
+            if k >= n and _settled(qpos, qvel, joints, targets, limits.settle_velocity, limits.tolerance):
+                return k, Ending.ARRIVED, 0
+        if k == limits.max_steps:
             break
         for i in range(targets.size):
-            ctrl[index[SERVO, i]] = traj[0, index[ADR, i]] + delta[i] * ((k + 1) / n) if k < n else targets[i]
+            adr = joints[i].adr
+            ctrl[joints[i].servo] = traj[0, adr] + delta[i] * ((k + 1) / n) if k < n else targets[i]
         _call(mj[STEP2], mj[MODEL], mj[DATA])
         traj[k + 1] = qpos
-    return max_steps, RAN_OUT, 0
+    return limits.max_steps, Ending.RAN_OUT, 0
 
 
 @numba.njit(cache=True)
-def _settled(qpos, qvel, index, targets, settle_velocity, tolerance) -> bool:
+def _settled(qpos, qvel, joints, targets, settle_velocity, tolerance) -> bool:
     for i in range(targets.size):
-        if not abs(qvel[index[DOF, i]]) <= settle_velocity:
+        if not abs(qvel[joints[i].dof]) <= settle_velocity:
             return False
     for i in range(targets.size):  # noqa: SIM110 (a plain loop: numba's nopython mode)
-        if not abs(qpos[index[ADR, i]] - targets[i]) <= tolerance:
+        if not abs(qpos[joints[i].adr] - targets[i]) <= tolerance:
             return False
     return True
 
 
 @numba.njit(cache=True)
-def put_back(mj, index, box, pairs, traj, targets, k, backoff):
+def put_back(motion: Motion, targets: np.ndarray, k: int) -> None:
     """After a collision at row k: traj[k + 1] = where the robot rests, and MjData put
     there at rest (mj_forward). DecisionEnvironment._backed_off's float operations in
     its order: ``backoff`` back along the motion's line from traj[k - 1], measured on
     the joint that moves most, less where the action box ends first; traj[k - 1]
     itself if that state is in contact (or backoff is 0)."""
-    qpos, qvel, ctrl = (
-        numba.carray(_doubles(mj[QPOS]), mj[NQ]),
-        numba.carray(_doubles(mj[QVEL]), mj[NV]),
-        numba.carray(_doubles(mj[CTRL]), mj[NU]),
-    )
+    mj, joints, traj, backoff = motion.mj, motion.joints, motion.traj, motion.limits[0].backoff
+    qpos, qvel, ctrl = _views(mj)
     traj[k + 1] = traj[k - 1]
     largest = 0.0
     for i in range(targets.size):
-        largest = max(largest, abs(targets[i] - traj[0, index[ADR, i]]))
+        largest = max(largest, abs(targets[i] - traj[0, joints[i].adr]))
     if backoff != 0.0 and largest != 0.0:
         distance = backoff
         for i in range(targets.size):
-            d, q = targets[i] - traj[0, index[ADR, i]], traj[k - 1, index[ADR, i]]
+            d, q = targets[i] - traj[0, joints[i].adr], traj[k - 1, joints[i].adr]
             if d != 0.0:
-                limit = (q - box[LOW, i] if d > 0 else box[HIGH, i] - q) * largest / abs(d)
+                limit = (q - joints[i].low if d > 0 else joints[i].high - q) * largest / abs(d)
                 if limit < distance:  # Python's min(distance, limit)
                     distance = limit
         distance = distance if not distance < 0.0 else 0.0  # Python's max(distance, 0.0)
         for i in range(targets.size):
-            adr = index[ADR, i]
+            adr = joints[i].adr
             traj[k + 1, adr] = traj[k - 1, adr] - distance / largest * (targets[i] - traj[0, adr])
-        qpos[:] = traj[k + 1]
-        _call(mj[KINEMATICS], mj[MODEL], mj[DATA])
-        _call(mj[COLLISION], mj[MODEL], mj[DATA])
-        if _collides(mj, pairs) != 0:
+        _put(mj, traj[k + 1])
+        if _collides(mj, motion.pairs) != 0:
             traj[k + 1] = traj[k - 1]
     qpos[:] = traj[k + 1]
     qvel[:] = 0.0
     if mj[NA]:
         numba.carray(_doubles(mj[ACT]), mj[NA])[:] = 0.0
     for i in range(targets.size):
-        ctrl[index[SERVO, i]] = traj[k + 1, index[ADR, i]]
+        ctrl[joints[i].servo] = traj[k + 1, joints[i].adr]
     _call(mj[FORWARD], mj[MODEL], mj[DATA])
 
 

@@ -1,16 +1,18 @@
 """The dm-control Physics of a loaded task, with every query the task and its
 decisions need: the reaching point, the goal test and the collision filter.
 
-Each rule has its home here, once: ``in_goal`` is the goal test of both the
-control-step task and the macro-motions, ``collisions`` the filter that says
-which contacts end a motion. ``for_task`` prepares what they read (views into
-MjData, the goal bounds as floats), so the hot loops of ``rrcc.env.environment`` call
-them without looking anything up.
+Each rule has its home here, once: ``in_box`` is the goal test of the control-step
+task, the macro-motions and their compiled kernels (``Physics.in_goal`` asks it),
+``collisions`` the filter that says which contacts end a motion (the kernels read
+its table, ``Queries.pairs``). ``for_task`` prepares what they read (views into
+MjData, the goal bounds), so the hot loops of ``rrcc.env.environment`` call them
+without looking anything up.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import mujoco
 import numba
@@ -31,6 +33,30 @@ _LIMIT_SLACK = 0.5
 stable simulation's limit constraint lets it in by a fraction of a degree."""
 
 
+@numba.njit(cache=True)
+def in_box(point: np.ndarray, box: np.ndarray) -> bool:
+    """Whether ``point`` (x, y, z) lies in ``box`` = (x0, x1, y0, y1, z0, z1), bounds
+    included: the goal test (a 2-D goal box has z0, z1 = -inf, inf)."""
+    return box[0] <= point[0] <= box[1] and box[2] <= point[1] <= box[3] and box[4] <= point[2] <= box[5]
+
+
+def point_view(spec: TaskSpec, data: mujoco.MjData) -> np.ndarray:
+    """The reaching point's (x, y, z) as a view into ``data`` (an MjData of the task's model)."""
+    return {"site": data.site_xpos, "geom": data.geom_xpos, "body": data.xpos}[spec.point_kind][spec.point_id]
+
+
+class Queries(NamedTuple):
+    """``in_goal`` and ``collisions`` as arrays, for code that cannot call them (the compiled
+    motions of ``rrcc.env.kernels``): the same rules, read from the same tables."""
+
+    point: np.ndarray
+    """The reaching point (x, y, z), a view into MjData."""
+    goal: np.ndarray
+    """The goal box (x0, x1, y0, y1, z0, z1), for ``in_box``."""
+    pairs: np.ndarray
+    """(ngeom, ngeom) bool: whether a contact of geoms i and j ends a motion."""
+
+
 class Physics(dm_mujoco.Physics):
     """MuJoCo physics of one task, built by ``for_task`` with the task's resolved names."""
 
@@ -45,12 +71,10 @@ class Physics(dm_mujoco.Physics):
     def _prepare(self, spec: TaskSpec) -> None:
         self._spec = spec
         data = self.data.ptr  # MuJoCo never reallocates MjData's arrays: views stay valid
-        self._point = {"site": data.site_xpos, "geom": data.geom_xpos, "body": data.xpos}[spec.point_kind][
-            spec.point_id
-        ]
+        self._point = point_view(spec, data)
         low = [*spec.goal_low.tolist(), -math.inf][:3]  # a 2-D goal box leaves z free
         high = [*spec.goal_high.tolist(), math.inf][:3]
-        self._goal = (low[0], high[0], low[1], high[1], low[2], high[2])
+        self._goal = np.array([low[0], high[0], low[1], high[1], low[2], high[2]])
         self._pairs = spec.collision_pairs
         # The state joints' views (slices when consecutive: a copy of one is one numpy call).
         qpos, dof = as_slice(spec.state_qpos), as_slice(spec.state_dof)
@@ -78,9 +102,7 @@ class Physics(dm_mujoco.Physics):
     def in_goal(self) -> bool:
         """Whether the reaching point lies inside the goal box (2-D or 3-D), as of the
         last kinematics computed."""
-        x, y, z = self._point.tolist()
-        x0, x1, y0, y1, z0, z1 = self._goal
-        return x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
+        return in_box(self._point, self._goal)
 
     def collisions(self) -> np.ndarray:
         """Geom id pairs (k x 2) of the current contacts that end a motion: the robot
@@ -92,13 +114,10 @@ class Physics(dm_mujoco.Physics):
         geom = data.contact.geom[: data.ncon]
         return geom[self._pairs[geom[:, 0], geom[:, 1]]]
 
-    def compiled_queries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``in_goal`` and ``collisions`` as arrays, for the compiled motions of
-        ``rrcc.env.kernels``: the reaching point (a view into MjData), the goal bounds
-        (x0, x1, y0, y1, z0, z1) and the geom-pair table (ngeom x ngeom bool). The same
-        rule as the methods, read by code that cannot call them."""
+    def compiled_queries(self) -> Queries:
+        """``in_goal`` and ``collisions`` as arrays, for the compiled motions of ``rrcc.env.kernels``."""
         # Writeable copies: numba dispatches read-only arrays slowly.
-        return self._point, np.array(self._goal), np.array(self._pairs, dtype=np.bool_)
+        return Queries(self._point, self._goal.copy(), np.array(self._pairs, dtype=np.bool_))
 
     def divergence(self, qpos_rows: np.ndarray) -> str | None:
         """Why the simulation has diverged, or None if it has not: MuJoCo warned of a

@@ -26,6 +26,8 @@ Outcome = Literal["goal", "collision", "arrived", "timeout"]
 """How a macro-motion ended: the reaching point entered the goal box, a contact that
 counts ended it, the robot arrived at its targets, or the step cap ran out."""
 OUTCOMES: tuple[Outcome, ...] = ("goal", "collision", "arrived", "timeout")
+EpisodeEnd = Literal["goal", "truncated"]
+"""How an episode ended: the goal reached (termination), or its time limit (truncation)."""
 _MID, _LAST = dm_env.StepType.MID, dm_env.StepType.LAST
 
 
@@ -113,27 +115,42 @@ class Reach(base.Task):
     # --- the rules of an episode: one home each --------------------------------
 
     @staticmethod
+    def reached(outcome: Outcome | None) -> bool:
+        """Whether a decision that ended in ``outcome`` reached the goal (None: a state on
+        the way): the goal test of a decision, which the reward, the termination, the
+        training loop's count of goals and the evaluation ask."""
+        return outcome == "goal"
+
+    @staticmethod
     def reward_of(outcome: Outcome | None) -> float:
         """The reward of a decision's outcome (None: a state on the way, no outcome yet)."""
-        return 1.0 if outcome == "goal" else 0.0
+        return 1.0 if Reach.reached(outcome) else 0.0
 
     @staticmethod
     def terminates(outcome: Outcome | None) -> bool:
         """Whether the outcome ends the episode for good (nothing to bootstrap from)."""
-        return outcome == "goal"
+        return Reach.reached(outcome)
 
     def truncates(self, decisions: int) -> bool:
         """Whether an episode of ``decisions`` decisions has reached its time limit."""
         return bool(self._spec.max_decisions) and decisions >= self._spec.max_decisions
 
+    def episode_end(self, outcome: Outcome, decisions: int) -> EpisodeEnd | None:
+        """How the episode ends with its ``decisions``-th decision, ended in ``outcome``:
+        "goal" (terminated), "truncated" (its time limit), or None (it goes on)."""
+        if self.terminates(outcome):
+            return "goal"
+        return "truncated" if self.truncates(decisions) else None
+
     def timestep_after(self, outcome: Outcome, decisions: int, physics: Physics) -> dm_env.TimeStep:
         """The TimeStep after the episode's ``decisions``-th decision ended in ``outcome``."""
         observation = self.get_observation(physics)
         reward = self.reward_of(outcome)
+        end = self.episode_end(outcome, decisions)
         # dm_env.termination / truncation / transition, built directly (once per decision).
-        if self.terminates(outcome):
+        if end == "goal":
             return dm_env.TimeStep(_LAST, reward, 0.0, observation)
-        if self.truncates(decisions):
+        if end == "truncated":  # a time limit is not termination: discount 1
             return dm_env.TimeStep(_LAST, reward, 1.0, observation)
         return dm_env.TimeStep(_MID, reward, 1.0, observation)
 
