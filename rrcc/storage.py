@@ -44,17 +44,24 @@ class RunError(Exception):
 
 
 class DiskFull(RunError):
-    """No space left on the device while writing ``path``."""
+    """No space left on the device while writing ``path``; the message ends with what to do
+    (``then``: continue the run with --resume, unless the caller knows better)."""
 
-    def __init__(self, path: Path, err: OSError, kept: str = "that file was not changed and its temporary was removed"):
-        self.path = Path(path)
+    def __init__(
+        self,
+        path: Path,
+        err: OSError,
+        kept: str = "that file was not changed and its temporary was removed",
+        then: str = "continue with --resume",
+    ):
+        self.path, self.error = Path(path), err
         try:
             free = f"{shutil.disk_usage(self.path.parent).free:,} bytes free there"
         except OSError:
             free = "free space unknown"
         super().__init__(
             f"no space left on the device writing {self.path} ({os.strerror(err.errno)}; {free}): "
-            f"{kept}; free some space and continue with --resume"
+            f"{kept}; free some space and {then}"
         )
 
 

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from rrcc.cli.common import check_args
 from rrcc.env import taskfile
 from rrcc.runs.checkpoint import open_checkpoint
 from rrcc.runs.loop import DecisionCollector, evaluate
+from rrcc.runs.records import read_summary
 from rrcc.view import pathplot, plots, recording
 
 
@@ -19,7 +19,7 @@ def compare_command(args: argparse.Namespace) -> None:
         path = Path(folder) / "summary.json"
         if not path.exists():
             raise FileNotFoundError(f"{folder}: no summary.json (has the run finished?)")
-        summary = json.loads(path.read_text())
+        summary = read_summary(path)
         label = (
             args.labels[i] if args.labels and i < len(args.labels) else f"{summary['task']} {summary['coding']} coding"
         )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +32,7 @@ def check_command(args: argparse.Namespace) -> int:
 
 
 def render_command(args: argparse.Namespace) -> None:
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # as train makes its --out
     if args.path is None:
         views = render.render(taskfile.load(args.task), args.out)
         print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")

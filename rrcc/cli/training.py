@@ -33,7 +33,10 @@ def train_command(args: argparse.Namespace) -> int:
     if args.resume:
         saved = saved_options(options.folder)
         if saved.task != task:
-            raise ValueError(f"--resume: the run in {options.folder} trained task {saved.task!r}, found {task!r}")
+            raise ValueError(
+                f"--resume: the run in {options.folder} trained task {saved.task!r} "
+                f"({options.folder / 'settings.json'}), found {task!r}"
+            )
         options = dataclasses.replace(saved, **given)
     summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress())
     out = options.folder

@@ -185,10 +185,12 @@ def _kind_name(kind: type | tuple[type, ...]) -> str:
     return " or ".join(names.get(k, k.__name__) for k in kinds)
 
 
-def load(name_or_path: str | Path) -> TaskSpec:
-    """Read, check and resolve a task file (a bundled task name or a path)."""
-    path = resources.task_path(name_or_path)
-    data = _read_toml(path)
+def load(name_or_path: str | Path, *, content: bytes | None = None) -> TaskSpec:
+    """Read, check and resolve a task file (a bundled task name or a path). With ``content``,
+    those bytes are read as the file at the path (a run's own copy of a task file that has
+    since gone): its model is still looked up beside that path."""
+    path = resources.task_path(name_or_path) if content is None else Path(name_or_path)
+    data = _read_toml(path, content)
     task = _Table(path, "task", data.get("task"))
     model_name, scene_name, max_decisions, (servo_kp, servo_kv) = _task_table(task)
 
@@ -278,15 +280,19 @@ def _given_gains(task: _Table) -> tuple[float | None, float | None]:
     return servo_kp, servo_kv
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
-    """The task file's tables, every one of them known."""
+def _read_toml(path: Path, content: bytes | None = None) -> dict[str, Any]:
+    """The task file's tables (of ``content`` if given), every one of them known."""
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        if content is None:
+            with open(path, "rb") as fh:
+                content = fh.read()
+        data = tomllib.loads(content.decode())
     except tomllib.TOMLDecodeError as err:
         raise TaskFileError(f"{path}: not valid TOML: {err}") from None
     except UnicodeDecodeError as err:
         raise TaskFileError(f"{path}: not UTF-8 text, as a TOML file must be ({err})") from None
+    except ValueError as err:  # Python's own limit: an integer of more than 4300 digits
+        raise TaskFileError(f"{path}: a number beyond what Python reads ({err})") from None
     known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
     for key in data:
         if key not in known:

@@ -1,25 +1,68 @@
 """A run folder's records: settings.json and the task's copy, the checks that let
 ``--resume`` continue exactly the run that was started, and the JSON and CSV files
-written whole."""
+written whole.
+
+A JSON record rrcc writes carries a ``checksum`` of its content (``write_record``);
+``read_record`` refuses one whose content no longer matches it, naming the file: a
+record changed by hand or by a fault is never taken for the one rrcc wrote.
+"""
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import uuid
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from rrcc import config, schema, storage
+from rrcc import config, resources, schema, storage
 from rrcc.env import check, taskfile
-from rrcc.runs.names import CHECKPOINT, SETTINGS, TASK_COPY
+from rrcc.runs.names import CHECKPOINT, SETTINGS, TASK_COPY, seed_folders
 from rrcc.runs.options import RunOptions
+
+CHECKSUM = "checksum"
+"""The key of a record's own checksum: ``sha256:`` and the SHA-256 of the rest (``checksum``)."""
+
+
+class RunFolderError(ValueError):
+    """A file of a run folder that cannot be used: missing, unreadable, altered since rrcc
+    wrote it, or not this run's; the message names the file and what was wrong."""
 
 
 def load_spec(options: RunOptions) -> taskfile.TaskSpec:
-    """The task of a run, with the run's motion override applied."""
-    spec = taskfile.load(options.task)
+    """The task of a run about to start (the task file as it is now), with the run's
+    motion override applied."""
+    return _checked(taskfile.load(options.task), options)
+
+
+def run_spec(options: RunOptions, run: Path | None = None) -> taskfile.TaskSpec:
+    """The task of the run started in ``run`` (default ``options.folder``), as the run's own
+    copy holds it: the task file itself if it is still there (and the same bytes as the
+    copy), else the copy read in its place. RunFolderError if the copy is missing or differs."""
+    run = options.folder if run is None else run
+    copy = run / TASK_COPY
+    if not copy.is_file():
+        raise RunFolderError(
+            f"{copy}: the run's copy of its task file is missing (it is how --resume and eval know "
+            f"what the run trained); restore it from {options.task} if that file is unchanged since the run started"
+        )
+    kept = copy.read_bytes()
+    try:
+        path = resources.task_path(options.task)
+    except FileNotFoundError:  # the user's file is gone: the run's copy stands in for it
+        return _checked(taskfile.load(options.task, content=kept), options)
+    if path.read_bytes() != kept:
+        raise RunFolderError(
+            f"{path} has changed since the run in {run} started (the run's copy: {copy}); "
+            "restore it, or train the changed task as a new run"
+        )
+    return _checked(taskfile.load(path), options)
+
+
+def _checked(spec: taskfile.TaskSpec, options: RunOptions) -> taskfile.TaskSpec:
     check.refuse_bad_start(spec)
     return spec if options.motion is None else spec.with_motion(mode=options.motion)
 
@@ -30,15 +73,22 @@ def agent_config(spec: taskfile.TaskSpec, options: RunOptions) -> config.AgentCo
 
 
 def read_settings(out: str | Path) -> dict[str, Any]:
-    """The record in a run folder's settings.json; FileNotFoundError or ValueError naming it."""
+    """The record in a run folder's settings.json (checked against its checksum); a
+    FileNotFoundError or RunFolderError naming it."""
     path = Path(out) / SETTINGS
     if not path.is_file():
+        started = [str(p) for p in Path(out).glob(f"seed_*/{CHECKPOINT}")][:1]
+        if started:
+            raise FileNotFoundError(
+                f"{path} does not exist, but {started[0]} does: the run's settings are lost; "
+                "restore settings.json from a copy of the run (without it nothing says how the run was trained)"
+            )
         raise FileNotFoundError(f"{path} does not exist: {out} is not a run folder (or the run never started)")
     record = read_json(path)
     if not isinstance(record, dict) or not isinstance(record.get("options"), dict):
         found = f"keys {sorted(record)}" if isinstance(record, dict) else type(record).__name__
-        raise ValueError(f'{path}: expected a run\'s settings with its "options" table, found {found}')
-    return record
+        raise RunFolderError(f'{path}: expected a run\'s settings with its "options" table, found {found}')
+    return verified(path, record)
 
 
 def saved_options(out: str | Path) -> RunOptions:
@@ -47,7 +97,8 @@ def saved_options(out: str | Path) -> RunOptions:
 
 
 def check_resume(options: RunOptions, spec: taskfile.TaskSpec) -> None:
-    """Refuse to resume a run with other options (but a larger ``decisions``) or a changed task file."""
+    """Refuse to resume a run with other options (but a larger ``decisions``), a changed
+    task file, or seed folders that are not the run's."""
     out = options.folder
     saved = saved_options(out)
     for key, value in options.to_dict().items():
@@ -60,8 +111,16 @@ def check_resume(options: RunOptions, spec: taskfile.TaskSpec) -> None:
             f"--resume: option --decisions {options.decisions} is less than the run's "
             f"{saved.decisions} ({out / SETTINGS}): a run is extended, never cut short"
         )
+    strangers = [folder for seed, folder in seed_folders(out) if seed not in saved.seeds]
+    if strangers:
+        raise RunFolderError(
+            f"--resume: {strangers[0]} is not a seed of the run in {out} (its {SETTINGS} names seeds "
+            f"{list(saved.seeds)}): settings.json is not this folder's, or the seed folder was moved in"
+        )
     copy = out / TASK_COPY
-    if not copy.is_file() or copy.read_bytes() != spec.path.read_bytes():
+    if not copy.is_file():
+        raise RunFolderError(f"--resume: {copy}, the run's copy of its task file, is missing")
+    if spec.path.is_file() and copy.read_bytes() != spec.path.read_bytes():  # (gone: ``run_spec`` reads the copy)
         raise ValueError(f"--resume: {spec.path} has changed since the run in {out} started (its copy: {copy})")
 
 
@@ -89,7 +148,7 @@ def _unstarted(path: Path) -> bool:
 
 def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
     """The run folder's ``settings.json`` and the task file's copy (a resumed run keeps
-    its run id, which names its recordings)."""
+    its run id, which names its recordings, and its copy, which ``run_spec`` checked)."""
     out = options.folder
     out.mkdir(parents=True, exist_ok=True)
     previous = read_settings(out) if (out / SETTINGS).is_file() else {}
@@ -101,8 +160,15 @@ def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
         "agent": agent_config(spec, options).to_dict(),
         "run_id": previous.get("run_id") or str(uuid.uuid4()),
     }
-    storage.replace_bytes(out / TASK_COPY, spec.path.read_bytes())
-    write_json(out / SETTINGS, record)  # last: a folder with settings.json is a started run
+    try:
+        if not previous:
+            storage.replace_bytes(out / TASK_COPY, spec.path.read_bytes())
+        write_record(out / SETTINGS, record)  # last: a folder with settings.json is a started run
+    except storage.DiskFull as err:
+        if previous:
+            raise
+        # Nothing to resume: the run never started (settings.json is what says it did).
+        raise storage.DiskFull(err.path, err.error, then="run the same command again (not --resume)") from None
 
 
 def recording_id(options: RunOptions, seed: int) -> str | None:
@@ -132,6 +198,9 @@ def run_of_checkpoint(path: Path) -> Path:
     return path.parent.parent
 
 
+# --- files written whole --------------------------------------------------------
+
+
 def write_csv(path: Path, header: list[str], rows) -> None:
     storage.replace_bytes(path, csv_bytes([header, *rows]))
 
@@ -141,11 +210,35 @@ def write_json(path: Path, value: Any) -> None:
 
 
 def read_json(path: Path) -> Any:
-    """A JSON file rrcc wrote; ValueError naming the file if it is not JSON."""
+    """A JSON file rrcc wrote; RunFolderError naming the file if it is not JSON."""
     try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ValueError(f"{path}: not valid JSON ({err})") from None
+        return json.loads(path.read_bytes().decode())
+    except (ValueError, RecursionError) as err:  # a decode error, or numbers or nesting beyond Python's limits
+        raise RunFolderError(f"{path}: not valid JSON ({type(err).__name__}: {str(err)[:200]})") from None
+
+
+def checksum(record: dict[str, Any], skip: Iterable[str] = ()) -> str:
+    """``sha256:`` and the SHA-256 of ``record`` as canonical JSON, without its checksum
+    and the keys ``skip``."""
+    kept = {k: v for k, v in record.items() if k != CHECKSUM and k not in skip}
+    return "sha256:" + hashlib.sha256(json.dumps(kept, sort_keys=True).encode()).hexdigest()
+
+
+def write_record(path: Path, record: dict[str, Any], skip: Iterable[str] = ()) -> None:
+    """``record`` as JSON with its ``checksum`` (of all but the keys ``skip``)."""
+    write_json(path, {**record, CHECKSUM: checksum(record, skip)})
+
+
+def verified(path: Path, record: dict[str, Any], skip: Iterable[str] = ()) -> dict[str, Any]:
+    """``record`` without its checksum, if the checksum matches; RunFolderError otherwise."""
+    found = record.get(CHECKSUM)
+    if found != checksum(record, skip):
+        problem = "has none" if found is None else "does not match its content"
+        raise RunFolderError(
+            f"{path}: its {CHECKSUM} {problem}: the file was changed after rrcc wrote it "
+            "(by hand, by another program or by a fault of the disk)"
+        )
+    return {k: v for k, v in record.items() if k != CHECKSUM}
 
 
 def csv_bytes(rows) -> bytes:

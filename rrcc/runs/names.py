@@ -38,6 +38,20 @@ def seed_dir(run: str | Path, seed: int) -> Path:
     return Path(run) / f"seed_{seed}"
 
 
+def seed_of(folder: str | Path) -> int | None:
+    """The seed whose folder ``folder`` is (``seed_<n>``), or None if it is not one."""
+    name = Path(folder).name
+    digits = name[len("seed_") :]
+    ok = name.startswith("seed_") and digits.isascii() and digits.isdigit() and len(digits) < 12
+    return int(digits) if ok else None
+
+
+def seed_folders(run: str | Path) -> list[tuple[int, Path]]:
+    """The seed folders in the run folder ``run``, as (seed, folder), by seed."""
+    found = [(seed_of(p), p) for p in Path(run).glob("seed_*") if p.is_dir()]
+    return sorted((seed, p) for seed, p in found if seed is not None)
+
+
 def recording_file(run: str | Path, seed: int, name: str, segment: int = 0) -> Path:
     """Seed ``seed``'s recording named ``name`` of ``segment`` (0: NAME.rrd, k: NAME.k.rrd)."""
     path = Path(name)

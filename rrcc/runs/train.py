@@ -43,15 +43,15 @@ from rrcc.runs.folder import (
     check_folder,
     check_resume,
     load_spec,
-    read_json,
     recording_id,
-    write_csv,
+    run_spec,
     write_json,
     write_settings,
 )
 from rrcc.runs.loop import EnvironmentLoop, Logger, LoopState, evaluate
 from rrcc.runs.names import CHECKPOINT, SUMMARY, seed_dir
 from rrcc.runs.options import RunOptions
+from rrcc.runs.records import write_result
 from rrcc.storage import RunError
 from rrcc.view import plots
 from rrcc.view.recording import Recorder
@@ -102,15 +102,14 @@ def train_seed(
     handles Ctrl-C and SIGTERM itself."""
     folder = seed_dir(options.folder, seed)
     folder.mkdir(parents=True, exist_ok=True)
-    if resume and (folder / "result.json").exists():
-        result = read_json(folder / "result.json")
-        if result["decisions"] >= options.decisions:
-            return result
-    spec = load_spec(options)
+    spec = run_spec(options)
     env = DecisionEnvironment(spec, seed=seed)
-    checkpoints = Checkpoints(folder, seed=seed, spec=spec, agent=agent_config(spec, options))
+    checkpoints = Checkpoints(folder, seed=seed, spec=spec, options=options)
     if resume and checkpoints.exists():
         agent, state, timestep = checkpoints.load(env)
+        finished = checkpoints.result(state)  # result.json, checked against the checkpoint
+        if finished is not None and finished["decisions"] >= options.decisions:
+            return finished
     else:
         agent = Agent.from_spaces(spec.state, spec.action, agent_config(spec, options), seed)
         state, timestep = None, None
@@ -281,12 +280,7 @@ def _finish(
         "wall_seconds": state.seconds,
         "greedy_path": greedy[0]["path"],
     }
-    write_csv(
-        folder / "curve.csv",
-        ["decisions", "reward"],
-        [((i + 1) * options.window, r) for i, r in enumerate(state.curve)],
-    )
-    write_json(folder / "result.json", result)
+    write_result(folder, result, options.window)
     return result
 
 
@@ -468,7 +462,7 @@ def _check(options: RunOptions, resume: bool) -> TaskSpec:
     """The run's task, and every check that can fail before anything is written: the
     folder, the resumed run's options, the agent settings, a first episode's start."""
     check_folder(options, resume)
-    spec = load_spec(options)
+    spec = run_spec(options) if resume else load_spec(options)
     if resume:
         check_resume(options, spec)
     Agent.from_spaces(spec.state, spec.action, agent_config(spec, options), options.seeds[0])
