@@ -51,6 +51,7 @@ _META_KEYS = (
     "episodes",
     "episodes_bytes",
     "episodes_sha256",
+    "window",
     "members",
 )
 
@@ -137,6 +138,7 @@ class Checkpoints:
             "episodes": len(state.episodes),
             "episodes_bytes": length,
             "episodes_sha256": committed.hexdigest(),
+            "window": self.options.window,
         }
 
         def write(tmp: Path) -> None:
@@ -233,6 +235,11 @@ class Checkpoints:
                     f"{self.path}: a checkpoint of another run, seed or task: {key} is "
                     f"{meta[key]!r}, expected {value!r} for seed {self.seed} of this run"
                 )
+        if meta["window"] != self.options.window:
+            raise CheckpointError(
+                f"{self.path}: its loop keeps a curve point every {meta['window']!r} decisions, but "
+                f"{self.folder.parent / SETTINGS} says --window {self.options.window}: not this run's settings"
+            )
         for key in ("done", "episodes", "episodes_bytes"):
             if not (isinstance(meta[key], int) and not isinstance(meta[key], bool) and meta[key] >= 0):
                 raise m.error(_META, f"{key}: an integer >= 0", meta[key])
@@ -350,15 +357,15 @@ def open_checkpoint(source: str | Path) -> tuple[taskfile.TaskSpec, Agent, RunOp
     run = run_of_checkpoint(path)
     if not (run / SETTINGS).is_file():
         raise FileNotFoundError(
-            f"{path}: no {SETTINGS} in {run}: expected a checkpoint inside a run folder "
+            f"{path}: {run / SETTINGS} does not exist: expected a checkpoint inside a run folder "
             f"(RUN/seed_N/{CHECKPOINT}), whose settings say how it was trained"
         )
     options = saved_options(run)
     seed = seed_of(path.parent)
     if seed is None or seed not in options.seeds:
         raise CheckpointError(
-            f"{path}: expected a checkpoint in the folder of one of the run's seeds "
-            f"(seed_N, N in {list(options.seeds)}), found it in {path.parent.name!r}"
+            f"{path}: expected a checkpoint in the folder of one of the run's seeds (seed_N, N in "
+            f"{list(options.seeds)} as {run / SETTINGS} says), found it in {path.parent.name!r}"
         )
     spec = run_spec(options, run)
     agent = Checkpoints(path.parent, seed=seed, spec=spec, options=options).agent(path)

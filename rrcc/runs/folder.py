@@ -56,8 +56,8 @@ def run_spec(options: RunOptions, run: Path | None = None) -> taskfile.TaskSpec:
         return _checked(taskfile.load(options.task, content=kept), options)
     if path.read_bytes() != kept:
         raise RunFolderError(
-            f"{path} has changed since the run in {run} started (the run's copy: {copy}); "
-            "restore it, or train the changed task as a new run"
+            f"{path} has changed since the run in {run} started (it is the task {run / SETTINGS} names; "
+            f"the run's copy: {copy}); restore it, or train the changed task as a new run"
         )
     return _checked(taskfile.load(path), options)
 
@@ -114,8 +114,8 @@ def check_resume(options: RunOptions, spec: taskfile.TaskSpec) -> None:
     strangers = [folder for seed, folder in seed_folders(out) if seed not in saved.seeds]
     if strangers:
         raise RunFolderError(
-            f"--resume: {strangers[0]} is not a seed of the run in {out} (its {SETTINGS} names seeds "
-            f"{list(saved.seeds)}): settings.json is not this folder's, or the seed folder was moved in"
+            f"--resume: {strangers[0]} is not a seed of the run in {out} ({out / SETTINGS} names seeds "
+            f"{list(saved.seeds)}): the settings are not this folder's, or the seed folder was moved in"
         )
     copy = out / TASK_COPY
     if not copy.is_file():

@@ -119,8 +119,9 @@ class RunOptions:
 
 def task_argument(name_or_path: str) -> str:
     """A task as a run records it: a bundled name as it is, a task file as its absolute
-    path (so that ``eval`` and ``--resume`` find it from any folder)."""
-    return str(resources.task_path(name_or_path)) if resources.is_task_file(name_or_path) else name_or_path
+    path (so that ``eval`` and ``--resume`` find it from any folder; one gone since a run
+    started is still that run's task: ``rrcc.runs.folder.run_spec`` reads the run's copy)."""
+    return str(Path(name_or_path).resolve()) if resources.is_task_file(name_or_path) else name_or_path
 
 
 def _short(values: list) -> str:
