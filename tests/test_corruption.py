@@ -197,7 +197,10 @@ def _write(path: Path, raw: dict[str, bytes], forge: bool) -> None:
     """The members as a valid zip (stored, as numpy writes it); ``forge``: the record's
     SHA-256 of every member updated to match."""
     if forge and "loop_meta" in raw:
-        meta = json.loads(str(_array(raw["loop_meta"])))
+        try:
+            meta = json.loads(str(_array(raw["loop_meta"])))
+        except ValueError:  # the record itself mutated: nothing to update
+            meta = None
         if isinstance(meta, dict):
             digests = {}
             for name, data in raw.items():
@@ -635,7 +638,8 @@ def _python_m_rrcc(argv: list[str]) -> subprocess.CompletedProcess:
 )
 def test_python_m_rrcc_names_the_file(runs, case):
     """``python -m rrcc`` itself, in a subprocess: NaN joint positions (which once crashed
-    MuJoCo with a segfault) and a result.json of ``{}`` are named, exit 2."""
+    MuJoCo with a segfault) and a result.json of ``{}`` are named, exit 2 (eval, which
+    reads no result.json, evaluates as before)."""
     copy = _copy(runs, re.sub(r"\W+", "_", f"subprocess-{case}"))
     if case.startswith("NaN"):
         path = copy / "seed_0" / "checkpoint.npz"
@@ -643,8 +647,11 @@ def test_python_m_rrcc_names_the_file(runs, case):
     else:
         path = copy / "seed_0" / "result.json"
         path.write_text("{}")
-    for argv in _commands(copy, runs["task"], EXTENDED).values():
+    for command, argv in _commands(copy, runs["task"], EXTENDED).items():
         done = _python_m_rrcc(argv)
+        if command == "eval" and path.name == "result.json":  # eval reads no result.json
+            assert done.returncode == 0 and done.stdout == runs["reference"][f"eval-{EXTENDED}"], done.stderr
+            continue
         assert done.returncode == 2, done.stderr
         assert str(path) in done.stderr and "Traceback" not in done.stderr
 

@@ -280,3 +280,44 @@ def test_a_jittered_start_in_collision_is_refused_before_a_run_starts(tmp_path, 
     err = capsys.readouterr().err
     assert f"{path}: [initial] jitter" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_number_beyond_what_python_reads_is_named(tmp_path):
+    path = tmp_path / "huge.toml"
+    path.write_text(BASE.replace("max_decisions = 500", "max_decisions = " + "9" * 5000))
+    with pytest.raises(TaskFileError, match=re.escape(f"{path}: a number beyond what Python reads")):
+        taskfile.load(path)
+
+
+def test_a_full_disk_before_a_run_exists_says_to_run_the_command_again(tmp_path, monkeypatch, capsys):
+    """ENOSPC at settings.json's write (the 5th file operation: the task's copy takes 4):
+    the run never started, so the advice is the same command, not --resume; it works."""
+    from rrcc import storage
+
+    argv = ["train", "arm3", "--out", str(tmp_path / "run"), "--decisions", "20", "--window", "10"]
+    argv += ["--sweeps", "2", "--width-samples", "5", "--eval-episodes", "0", "--workers", "1"]
+    monkeypatch.setenv(storage.FAULT_ENV, "enospc-at:5")
+    monkeypatch.setattr(storage, "_operations", 0)
+    assert cli.main(argv) == 1
+    err = capsys.readouterr().err
+    assert f"writing {tmp_path / 'run' / 'settings.json'}" in err and "run the same command again" in err, err
+    assert "--resume" not in err.replace("not --resume", "")
+    monkeypatch.delenv(storage.FAULT_ENV)
+    assert cli.main(argv) == 0
+
+
+def test_render_into_a_missing_folder_creates_it(tmp_path, capsys):
+    out = tmp_path / "new" / "folder" / "scene.png"
+    assert cli.main(["render", "arm3", "--out", str(out)]) == 0
+    assert out.stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [("{}", "expected a run's summary with the keys"), ("[1]", "expected a run's summary (a JSON object), found list")],
+)
+def test_compare_of_a_summary_that_is_not_one_is_named(tmp_path, capsys, text, expected):
+    (tmp_path / "summary.json").write_text(text)
+    assert cli.main(["compare", str(tmp_path), "--out", str(tmp_path / "c.png")]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'summary.json'}: {expected}" in err and "Traceback" not in err

@@ -27,6 +27,7 @@ from rrcc.agent import traces
 from rrcc.agent.actor import FORMAT, Agent
 from rrcc.config import AgentConfig
 from rrcc.env.environment import DecisionEnvironment
+from rrcc.env.task import Reach
 from rrcc.runs.folder import RunFolderError
 from rrcc.runs.loop import LoopState
 
@@ -310,6 +311,10 @@ def _check_buffer(m: Members, reference: Agent, config: AgentConfig, loop: Loop 
     discounts = m.floats("replay_discounts", (n,), 1.0)
     if not np.all((discounts == 0.0) | (discounts == config.gamma)):
         raise m.error("replay_discounts", f"0 or gamma ({config.gamma})", discounts[discounts != 0.0][0])
+    ended = rewards == Reach.reward_of("goal")  # the goal's reward, and only the goal, ends an episode
+    if config.gamma > 0 and np.any((discounts == 0.0) != ended):
+        at = int(np.flatnonzero((discounts == 0.0) != ended)[0])
+        raise m.error("replay_discounts", f"0 exactly where the reward is the goal's (row {at})", discounts[at])
     start = int(m.ints("replay_episode_start", (), 0, added))
     if loop is not None and start != loop.done - loop.episode_length:
         raise m.error("replay_episode_start", f"{loop.done - loop.episode_length}, where the episode began", start)
