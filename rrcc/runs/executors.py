@@ -12,7 +12,7 @@ decision in progress and return, units not started are not started.
 On this machine the units run in ``rrcc train``'s own pool (``rrcc.runs.pool.Pool``).
 Ray (an optional extra, ``pip install "rrcc[ray]"``) is imported here only, when asked
 for. Its units are Ray core tasks with ``max_retries``: a task whose worker process dies
-is run again by Ray, and ``run_unit`` resumes it from the unit's checkpoint. A cluster's
+is run again by Ray, and resumes from the unit's checkpoint. A cluster's
 nodes must see the sweep's folder (and any task file) at the same path.
 """
 
@@ -26,21 +26,6 @@ from rrcc.runs.options import RunOptions
 from rrcc.runs.pool import Pool, Stop, check_workers, unit_report
 
 Report = Callable[[dict], None]
-
-
-def run_unit(options: RunOptions, report: Report | None = None) -> dict:
-    """Train one unit to its budget, resuming from its checkpoint (Ctrl-C and SIGTERM
-    handled as a checkpoint and a return); its result record, or its ``interrupted``
-    record. Reports carry the unit's folder and this process's id."""
-    (seed,) = options.seeds
-    progress = None
-    if report is not None:
-        report(unit_report(options, "start", seed=seed, pid=os.getpid()))
-
-        def progress(record: dict) -> None:
-            report(unit_report(options, "progress", **record, pid=os.getpid()))
-
-    return train.train_seed(options, seed, resume=True, progress=progress)
 
 
 # --- this machine's cores -------------------------------------------------------
@@ -105,7 +90,17 @@ def _import_ray():
 
 
 def _ray_unit(options: RunOptions, reports) -> dict:
-    return run_unit(options, reports.put)
+    """One unit in a Ray task: trained to its budget, resuming from its checkpoint (Ray's
+    cancel interrupts the task as a SIGINT does, and ``train_seed``'s Stop turns that into
+    a checkpoint and a return); its result record, or its ``interrupted`` record. Reports
+    carry the unit's folder and this process's id."""
+    (seed,) = options.seeds
+    reports.put(unit_report(options, "start", seed=seed, pid=os.getpid()))
+
+    def progress(record: dict) -> None:
+        reports.put(unit_report(options, "progress", **record, pid=os.getpid()))
+
+    return train.train_seed(options, seed, resume=True, progress=progress)
 
 
 def _follow(ray, refs: dict, reports, report: Report) -> None:
