@@ -11,8 +11,9 @@ from rrcc.cli.common import check_args, xy
 from rrcc.env import check, taskfile
 from rrcc.env.environment import DecisionEnvironment
 from rrcc.runs.checkpoint import open_checkpoint
+from rrcc.runs.folder import load_spec
 from rrcc.runs.loop import DecisionCollector, evaluate
-from rrcc.runs.options import task_argument
+from rrcc.runs.options import RunOptions, task_argument
 from rrcc.view import render
 
 
@@ -51,10 +52,7 @@ def render_command(args: argparse.Namespace) -> None:
 
 def demo_command(args: argparse.Namespace) -> None:
     check_args(args)
-    spec = taskfile.load(args.task)
-    if args.motion:
-        spec = spec.with_motion(mode=args.motion)
-    check.refuse_bad_start(spec)
+    spec = load_spec(RunOptions(task=args.task, motion=args.motion))  # loaded, checked and overridden as a run's
     env = DecisionEnvironment(spec, seed=args.seed)
     rng = np.random.default_rng(args.seed)
     timestep = env.reset()
