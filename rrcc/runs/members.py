@@ -84,11 +84,14 @@ class Members:
         try:
             with zipfile.ZipFile(io.BytesIO(data)) as archive:
                 for info in archive.infolist():
+                    name = info.filename[:-4]
                     if not info.filename.endswith(".npy") or info.compress_type != zipfile.ZIP_STORED:
                         raise CheckpointError(
                             f"{path}: {info.filename!r} is not an array (.npy) stored as rrcc stores it"
                         )
-                    self.raw[info.filename[:-4]] = archive.read(info)  # checks the zip's CRC-32
+                    if name in self.raw:
+                        raise CheckpointError(f"{path}: member {name!r} appears twice")
+                    self.raw[name] = archive.read(info)  # checks the zip's CRC-32
         except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError, NotImplementedError) as err:
             if isinstance(err, CheckpointError):
                 raise
@@ -125,8 +128,12 @@ class Members:
         before anything is allocated; no pickled objects."""
         raw = io.BytesIO(self.raw[name])
         try:
-            major, _ = np.lib.format.read_magic(raw)
-            read_header = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+            version = np.lib.format.read_magic(raw)
+            if version not in ((1, 0), (2, 0)):
+                raise ValueError(f".npy version {version}, expected 1.0 or 2.0")
+            read_header = (
+                np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+            )
             shape, fortran, dtype = read_header(raw)
         except (ValueError, OSError, EOFError, SyntaxError, TypeError) as err:
             raise self.error(name, "an array (.npy)", f"{type(err).__name__}: {err}") from None
@@ -364,6 +371,12 @@ def check_environment(m: Members, env: DecisionEnvironment, episode_length: int)
         meta = state["task_random_meta"].tolist()
         if not (0 <= meta[0] <= state["task_random"].size and meta[1] in (0, 1)) or not state["task_random"].any():
             raise m.error("loop_env_task_random", "a Mersenne Twister state (position, cached flag)", meta)
+        if env.task_spec.jitter == 0:  # nothing draws from it: the seed's own state, as ``env`` has it now
+            for name in ("task_random", "task_random_meta", "task_random_gauss"):
+                if state[name].tobytes() != layout[name].tobytes():
+                    raise m.error(
+                        f"loop_env_{name}", "the task's random state of this seed (a task without jitter)", state[name]
+                    )
     return state
 
 
