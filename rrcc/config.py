@@ -154,12 +154,8 @@ class AgentConfig:
             "a finite number >= 0 or none",
             self.temperature_end,
         )
-        _check(
-            self.anneal_decisions is None or self.anneal_decisions >= 0,
-            "anneal_decisions",
-            "an integer >= 0 or none (the run's budget)",
-            self.anneal_decisions,
-        )
+        span_ok = self.anneal_decisions is None or self.anneal_decisions >= 0
+        _check(span_ok, "anneal_decisions", "an integer >= 0 or none (the run's budget)", self.anneal_decisions)
         if self.temperature_end is not None and self.anneal_decisions is not None and self.anneal_decisions <= 0:
             raise ValueError(
                 f"agent setting 'temperature_end' ({self.temperature_end!r}) needs a positive "

@@ -54,6 +54,15 @@ done
 train choose-defaults-arm16 arm16 --seeds 1 --decisions 100000 $common --sensitivity 0.15 --temperature-end 0.1 --anneal-decisions 40000
 rrcc train arm32 --seeds 1 --decisions 200000 --anneal-decisions 40000 --out "$runs/defaults-arm32"
 
+# The anneal follows the budget (docs/results.md, "The anneal follows the budget"): the defaults with only
+# --decisions, held-out seeds 10-19, two at a time; table.py prints the rows.
+held=10,11,12,13,14,15,16,17,18,19
+train defaults-arm8-15k-held arm8 --decisions 15000 --seeds $held --workers 2
+train defaults-rod_maze-10k-held rod_maze --decisions 10000 --seeds $held --workers 2
+train defaults-arm3-15k-held arm3 --decisions 15000 --seeds $held --workers 2
+train defaults-arm4-15k-held arm4 --decisions 15000 --seeds $held --workers 2
+python docs/experiments/table.py "$runs"/defaults-*-held
+
 # Short schedules (docs/results.md, "One short schedule for the small tasks?"): the defaults with
 # the anneal matched to a 15k (rod: 10k) budget, then one setting changed.
 short() { name=$1; task=$2; d=$3; shift 3; train "$name" $task --decisions $d --anneal-decisions $d "$@"; }
@@ -154,6 +163,23 @@ if python -c "import stable_baselines3" 2>/dev/null; then
     --rrcc-set anneal_decisions=20000 trace_decay=0.95
   peers peers_rrcc_arm16_a15k_w09_end005 --tasks arm16 --algos rrcc --decisions 25000 --seeds 0 1 2 3 \
     --rrcc-set anneal_decisions=15000 trace_decay=0.9 temperature_end=0.05
+  # 18 December, over seeds (docs/results.md, "Over seeds, with rliable"): rrcc with the defaults and only
+  # --decisions on seeds 10-29, SAC and PPO (their defaults) on seeds 10 and up, one JSON per run in
+  # $runs/peers; then rliable's IQM table and the performance profiles, with the SAC and PPO seeds of the
+  # rows above. Under load SAC takes 30-45 minutes a seed on the rod.
+  mkdir -p "$runs/peers"
+  one() { name=$1; shift; [ -f "$runs/peers/$name.json" ] || python benchmarks/peers.py "$@" --threads 1 --json "$runs/peers/$name.json"; }
+  seeds=$(seq 10 29)
+  one rrcc_arm8 --tasks arm8 --algos rrcc --decisions 15000 --seeds $seeds
+  one rrcc_rod_maze --tasks rod_maze --algos rrcc --decisions 10000 --seeds $seeds
+  one rrcc_arm4 --tasks arm4 --algos rrcc --decisions 15000 --seeds $seeds
+  one rrcc_arm3 --tasks arm3 --algos rrcc --decisions 15000 --seeds $seeds
+  one ppo_arm8_s10 --tasks arm8 --algos ppo --decisions 25000 --seeds 10
+  one sac_rod_maze_s10 --tasks rod_maze --algos sac --decisions 10000 --seeds 10
+  for s in 10 11 12 13 14; do one ppo_rod_maze_s$s --tasks rod_maze --algos ppo --decisions 10000 --seeds $s; done
+  for s in 11 12 13 14; do one sac_rod_maze_s$s --tasks rod_maze --algos sac --decisions 10000 --seeds $s; done
+  python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png "$runs"/peers/*.json \
+    benchmarks/results/peers_deep_{rod_maze,arm3,arm4,arm8}.json benchmarks/results/peers_sac_arm8_seed1.json
 fi
 
 # Plots for docs/results.md.
