@@ -10,9 +10,10 @@ wall time per seed (ranges). rrcc rows name the agent settings that differ from 
 
 With --stats (rliable, the [peers] extra): one row per task and algorithm over all the files'
 seeds. A run's figure is the decisions to a greedy path of at most 4, censored at the task's
-horizon H (--horizon TASK=DECISIONS; by default the largest budget of the task's runs): a run
-that did not get there within its budget, or got there after H, counts as H, so an algorithm
-whose budget is shorter than H is judged as not reaching it after its budget. The row gives the
+horizon H (--horizon TASK=DECISIONS; by default the smallest budget of the task's runs, and never
+past the budget of a run that did not get there): a run that did not get there within H counts
+as H. rrcc's rows are one budget each (it sets the anneal); SAC's and PPO's pool their runs of
+any budget, which their defaults do not depend on. The row gives the
 interquartile mean (IQM) of that figure over the seeds with its 95% stratified bootstrap
 confidence interval (rliable.library.get_interval_estimates, percentile method), and the
 seeds within H. --plot draws one performance profile per task (rliable): the fraction of runs
@@ -91,11 +92,14 @@ def rows(paths: list[str]) -> list[str]:
 
 
 def groups(paths: list[str]) -> dict[str, dict[str, list[dict]]]:
-    """Every file's runs by task, then by algorithm label (in the order first met)."""
+    """Every file's runs by task, then by algorithm label (in the order first met). rrcc's label names
+    its budget, which sets its schedule; SAC's and PPO's defaults do not depend on it, so their runs of
+    one seed agree up to the shorter budget and runs of any budget are pooled."""
     out: dict[str, dict[str, list[dict]]] = {}
     for path in paths:
         for run in _runs(path):
-            out.setdefault(run["task"], {}).setdefault(_label(run), []).append(run)
+            label = _label(run) + (f", {run['decisions']:,} decisions" if run["algo"] == "rrcc" else "")
+            out.setdefault(run["task"], {}).setdefault(label, []).append(run)
     return out
 
 
@@ -106,8 +110,19 @@ def censored(run: dict, horizon: int) -> float:
 
 
 def horizons(tasks: dict[str, dict[str, list[dict]]], given: dict[str, int]) -> dict[str, int]:
-    """Each task's horizon: the one given, else the largest budget of its runs."""
-    return {t: given.get(t, max(r["decisions"] for runs in by.values() for r in runs)) for t, by in tasks.items()}
+    """Each task's horizon: the one given, else the smallest budget of its runs. A run that did not get
+    there within a budget shorter than the horizon is refused: where it would have got is unknown."""
+    out = {}
+    for task, by in tasks.items():
+        h = out[task] = given.get(task, min(r["decisions"] for runs in by.values() for r in runs))
+        for label, runs in by.items():
+            for r in runs:
+                if r["first_path_within_threshold"] is None and r["decisions"] < h:
+                    raise ValueError(
+                        f"--horizon {task}={h}: expected at most the budget of every run that did not get a "
+                        f"greedy path <= 4, found {label} seed {r['seed']} with {r['decisions']:,} decisions"
+                    )
+    return out
 
 
 def interval_table(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int], reps: int = REPS) -> list[str]:
