@@ -12,7 +12,7 @@ import pytest
 
 import rrcc
 from rrcc import cli
-from rrcc.env import check, servos, taskfile
+from rrcc.env import check, names, servos, taskfile
 from rrcc.env.environment import DecisionEnvironment
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reacher3d" / "task.toml"
@@ -162,7 +162,8 @@ def test_a_link_that_can_touch_nothing_is_named(tmp_path, link_contype):
         assert check.contact_labels(spec.model, env.last_decision.contacts, spec.robot_geoms) == ["link_1 - wall"]
     else:
         assert messages(found, "warn") == (
-            "robot geom link_1 can touch nothing (contype 0, conaffinity 0): it passes through every obstacle"
+            "robot body upper has no geom that can touch anything (link_1: contype/conaffinity 0/0): "
+            "it passes through every obstacle"
         )
         assert env.last_decision.outcome == "goal"  # and it did: straight through the wall
 
@@ -170,29 +171,41 @@ def test_a_link_that_can_touch_nothing_is_named(tmp_path, link_contype):
 def test_an_obstacle_nothing_can_touch_is_named(tmp_path):
     spec = load(write(tmp_path, wall_contype=0))
     found = messages(check.contact_findings(spec), "warn").splitlines()
-    assert "obstacle wall can be touched by no robot geom (contype 0, conaffinity 0, exclusions, parent-child)" in found
-    # and the links, adjacent to each other, now have nothing to touch either
-    assert sum(line.startswith("robot geom link_") for line in found) == 2
+    assert "1 obstacle can be touched by no robot geom (contype/conaffinity 0/0, exclusions, parent-child): wall" in found
+    # and the links, adjacent to each other, now have nothing to touch either: one line for both bodies
+    assert found[0] == (
+        "2 robot bodies have no geom that can touch anything (3 geoms, contype/conaffinity 1/1): "
+        "they pass through every obstacle: upper, fore"
+    )
+    assert len(found) == 2
 
 
-def test_an_unreachable_goal_is_an_error_with_the_nearest_approach(tmp_path):
+def test_a_goal_beyond_the_reach_sphere_is_a_proven_error(tmp_path):
     spec = load(write(tmp_path, goal_low="[1.0, 1.0]", goal_high="[1.2, 1.2]"))
     found = findings(spec)
     reach = [f for f in found if f.topic == "reach"]
+    # the links are 0.3 + 0.3 from joint j1 at the origin; the box's nearest corner is sqrt(2) m away
     assert reach[0].level == "error"
-    assert reach[0].message.startswith(
-        "0 of 500 random poses in the action box put site 'tip' in the goal box: "
-        "the goal looks unreachable; the nearest came to "
+    assert reach[0].message == (
+        "the goal box [1.000, 1.000]..[1.200, 1.200] cannot be reached: the goal box is "
+        f"{math.sqrt(2):.3g} m from joint 'j1' at (0.000, 0.000, 0.000), beyond the 0.6 m site 'tip' can be "
+        "from it (the links from there, and any slide's travel)"
     )
-    # the arm reaches 0.6 m at most: the box's nearest corner is sqrt(2) m away
-    nearest = float(reach[0].message.split("came to ")[1].split(" m")[0])
-    assert math.sqrt(2) - 0.6 <= nearest < math.sqrt(2) - 0.6 + 0.05
     assert "decisions" not in [f.topic for f in found]  # not worth running
+
+
+def test_a_goal_just_inside_the_reach_sphere_is_not_called_unreachable(tmp_path):
+    # 0.59 m out along x: only the straight arm gets there, which random poses never hit
+    spec = load(write(tmp_path, goal_low="[0.59, -0.005]", goal_high="[0.62, 0.005]"))
+    found = check.reach_findings(spec, 200, np.random.default_rng(0))
+    assert found[0].level in ("ok", "warn")
 
 
 def test_a_3d_goal_off_the_plane_of_a_planar_arm_is_unreachable(tmp_path):
     spec = load(write(tmp_path, goal_low="[-0.1, 0.45, 0.2]", goal_high="[0.1, 0.65, 0.3]"))
-    assert check.reach_findings(spec, 300, np.random.default_rng(0))[0].level == "error"
+    found = check.reach_findings(spec, 300, np.random.default_rng(0))
+    assert found[0].level == "error"
+    assert "stays in the plane at 0 m along it, which misses the goal box" in found[0].message
 
 
 UNSTABLE = '<actuator><position joint="j1" kp="{kp}" kv="0"/><position joint="j2" kp="{kp}" kv="0"/></actuator>'
@@ -298,7 +311,7 @@ def test_contacts_mujoco_makes_are_ones_can_touch_allows():
 
 def test_unnamed_geoms_are_labelled_by_body_and_index(tmp_path):
     spec = load(write(tmp_path))
-    labels = [check.geom_label(spec.model, g) for g in range(spec.model.ngeom)]
+    labels = [names.geom_label(spec.model, g) for g in range(spec.model.ngeom)]
     assert labels == ["wall", "link_1", "link_2", "fore/geom#1"]
 
 
@@ -309,7 +322,7 @@ def test_the_command_exits_0_on_a_good_task_and_1_on_a_bad_one(tmp_path, capsys)
     assert out.splitlines()[-1] == "0 errors, 0 warnings: ready to train"
     bad = write(tmp_path, goal_low="[1.0, 1.0]", goal_high="[1.2, 1.2]")
     assert cli.main(["check", str(bad), "--samples", "300"]) == 1
-    assert "the goal looks unreachable" in capsys.readouterr().out
+    assert "cannot be reached: the goal box is" in capsys.readouterr().out
 
 
 def test_no_goal_in_the_random_decisions_is_a_loud_warning():

@@ -27,11 +27,16 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from rrcc.env import servos
+from rrcc.env import reach, servos
+from rrcc.env.names import body_label, equality_label, geom_label, listing
 from rrcc.env.physics import Physics
-from rrcc.env.taskfile import TaskFileError, TaskSpec
+from rrcc.env.task import Reach as ReachTask
+from rrcc.env.taskfile import HOLD_PREFIX, TaskFileError, TaskSpec
 
 Level = Literal["ok", "warn", "error"]
+_SCALAR = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+TIMEOUT_SHARE = 0.1
+"""The share of random decisions hitting the step cap from which check warns."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,16 +50,6 @@ class Finding:
 
 
 # --- names --------------------------------------------------------------------
-
-
-def geom_label(model: mujoco.MjModel, geom: int) -> str:
-    """A geom's name, or ``body/geom#k`` (k counted from 0 within its body) for an unnamed one."""
-    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(geom))
-    if name:
-        return name
-    body = int(model.geom_bodyid[geom])
-    body_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) or f"body#{body}"
-    return f"{body_name}/geom#{int(geom) - int(model.body_geomadr[body])}"
 
 
 def contact_labels(model: mujoco.MjModel, pairs: np.ndarray, robot=()) -> list[str]:
@@ -188,44 +183,54 @@ def touch_matrix(spec: TaskSpec) -> np.ndarray:
 
 
 def contact_findings(spec: TaskSpec) -> list[Finding]:
+    """Robot geoms that can touch nothing, obstacles nothing can touch: one line per kind. A geom
+    that cannot touch next to one of its body that can is a visual copy, counted, not a warning."""
     model, touch = spec.model, touch_matrix(spec)
-    found = []
+    found, copies = [], 0
+    for kind, geoms in (("robot geom", spec.robot_geoms), ("obstacle", spec.obstacle_geoms)):
+        inert = [int(g) for g in geoms if not touch[g].any()]
+        live_bodies = {int(model.geom_bodyid[g]) for g in geoms if touch[g].any()}
+        alone = [g for g in inert if int(model.geom_bodyid[g]) not in live_bodies]
+        copies += len(inert) - len(alone)
+        if alone:
+            found.append(Finding("warn", "contacts", _inert(model, kind, alone)))
     obstacles = list(spec.obstacle_geoms)
-    for g in spec.robot_geoms:
-        if not touch[g].any():
-            found.append(
-                Finding(
-                    "warn",
-                    "contacts",
-                    f"robot geom {geom_label(model, g)} can touch nothing "
-                    f"(contype {model.geom_contype[g]}, conaffinity "
-                    f"{model.geom_conaffinity[g]}): it passes through "
-                    "every obstacle",
-                )
-            )
-    for g in obstacles:
-        if not touch[g].any():
-            found.append(
-                Finding(
-                    "warn",
-                    "contacts",
-                    f"obstacle {geom_label(model, g)} can be touched by no "
-                    f"robot geom (contype {model.geom_contype[g]}, conaffinity "
-                    f"{model.geom_conaffinity[g]}, exclusions, parent-child)",
-                )
-            )
     pairs = int(touch[np.ix_(spec.robot_geoms, obstacles)].sum()) if obstacles else 0
     if not found:
+        visual = f" ({copies} visual-only geoms beside colliding ones on their bodies)" if copies else ""
         found.append(
             Finding(
                 "ok",
                 "contacts",
                 f"{len(spec.robot_geoms)} robot geoms, {len(obstacles)} obstacles, "
-                f"{pairs} robot-obstacle pairs can touch; every robot geom "
-                "can touch something and every obstacle can be touched",
+                f"{pairs} robot-obstacle pairs can touch; every robot body "
+                f"can touch something and every obstacle can be touched{visual}",
             )
         )
     return found
+
+
+def _inert(model: mujoco.MjModel, kind: str, geoms: list[int]) -> str:
+    """One line for geoms of ``kind`` that can touch nothing, with no geom of their body that can."""
+    labels = [geom_label(model, g) for g in geoms]
+    filters = sorted({(int(model.geom_contype[g]), int(model.geom_conaffinity[g])) for g in geoms})
+    how = "contype/conaffinity " + ", ".join(f"{t}/{a}" for t, a in filters)
+    if kind == "robot geom":
+        bodies = list(dict.fromkeys(body_label(model, int(model.geom_bodyid[g])) for g in geoms))
+        if len(bodies) == 1:
+            return (
+                f"robot body {bodies[0]} has no geom that can touch anything ({listing(labels)}: {how}): "
+                "it passes through every obstacle"
+            )
+        return (
+            f"{len(bodies)} robot bodies have no geom that can touch anything ({len(geoms)} geoms, {how}): "
+            f"they pass through every obstacle: {listing(bodies)}"
+        )
+    many = len(geoms) > 1
+    return (
+        f"{len(geoms)} obstacle{'s' * many} can be touched by no robot geom ({how}, exclusions, "
+        f"parent-child): {listing(labels)}"
+    )
 
 
 # --- servos -------------------------------------------------------------------
@@ -266,45 +271,168 @@ def _range(values: np.ndarray) -> str:
     return f"{lo:.3g}" if np.isclose(lo, hi) else f"{lo:.3g}..{hi:.3g}"
 
 
-# --- sampling -----------------------------------------------------------------
+# --- reach ----------------------------------------------------------------------
 
 
 def reach_findings(
     spec: TaskSpec, samples: int, rng: np.random.Generator, physics: Physics | None = None
 ) -> list[Finding]:
-    """Random poses uniform in the action box (other joints as at the start)."""
+    """Whether a contact-free pose puts the reaching point in the goal (``rrcc.env.reach``): an error
+    only when geometry proves it cannot, a warning when the search found none, else ok."""
     physics = physics or Physics.for_task(spec)
-    in_goal = free = 0
-    nearest, nearest_point = np.inf, None
-    qpos = spec.initial_qpos.copy()
-    for _ in range(samples):
-        qpos[spec.action_qpos] = rng.uniform(spec.action.low, spec.action.high)
-        contact_free = physics.contact_free(qpos)
-        if physics.in_goal():
-            in_goal += 1
-            free += contact_free
-        else:
-            point = physics.point_position()
-            gap = _distance_to_goal(spec, point)
-            if gap < nearest:
-                nearest, nearest_point = gap, point
-    head = f"{in_goal} of {samples} random poses in the action box put {_point(spec)} in the goal box"
-    if in_goal == 0:
+    point = _point(spec)
+    why = reach.proof(spec, reach.bound(spec, physics), point)
+    if why is not None:
+        return [Finding("error", "reach", f"the goal box {_box(spec)} cannot be reached: {why}")]
+    found = reach.search(spec, physics, rng, samples=samples, starts=max(reach.FIRST_ROUND, samples // 4))
+    head = f"{found.in_goal} of {samples} random poses in the action box put {point} in the goal box"
+    if found.found_by == "random":
+        return [Finding("ok", "reach", f"{head}, {found.free} of those contact-free")]
+    if found.in_goal:
+        touched = ", ".join(f"{pair} ({n})" for pair, n in found.touched.most_common(3))
+        head += f", none of them contact-free (touching {touched})"
+    else:
+        head += f" (the nearest came to {found.nearest:.3g} m)"
+    how = f"a goal-directed search (damped least squares on the Jacobian of {point}, pushing contacts apart)"
+    if found.pose is not None:
+        pose = ", ".join(f"{n} {v:.3g}" for n, v in zip(spec.action.names, found.pose[spec.action_qpos]))
         return [
-            Finding(
-                "error",
-                "reach",
-                f"{head}: the goal looks unreachable; the nearest came to "
-                f"{nearest:.3g} m, at ({_xyz(nearest_point)}), goal {_box(spec)}",
-            )
+            Finding("ok", "reach", f"{head}; {how} found a contact-free pose in it from start {found.starts}: {pose}")
         ]
-    if free == 0:
-        return [
-            Finding(
-                "error", "reach", f"{head}, none of them contact-free: every pose that reaches it touches an obstacle"
+    return [
+        Finding(
+            "warn",
+            "reach",
+            f"{head}; {how} found none from {found.starts} starts either. Not proof that none exists "
+            "(a narrow passage can hide one): the random decisions below say more",
+        )
+    ]
+
+
+def dynamics_findings(spec: TaskSpec) -> list[Finding]:
+    """In dynamic mode: equality constraints that hold a body the action joints move, and joints
+    that move at rest, held by nothing; what the task file switches off or holds. Kinematic
+    motions set qpos directly: neither matters to them, and nothing is said."""
+    if spec.motion.mode != "dynamic":
+        return []
+    model = spec.model
+    moving = _moving_bodies(model, spec)
+    found = []
+    for eq in range(model.neq):
+        what = _holds_robot(model, eq, moving)
+        label = equality_label(model, eq)
+        if what and model.eq_active0[eq] and not label.startswith(HOLD_PREFIX):
+            found.append(
+                Finding(
+                    "warn",
+                    "dynamics",
+                    f"{label} ({what}) holds what the action joints move: in dynamic mode the servos pull "
+                    f"against it and motions stall at the step cap; to switch it off: [motion] "
+                    f'disable_equality = ["{label}"]',
+                )
             )
-        ]
-    return [Finding("ok", "reach", f"{head}, {free} of those contact-free")]
+    found += _drift_findings(spec)
+    edits = []
+    if spec.disabled_equality:
+        edits.append(f"switched off by [motion] disable_equality: {', '.join(spec.disabled_equality)}")
+    if spec.held_joints:
+        edits.append(f"held by [motion] hold: {', '.join(spec.held_joints)}")
+    if spec.gravcomp:
+        edits.append("gravity compensated on the bodies the action joints move ([motion] gravcomp)")
+    if not found:
+        calm = "no equality constraint holds what the action joints move, nothing moves at rest"
+        found.append(Finding("ok", "dynamics", "; ".join([calm, *edits])))
+    elif edits:
+        found.append(Finding("ok", "dynamics", "; ".join(edits)))
+    return found
+
+
+def _moving_bodies(model: mujoco.MjModel, spec: TaskSpec) -> np.ndarray:
+    """A bool per body: moved by the action joints (their bodies and all below them)."""
+    moving = np.zeros(model.nbody, dtype=bool)
+    moving[[int(model.jnt_bodyid[model.dof_jntid[d]]) for d in spec.action_dof]] = True
+    for b in range(1, model.nbody):
+        moving[b] |= moving[model.body_parentid[b]]
+    return moving
+
+
+def _holds_robot(model: mujoco.MjModel, eq: int, moving: np.ndarray) -> str:
+    """What equality constraint ``eq`` does, in words, when it touches a moving body; else ""."""
+    kind = int(model.eq_type[eq])
+    one, two = int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])
+    if kind in (int(mujoco.mjtEq.mjEQ_CONNECT), int(mujoco.mjtEq.mjEQ_WELD)):
+        if int(model.eq_objtype[eq]) == int(mujoco.mjtObj.mjOBJ_SITE):
+            one, two = int(model.site_bodyid[one]), int(model.site_bodyid[two])
+        if not (moving[one] or moving[two]):
+            return ""
+        verb = "weld" if kind == int(mujoco.mjtEq.mjEQ_WELD) else "connect"
+        return f"{verb} of {_body(model, one)} to {_body(model, two)}"
+    if kind == int(mujoco.mjtEq.mjEQ_JOINT):
+        joints = [j for j in (one, two) if j >= 0]
+        if not any(moving[model.jnt_bodyid[j]] for j in joints):
+            return ""
+        names = " to ".join(repr(model.joint(j).name) for j in joints)
+        return f"joint coupling of {names}" if len(joints) == 2 else f"joint {names} held at a value"
+    return f"a {mujoco.mjtEq(kind).name[5:].lower()} constraint"
+
+
+def _body(model: mujoco.MjModel, body: int) -> str:
+    """``body 'NAME'``, ``mocap body 'NAME'`` or ``the world``."""
+    if body == 0:
+        return "the world"
+    return f"{'mocap body' if model.body_mocapid[body] >= 0 else 'body'} {body_label(model, body)!r}"
+
+
+def _drift_findings(spec: TaskSpec) -> list[Finding]:
+    """The joints that move more than the motion's tolerance while the robot rests at its start
+    with the servos holding it, over one decision's step cap (at most 2,000 steps)."""
+    physics = Physics.for_task(spec)
+    ReachTask(spec, random=0).initialize_episode(physics)
+    model, data = physics.model.ptr, physics.data.ptr
+    start = data.qpos.copy()
+    point = physics.point_position()
+    steps = min(spec.motion.max_steps, 2000)
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    seconds = steps * model.opt.timestep
+    if physics.divergence(data.qpos[None]) is not None or not np.isfinite(data.qpos).all():
+        return [Finding("warn", "dynamics", f"at rest at the start the simulation diverges within {seconds:g} s")]
+    action = {int(model.dof_jntid[d]) for d in spec.action_dof}
+    robots = set(model.body_rootid[_moving_bodies(model, spec)].tolist())  # the trees the robot is part of
+    sagging, moved = [], []
+    for j in range(model.njnt):
+        kind, adr = int(model.jnt_type[j]), int(model.jnt_qposadr[j])
+        if kind not in _SCALAR or int(model.body_rootid[model.jnt_bodyid[j]]) not in robots:
+            continue
+        shift = abs(float(data.qpos[adr] - start[adr]))
+        if shift > spec.motion.tolerance:
+            unit = "rad" if kind == int(mujoco.mjtJoint.mjJNT_HINGE) else "m"
+            (sagging if j in action else moved).append(f"{model.joint(j).name} {shift:.2g} {unit}")
+    drift = float(np.linalg.norm(physics.point_position() - point))
+    rest = f"at rest at the start for {seconds:g} s ({_point(spec)} drifts {drift:.3g} m)"
+    found = []
+    if moved:
+        found.append(
+            Finding(
+                "warn",
+                "dynamics",
+                f"{rest}, {len(moved)} joint{'s' * (len(moved) > 1)} that no actuator holds move more than [motion] "
+                f"tolerance {spec.motion.tolerance:g}: {listing(moved)}: gravity, springs or a constraint move "
+                "them, so motions are not the ones planned; keep them still with [motion] hold = [JOINT, ...] "
+                "or gravcomp = true",
+            )
+        )
+    if sagging:
+        found.append(
+            Finding(
+                "warn",
+                "dynamics",
+                f"{rest}, the servos let {listing(sagging)} sag beyond [motion] tolerance "
+                f"{spec.motion.tolerance:g}: motions that never come within it end at the step cap; "
+                "[motion] gravcomp = true cancels the weight they hold",
+            )
+        )
+    return found
 
 
 def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Finding]:
@@ -313,6 +441,8 @@ def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Fin
     outcomes: Counter[str] = Counter()
     hits: Counter[str] = Counter()
     steps = []
+    long = 0  # timeouts whose straight line is longer than the step cap at the motion's speed
+    pressed: Counter[str] = Counter()  # contacts that do not count, where timeouts ended
     env.reset()
     for _ in range(decisions):
         env.step(spec.action.centre_of(rng.integers(0, spec.action.cells)))
@@ -322,6 +452,10 @@ def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Fin
             decision = env.last_decision
         outcomes[decision.outcome] += 1
         steps.append(decision.steps)
+        if decision.outcome == "timeout":
+            planned = np.abs(decision.targets - decision.qpos[0, spec.action_qpos]) / spec.joint_step
+            long += bool(np.max(planned) > spec.motion.max_steps)
+            pressed.update(_uncounted_contacts(spec, env.physics))
         hits.update(contact_labels(spec.model, decision.contacts[:1], spec.robot_geoms))
     counts = ", ".join(f"{k} {outcomes[k]}" for k in ("goal", "collision", "arrived", "timeout") if outcomes[k])
     most = f"; hit most: {', '.join(f'{k} ({v})' for k, v in hits.most_common(2))}" if hits else ""
@@ -336,23 +470,55 @@ def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Fin
             "reward at all; make the goal larger or easier to reach",
         )
     ]
-    if outcomes["timeout"] > decisions // 2:
-        found.append(
-            Finding(
-                "warn",
-                "decisions",
-                f"{outcomes['timeout']} of {decisions} decisions hit the step "
-                f"cap ([motion] max_steps {spec.motion.max_steps})",
-            )
-        )
+    if outcomes["timeout"] and outcomes["timeout"] >= TIMEOUT_SHARE * decisions:
+        found.append(_timeout_finding(spec, outcomes["timeout"], decisions, long, pressed))
     return found
+
+
+def _uncounted_contacts(spec: TaskSpec, physics: Physics) -> set[str]:
+    """The robot's contacts that do not end a motion (with geoms that are not obstacles), now."""
+    data, robot = physics.data.ptr, set(spec.robot_geoms.tolist())
+    pairs = {(int(c.geom[0]), int(c.geom[1])) for c in data.contact[: data.ncon]}
+    return set(
+        contact_labels(
+            spec.model,
+            np.array([p for p in pairs if (p[0] in robot or p[1] in robot) and not spec.collision_pairs[p]]),
+            spec.robot_geoms,
+        )
+    )
+
+
+def _timeout_finding(spec: TaskSpec, timeouts: int, decisions: int, long: int, pressed: Counter) -> Finding:
+    """A warning for the decisions that hit the step cap: how many were longer than it at the
+    motion's speed, how many stalled short of their targets, pressed against what."""
+    cap = spec.motion.max_steps
+    why = []
+    if long:
+        why.append(f"{long} of them longer than that at [motion] speed (raise max_steps or speed)")
+    if timeouts - long:
+        why.append(
+            f"{timeouts - long} stalled short of their targets (the joints never came within [motion] tolerance "
+            f"{spec.motion.tolerance:g}" + (": see dynamics above)" if spec.motion.mode == "dynamic" else ")")
+        )
+    if pressed:
+        why.append(
+            "they ended touching geoms that are not obstacles, which hold a motion up without ending it: "
+            + ", ".join(f"{pair} ({n})" for pair, n in pressed.most_common(3))
+            + " (name those in [obstacles] to make such contacts collisions)"
+        )
+    return Finding(
+        "warn",
+        "decisions",
+        f"{timeouts} of {decisions} decisions ({100 * timeouts / decisions:.0f}%) hit the step cap "
+        f"([motion] max_steps {cap:,}): {'; '.join(why)}",
+    )
 
 
 def run(spec: TaskSpec, env, *, samples: int = 2000, decisions: int = 200, seed: int = 0) -> list[Finding]:
     """Every check of a task; ``env`` is a DecisionEnvironment of ``spec``."""
     rng = np.random.default_rng(seed)
     physics = Physics.for_task(spec)
-    found = start_findings(spec, physics) + contact_findings(spec) + servo_findings(spec)
+    found = start_findings(spec, physics) + contact_findings(spec) + servo_findings(spec) + dynamics_findings(spec)
     found += reach_findings(spec, samples, rng, physics)
     if not any(f.level == "error" for f in found):
         found += decision_findings(env, decisions, rng)
@@ -364,8 +530,9 @@ def report(spec: TaskSpec, found: list[Finding]) -> str:
     errors = sum(f.level == "error" for f in found)
     warns = sum(f.level == "warn" for f in found)
     verdict = "cannot work" if errors else ("usable, read the warnings" if warns else "ready to train")
+    title = f"{spec.description} ({spec.path})" if spec.description else str(spec.path)
     head = (
-        f"{spec.path}: {spec.state.ndim}-D state, {spec.action.ndim}-D action "
+        f"{title}: {spec.state.ndim}-D state, {spec.action.ndim}-D action "
         f"({', '.join(spec.action.names)}), {spec.motion.mode} motion"
     )
     tally = f"{errors} error{'s' * (errors != 1)}, {warns} warning{'s' * (warns != 1)}"

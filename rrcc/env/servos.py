@@ -88,12 +88,18 @@ def assess(model: mujoco.MjModel, qpos: np.ndarray, dofs: np.ndarray, kp, kv) ->
 
 def derive(model: mujoco.MjModel, qpos: np.ndarray, dofs: np.ndarray) -> Gains:
     """Gains for a natural frequency of NATURAL_FREQUENCY_STEPS / timestep per joint, critically
-    damped, from the inertia at ``qpos``; omega halved until the coupled step is stable."""
+    damped, from the inertia at ``qpos``; omega halved until the coupled step is stable.
+
+    A joint's own damping D adds to kv: past ``m omega / 2`` it would slow the servo's slower
+    pole below omega / 2 (metaworld's Sawyer: D = 10 on a wrist of m = 0.01, a 0.5 s lag), so
+    kp is raised to put that pole at omega / 2: kp = (omega / 2)(kv + D - m omega / 2)."""
     inertia = joint_inertia(model, qpos, dofs)
     m = np.diag(inertia)
+    damping = model.dof_damping[dofs]
     omega = NATURAL_FREQUENCY_STEPS / model.opt.timestep
     for _ in range(30):
-        kp, kv = m * omega**2, 2.0 * DAMPING_RATIO * m * omega
+        kv = 2.0 * DAMPING_RATIO * m * omega
+        kp = np.maximum(m * omega**2, omega / 2 * (kv + damping - m * omega / 2))
         radius = step_radius(model, inertia, dofs, kp, kv)
         if radius < 1.0:
             break

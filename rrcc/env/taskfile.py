@@ -12,7 +12,6 @@ The README documents the format field by field.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import fnmatch
 import math
 import sys
@@ -27,15 +26,15 @@ import numpy as np
 from rrcc import config as config_lib
 from rrcc import resources, schema
 from rrcc.env import servos as servo_lib
+from rrcc.env.names import body_label, equality_label, geom_labels, listing, matching
+from rrcc.env.tables import Table, TaskFileError, finite, nearest
 from rrcc.spaces import GridBox
 
 POINT_KINDS = ("site", "body", "geom")
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 MAX_CELLS = config_lib.MAX_CELLS
-
-
-class TaskFileError(ValueError):
-    """A task file that cannot be used; the message names file, key and value."""
+HOLD_PREFIX = "rrcc_hold_"
+"""The names of the equality constraints that ``[motion] hold`` adds, before the joint's name."""
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -67,6 +66,10 @@ class TaskSpec:
     max_decisions: int
     agent: config_lib.AgentConfig
     added_servos: tuple[str, ...]
+    description: str  # [task] description: what the task is, for people ("" when not given)
+    disabled_equality: tuple[str, ...]  # labels of the equality constraints [motion] switched off
+    held_joints: tuple[str, ...]  # the joints [motion] hold keeps at their initial value
+    gravcomp: bool  # [motion] gravcomp: gravity compensated on the bodies the action joints move
     settings: dict  # the task file as read, for the record of a run
 
     @property
@@ -80,117 +83,12 @@ class TaskSpec:
         return dataclasses.replace(self, motion=self.motion.replace(**changes))
 
 
-class _Table:
-    """One TOML table whose keys are taken one by one; leftovers are errors."""
-
-    def __init__(self, path: Path, name: str, data: Any, *, required: bool = True):
-        if data is None and not required:
-            data = {}
-        if not isinstance(data, dict):
-            raise TaskFileError(
-                f"{path}: [{name}]: expected a table, found {data!r}"
-                if data is not None
-                else f"{path}: missing table [{name}]"
-            )
-        self.path, self.name, self.data = path, name, dict(data)
-        self.asked: list[str] = []  # every key looked for: the valid keys, for "did you mean"
-
-    def error(self, key: str, expected: str, found: Any) -> TaskFileError:
-        return TaskFileError(f"{self.path}: [{self.name}] {key}: expected {expected}, found {found!r}")
-
-    def take(self, key: str, kind: type | tuple[type, ...], default: Any = ..., *, expected: str = "") -> Any:
-        self.asked.append(key)
-        if key not in self.data:
-            if default is ...:
-                self._refuse_typo([key])  # `grids = 10` is a typo of `grid`, not a missing `grid`
-                raise TaskFileError(f"{self.path}: [{self.name}] is missing the key {key!r}")
-            return default
-        value = self.data.pop(key)
-        if isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
-            raise self.error(key, expected or _kind_name(kind), value)
-        if not isinstance(value, kind):
-            raise self.error(key, expected or _kind_name(kind), value)
-        return value
-
-    def numbers(
-        self, key: str, n: int | None, default: Any = ..., *, check=None, expected: str = ""
-    ) -> np.ndarray | None:
-        """A number (for every dimension) or a list of ``n`` numbers; ``check`` (on the
-        array) says which values are allowed, ``expected`` what it allows."""
-        value = self.take(key, (int, float, list), default, expected="a number or a list of numbers")
-        if value is None:
-            return None
-        values = value if isinstance(value, list) else [value] * (n or 1)
-        if (
-            any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values)
-            or (n is not None and len(values) != n)
-            or not all(_finite(v) for v in values)
-        ):
-            what = f"{n} finite numbers" if n is not None else "finite numbers"
-            raise self.error(key, f"a number or a list of {what}", value)
-        array = np.asarray(values, dtype=np.float64)
-        if check is not None and not np.all(check(array)):
-            raise self.error(key, expected, value)
-        return array
-
-    def number(self, key: str, default: Any = ..., *, check=None, expected: str = "a number") -> float:
-        """One finite number (an integer is one too); ``check`` says which are allowed."""
-        value = self.take(key, (int, float), default, expected=expected)
-        if not _finite(value) or (check is not None and not check(value)):
-            raise self.error(key, expected, value)
-        return float(value)
-
-    def finish(self) -> None:
-        """Refuse the keys no one asked for, naming the nearest valid key."""
-        self._refuse_typo(self.asked)
-        if self.data:
-            key = next(iter(self.data))
-            raise TaskFileError(f"{self.path}: [{self.name}]: unknown key {key!r} (value {self.data[key]!r})")
-
-    def _refuse_typo(self, valid: list[str]) -> None:
-        for key, value in self.data.items():
-            near = _nearest(key, valid)
-            if near is not None and key not in valid:
-                raise TaskFileError(
-                    f"{self.path}: [{self.name}]: unknown key {key!r} (value {value!r}); did you mean {near!r}?"
-                )
-
-
-def _nearest(word: str, valid) -> str | None:
-    """The valid word closest to a typo'd one, if any is close."""
-    found = difflib.get_close_matches(word, list(valid), n=1, cutoff=0.6)
-    return found[0] if found else None
-
-
-def _finite(value: int | float) -> bool:
-    """Whether a number is finite as a float (a TOML integer may be too large for one)."""
-    try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False
-
-
-def _kind_name(kind: type | tuple[type, ...]) -> str:
-    kinds = kind if isinstance(kind, tuple) else (kind,)
-    if set(kinds) == {int, float}:
-        return "a number"
-    names = {
-        int: "an integer",
-        float: "a number",
-        str: "a string",
-        list: "a list",
-        dict: "a table",
-        bool: "true or false",
-    }
-    return " or ".join(names.get(k, k.__name__) for k in kinds)
-
-
 def load(name_or_path: str | Path) -> TaskSpec:
     """Read, check and resolve a task file (a bundled task name or a path)."""
     path = resources.task_path(name_or_path)
     data = _read_toml(path)
-    task = _Table(path, "task", data.get("task"))
-    model_name, scene_name, max_decisions, (servo_kp, servo_kv) = _task_table(task)
+    task = Table(path, "task", data.get("task"))
+    model_name, scene_name, max_decisions, (servo_kp, servo_kv), description = _task_table(task)
 
     model_path = _model_path(path, model_name, task)
     mj_spec = _read_model(model_path, path)
@@ -198,25 +96,30 @@ def load(name_or_path: str | Path) -> TaskSpec:
         _add_scene(mj_spec, _model_path(path, scene_name, task, "scene"), path)
     spec_joints = [j.name for j in mj_spec.joints if j.name]  # an unnamed joint cannot be named
 
-    state_t = _Table(path, "state", data.get("state"))
-    action_t = _Table(path, "action", data.get("action"))
+    state_t = Table(path, "state", data.get("state"))
+    action_t = Table(path, "action", data.get("action"))
+    motion_t = Table(path, "motion", data.get("motion"))
     state_names = _joint_names(state_t, "joints", spec_joints)
     action_names = _joint_names(action_t, "joints", spec_joints)
 
     added = servo_lib.add_servos(mj_spec, action_names, servo_kp or 1.0, servo_kv or 0.0)
+    held = _add_holds(motion_t, mj_spec, spec_joints, action_names)
+    gravcomp = _compensate_gravity(motion_t, mj_spec, action_names)
     model = _compile(mj_spec, model_path, path)
     _check_timestep(model, model_path, path)
+    disabled = _disable_equality(motion_t, model)
     state = _grid_box(state_t, state_names, model, "grid")
     action = _grid_box(action_t, action_names, model, "cells")
     state_t.finish()
     action_t.finish()
 
-    point_kind, point_name, point_id, goal_low, goal_high = _goal(_Table(path, "goal", data.get("goal")), model)
-    initial_qpos, jitter = _initial(_Table(path, "initial", data.get("initial"), required=False), model, state)
-    robot, obstacles, pairs = _collisions(_Table(path, "obstacles", data.get("obstacles")), model, action_names)
-    motion = _motion(_Table(path, "motion", data.get("motion")), len(action_names))
+    point_kind, point_name, point_id, goal_low, goal_high = _goal(Table(path, "goal", data.get("goal")), model)
+    initial_qpos, jitter = _initial(Table(path, "initial", data.get("initial"), required=False), model, state)
+    _set_holds(model, held, initial_qpos)
+    robot, obstacles, pairs = _collisions(Table(path, "obstacles", data.get("obstacles")), model, action_names)
+    motion = _motion(motion_t, len(action_names))
     _check_span(motion, action, model, path)
-    agent = _agent(_Table(path, "agent", data.get("agent"), required=False))
+    agent = _agent(Table(path, "agent", data.get("agent"), required=False))
 
     servos = np.array([servo_lib.servo_of(model, _joint_id(model, n)) for n in action_names], dtype=np.int64)
     state_qpos, state_dof = _addresses(model, state_names)
@@ -235,22 +138,23 @@ def load(name_or_path: str | Path) -> TaskSpec:
         goal_low=goal_low, goal_high=goal_high, initial_qpos=initial_qpos, jitter=jitter,
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
-        added_servos=tuple(action_names[i] for i in added), settings=data,
+        added_servos=tuple(action_names[i] for i in added), description=description,
+        disabled_equality=disabled, held_joints=tuple(held), gravcomp=gravcomp, settings=data,
     )
     # fmt: on
 
 
-def _task_table(task: _Table) -> tuple[str, str | None, int, tuple[float | None, float | None]]:
-    """[task]: the model, the optional scene, max_decisions and the servo gains given."""
+def _task_table(task: Table) -> tuple[str, str | None, int, tuple[float | None, float | None], str]:
+    """[task]: the model, the optional scene, max_decisions, the servo gains given and the description."""
     model_name = task.take("model", str)
-    task.take("description", str, "")  # for people: read so that it is not an unknown key
+    description = task.take("description", str, "")
     scene_name = task.take("scene", str, None)
     max_decisions = task.take("max_decisions", int, 0)
     if max_decisions < 0:
         raise task.error("max_decisions", "an integer >= 0 (0: no limit)", max_decisions)
     gains = _given_gains(task)
     task.finish()
-    return model_name, scene_name, max_decisions, gains
+    return model_name, scene_name, max_decisions, gains, description.strip()
 
 
 def _joint_id(model: mujoco.MjModel, name: str) -> int:
@@ -263,7 +167,7 @@ def _addresses(model: mujoco.MjModel, joints: list[str]) -> tuple[np.ndarray, np
     return np.array([model.jnt_qposadr[j] for j in ids]), np.array([model.jnt_dofadr[j] for j in ids])
 
 
-def _given_gains(task: _Table) -> tuple[float | None, float | None]:
+def _given_gains(task: Table) -> tuple[float | None, float | None]:
     """[task] servo_kp and servo_kv: both, or neither (None, None: derive them from the model)."""
     servo_kp = (
         task.number("servo_kp", check=lambda v: v > 0, expected="a positive number")
@@ -290,7 +194,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
     known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
     for key in data:
         if key not in known:
-            near = _nearest(key, known)
+            near = nearest(key, known)
             raise TaskFileError(
                 f"{path}: unknown table or key {key!r} (value {data[key]!r}); "
                 + (f"did you mean [{near}]? " if near else "")
@@ -308,7 +212,7 @@ def _outside_rrcc() -> int:
     return level
 
 
-def _agent(table: _Table) -> config_lib.AgentConfig:
+def _agent(table: Table) -> config_lib.AgentConfig:
     values = dict(table.data)
     preset = values.pop("preset", None)
     if preset is not None and preset not in config_lib.PRESETS:
@@ -318,7 +222,7 @@ def _agent(table: _Table) -> config_lib.AgentConfig:
         )
     for key, value in values.items():
         if key not in config_lib.FIELD_NAMES:
-            near = _nearest(key, config_lib.FIELD_NAMES)
+            near = nearest(key, config_lib.FIELD_NAMES)
             hint = f"did you mean {near!r}? " if near else ""
             raise TaskFileError(
                 f"{table.path}: [agent]: unknown key {key!r} (value {value!r}); {hint}the agent's "
@@ -332,7 +236,7 @@ def _agent(table: _Table) -> config_lib.AgentConfig:
         raise TaskFileError(str(err)) from None
 
 
-def _model_path(path: Path, model_name: str, table: _Table, key: str = "model") -> Path:
+def _model_path(path: Path, model_name: str, table: Table, key: str = "model") -> Path:
     """An MJCF file: relative to the task file, a bundled model, or ``PACKAGE:PATH`` inside an
     installed Python package (loaded where it is: its includes and meshes resolve there)."""
     if ":" in model_name and not Path(model_name).is_absolute() and not (path.parent / model_name).exists():
@@ -403,10 +307,12 @@ def _check_span(motion: config_lib.Motion, action: GridBox, model: mujoco.MjMode
         )
 
 
-def _joint_names(table: _Table, key: str, known: list[str]) -> list[str]:
+def _joint_names(table: Table, key: str, known: list[str], *, required: bool = True) -> list[str]:
     """Joint names from names or fnmatch patterns, each pattern in model order."""
-    raw = table.take(key, (str, list))
+    raw = table.take(key, (str, list), ... if required else [])
     patterns = [raw] if isinstance(raw, str) else raw
+    if not patterns and not required:
+        return []
     if not patterns:
         raise table.error(key, "at least one joint name or name pattern", raw)
     names: list[str] = []
@@ -420,7 +326,7 @@ def _joint_names(table: _Table, key: str, known: list[str]) -> list[str]:
     return names
 
 
-def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key: str) -> GridBox:
+def _grid_box(table: Table, names: list[str], model: mujoco.MjModel, cells_key: str) -> GridBox:
     """The box of the named joints (default: their limits) and its grid, checked against the limits."""
     n = len(names)
     low = table.numbers("low", n, None)
@@ -453,7 +359,7 @@ def _grid_box(table: _Table, names: list[str], model: mujoco.MjModel, cells_key:
     return GridBox(tuple(names), lo_out, hi_out, cells.astype(np.int64))
 
 
-def _goal(table: _Table, model: mujoco.MjModel) -> tuple[str, str, int, np.ndarray, np.ndarray]:
+def _goal(table: Table, model: mujoco.MjModel) -> tuple[str, str, int, np.ndarray, np.ndarray]:
     given = [k for k in POINT_KINDS if k in table.data]
     if len(given) != 1:
         raise TaskFileError(
@@ -476,20 +382,17 @@ def _goal(table: _Table, model: mujoco.MjModel) -> tuple[str, str, int, np.ndarr
     return kind, name, pid, low, high
 
 
-def _initial(table: _Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.ndarray, float]:
+def _initial(table: Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.ndarray, float]:
     qpos = model.qpos0.copy()
-    keyframe = table.take("keyframe", str, None)
+    keyframe = table.take("keyframe", (str, int), None, expected="a keyframe's name or index")
     if keyframe is not None:
-        kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
-        if kid < 0:
-            raise table.error("keyframe", "the name of a keyframe of the model", keyframe)
-        qpos = model.key_qpos[kid].copy()
+        qpos = model.key_qpos[_keyframe(table, model, keyframe)].copy()
     values = table.take("qpos", dict, {})
     for name, value in values.items():
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
             raise table.error(f"qpos.{name}", "the name of a joint of the model", name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not finite(value):
             raise table.error(f"qpos.{name}", "a finite number", value)
         if int(model.jnt_type[jid]) not in _SCALAR_JOINTS:
             raise table.error(f"qpos.{name}", "a hinge or slide joint", name)
@@ -509,27 +412,29 @@ def _initial(table: _Table, model: mujoco.MjModel, state: GridBox) -> tuple[np.n
     return qpos, jitter
 
 
-def _collisions(table: _Table, model: mujoco.MjModel, action_names: list[str]):
+def _keyframe(table: Table, model: mujoco.MjModel, keyframe: str | int) -> int:
+    """The id of a keyframe given by name, or by index (an integer, or its digits when no keyframe
+    has that name: an unnamed keyframe has only its index)."""
+    kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe) if isinstance(keyframe, str) else -1
+    if kid < 0 and (isinstance(keyframe, int) or keyframe.isdigit()):
+        kid = int(keyframe) if int(keyframe) < model.nkey else -1
+    if kid < 0:
+        known = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_KEY, k) or f"#{k} unnamed" for k in range(model.nkey)]
+        raise table.error(
+            "keyframe",
+            f"the name or index (0 to {model.nkey - 1}) of a keyframe of the model (it has {', '.join(known)})"
+            if model.nkey
+            else "a keyframe of the model (it has none)",
+            keyframe,
+        )
+    return kid
+
+
+def _collisions(table: Table, model: mujoco.MjModel, action_names: list[str]):
     """Robot geoms, obstacle geoms and the pairs whose contact ends a motion."""
-    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
-    patterns = table.take("geoms", (str, list), [])
-    patterns = [patterns] if isinstance(patterns, str) else patterns
-    groups = table.take("groups", (int, list), [], expected="a geom group or a list of them")
-    groups = [groups] if isinstance(groups, int) else groups
+    obstacle = _obstacles(table, model)
     self_collision = table.take("self_collision", bool, True)
     table.finish()
-    obstacle = np.zeros(model.ngeom, dtype=bool)
-    for pattern in patterns:
-        if not isinstance(pattern, str):
-            raise table.error("geoms", "geom names or name patterns (strings)", pattern)
-        hits = [g for g, n in enumerate(names) if n and fnmatch.fnmatchcase(n, pattern)]
-        if not hits:
-            raise table.error("geoms", "names or patterns matching geoms of the model", pattern)
-        obstacle[hits] = True
-    for group in groups:
-        if isinstance(group, bool) or not isinstance(group, int) or not 0 <= group <= 5:
-            raise table.error("groups", "geom groups, integers 0 to 5", group)
-        obstacle |= model.geom_group == group
     moving = _moving_bodies(model, action_names)
     robot = moving[model.geom_bodyid]
     obstacle &= ~robot
@@ -551,6 +456,45 @@ def _collisions(table: _Table, model: mujoco.MjModel, action_names: list[str]):
     return np.flatnonzero(robot), np.flatnonzero(obstacle), pairs
 
 
+def _obstacles(table: Table, model: mujoco.MjModel) -> np.ndarray:
+    """[obstacles] geoms, bodies and groups: a bool per geom (robot geoms not yet taken out)."""
+    obstacle = np.zeros(model.ngeom, dtype=bool)
+    labels = geom_labels(model)
+    for pattern in _patterns(table, "geoms", "geom names, body/geom#k labels or patterns"):
+        hits = matching(labels, pattern)
+        if not hits.size:
+            raise table.error(
+                "geoms", f"names, body/geom#k labels or patterns of geoms of the model (e.g. {labels[0]!r})", pattern
+            )
+        obstacle[hits] = True
+    bodies = [body_label(model, b) for b in range(model.nbody)]
+    carried = np.zeros(model.nbody, dtype=bool)
+    for pattern in _patterns(table, "bodies", "body names or name patterns"):
+        hits = matching(bodies, pattern)
+        if not hits.size:
+            raise table.error("bodies", f"names or patterns of bodies of the model (it has {listing(bodies)})", pattern)
+        carried[hits] = True
+    for b in range(1, model.nbody):  # a body's geoms and those of the bodies it carries
+        carried[b] |= carried[model.body_parentid[b]]
+    obstacle |= carried[model.geom_bodyid]
+    groups = table.take("groups", (int, list), [], expected="a geom group or a list of them")
+    for group in [groups] if isinstance(groups, int) else groups:
+        if isinstance(group, bool) or not isinstance(group, int) or not 0 <= group <= 5:
+            raise table.error("groups", "geom groups, integers 0 to 5", group)
+        obstacle |= model.geom_group == group
+    return obstacle
+
+
+def _patterns(table: Table, key: str, what: str) -> list[str]:
+    """A key holding a string or a list of strings, as a list."""
+    value = table.take(key, (str, list), [])
+    patterns = [value] if isinstance(value, str) else value
+    for pattern in patterns:
+        if not isinstance(pattern, str):
+            raise table.error(key, f"{what} (strings)", pattern)
+    return patterns
+
+
 def _moving_bodies(model: mujoco.MjModel, joint_names: list[str]) -> np.ndarray:
     """Bodies moved by the named joints: their bodies and everything below them."""
     moving = np.zeros(model.nbody, dtype=bool)
@@ -562,7 +506,62 @@ def _moving_bodies(model: mujoco.MjModel, joint_names: list[str]) -> np.ndarray:
     return moving
 
 
-def _motion(table: _Table, n: int) -> config_lib.Motion:
+def _add_holds(table: Table, mj_spec: mujoco.MjSpec, known: list[str], action_names: list[str]) -> list[str]:
+    """[motion] hold: for each joint named, an equality constraint (``HOLD_PREFIX`` + its name) that
+    keeps it where the task starts it (``_set_holds`` sets the value once the start is known)."""
+    held = _joint_names(table, "hold", known, required=False)
+    for joint in held:
+        if joint in action_names:
+            raise table.error("hold", "joints that are not action joints (a servo drives those)", joint)
+        kind = mj_spec.joint(joint).type
+        if kind not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            raise table.error("hold", "hinge or slide joints (one number each)", joint)
+        # One joint alone: qpos - qpos0 = data[0]. Twice the timestep: MuJoCo's stiffest stable constraint.
+        timestep = mj_spec.option.timestep
+        mj_spec.add_equality(
+            name=HOLD_PREFIX + joint, type=mujoco.mjtEq.mjEQ_JOINT, name1=joint, solref=[2 * timestep, 1.0]
+        )
+    return held
+
+
+def _compensate_gravity(table: Table, mj_spec: mujoco.MjSpec, action_names: list[str]) -> bool:
+    """[motion] gravcomp: whether MuJoCo cancels the weight of every body the action joints move
+    (``gravcomp="1"`` on them, set before compiling: MuJoCo counts such bodies then)."""
+    gravcomp = table.take("gravcomp", bool, False)
+    if gravcomp:
+        for joint in action_names:
+            body = mj_spec.joint(joint).parent
+            for moved in [body, *body.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
+                moved.gravcomp = 1.0
+    return gravcomp
+
+
+def _set_holds(model: mujoco.MjModel, held: list[str], qpos: np.ndarray) -> None:
+    """Hold each joint of ``held`` at its value in ``qpos``."""
+    for joint in held:
+        eq = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, HOLD_PREFIX + joint)
+        adr = model.jnt_qposadr[_joint_id(model, joint)]
+        model.eq_data[eq, :5] = [qpos[adr] - model.qpos0[adr], 0.0, 0.0, 0.0, 0.0]
+
+
+def _disable_equality(table: Table, model: mujoco.MjModel) -> tuple[str, ...]:
+    """[motion] disable_equality: switch the named equality constraints off (names, ``equality#k``
+    labels or patterns); their labels."""
+    value = table.take("disable_equality", (str, list), [])
+    labels = [equality_label(model, e) for e in range(model.neq)]
+    off: list[int] = []
+    for pattern in [value] if isinstance(value, str) else value:
+        hits = matching(labels, pattern) if isinstance(pattern, str) else np.array([], dtype=np.int64)
+        if not hits.size:
+            known = f"it has {listing(labels)}" if labels else "it has none"
+            expected = f"names or equality#k labels of equality constraints ({known})"
+            raise table.error("disable_equality", expected, pattern)
+        off += [int(e) for e in hits if e not in off]
+    model.eq_active0[off] = 0
+    return tuple(labels[e] for e in off)
+
+
+def _motion(table: Table, n: int) -> config_lib.Motion:
     """The [motion] table; the defaults are ``rrcc.config.Motion``'s."""
     default = {f.name: f.default for f in dataclasses.fields(config_lib.Motion)}
     modes, rules = (schema.choices(config_lib.Motion, k) for k in ("mode", "collision"))

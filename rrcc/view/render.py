@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
 
-from rrcc.env.check import geom_label
+from rrcc.env.names import geom_label
 from rrcc.env.physics import Physics
 from rrcc.env.taskfile import TaskSpec
 
