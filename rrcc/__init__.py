@@ -8,6 +8,8 @@ The package's names are resolved on first use, so that ``import rrcc`` (and the
 import importlib as _importlib
 import os as _os
 
+from rrcc import versions as _versions
+
 # rrcc never renders; without this dm_control probes for an OpenGL backend at import.
 _os.environ.setdefault("MUJOCO_GL", "disable")
 
@@ -25,7 +27,14 @@ __version__ = "0.1.0"
 
 def __getattr__(name):
     if name in _HOMES:
-        value = getattr(_importlib.import_module(_HOMES[name]), name)
+        try:
+            module = _importlib.import_module(_HOMES[name])
+        except OSError as err:  # MuJoCo's library did not load: say which package to mend
+            broken = _versions.mujoco_failure(err)
+            if broken is None:
+                raise
+            raise ImportError(broken) from err
+        value = getattr(module, name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'rrcc' has no attribute {name!r}")

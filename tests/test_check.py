@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from pathlib import Path
 
@@ -12,8 +13,10 @@ import pytest
 
 import rrcc
 from rrcc import cli
-from rrcc.env import check, names, servos, taskfile
+from rrcc.env import check, names, reach, servos, taskfile
 from rrcc.env.environment import DecisionEnvironment
+from rrcc.env.physics import Physics
+from rrcc.env.task import Reach as ReachTask
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reacher3d" / "task.toml"
 
@@ -171,7 +174,9 @@ def test_a_link_that_can_touch_nothing_is_named(tmp_path, link_contype):
 def test_an_obstacle_nothing_can_touch_is_named(tmp_path):
     spec = load(write(tmp_path, wall_contype=0))
     found = messages(check.contact_findings(spec), "warn").splitlines()
-    assert "1 obstacle can be touched by no robot geom (contype/conaffinity 0/0, exclusions, parent-child): wall" in found
+    assert (
+        "1 obstacle can be touched by no robot geom (contype/conaffinity 0/0, exclusions, parent-child): wall" in found
+    )
     # and the links, adjacent to each other, now have nothing to touch either: one line for both bodies
     assert found[0] == (
         "2 robot bodies have no geom that can touch anything (3 geoms, contype/conaffinity 1/1): "
@@ -329,3 +334,290 @@ def test_no_goal_in_the_random_decisions_is_a_loud_warning():
     spec = taskfile.load("arm3")
     found = check.decision_findings(DecisionEnvironment(spec, seed=0), 40, np.random.default_rng(0))
     assert found[0].level == "warn" and "NONE REACHED THE GOAL" in found[0].message
+
+
+# --- reach: a goal behind a narrow slot ------------------------------------------
+
+SLOT_LINKS, SLOT_LINK = 5, 0.1
+SLOT_HALF_GAP, SLOT_RADIUS = 0.0105, 0.008  # a 2.1 cm slot for a 1.6 cm thick arm
+SLOT_GOAL = (np.array([0.38, -0.03]), np.array([0.45, 0.03]))
+
+
+def _slot_arm(tmp_path: Path) -> taskfile.TaskSpec:
+    """A planar 5-link arm (0.1 m links from the origin) and a wall at x = 0.25 with a slot at
+    y = 0; the goal lies beyond the wall, 0.38-0.45 m out: only a nearly straight arm threaded
+    through the slot gets there."""
+    half = (0.5 - SLOT_HALF_GAP) / 2  # each wall piece from the slot to y = +-0.5
+    links = "".join(
+        f'<body name="link_{i}" pos="{0 if i == 1 else SLOT_LINK} 0 0"><joint name="joint_{i}" range="-150 150"/>'
+        f'<geom name="link_{i}" fromto="0 0 0 {SLOT_LINK} 0 0"/>'
+        for i in range(1, SLOT_LINKS + 1)
+    )
+    (tmp_path / "slot.xml").write_text(f"""
+<mujoco><compiler angle="degree"/><option timestep="0.002" gravity="0 0 0"/>
+  <default><joint type="hinge" axis="0 0 1" damping="0.02" armature="0.05"/>
+    <geom type="capsule" size="{SLOT_RADIUS}"/></default>
+  <worldbody>
+    <geom name="wall_low" type="box" pos="0.25 {-(SLOT_HALF_GAP + half)} 0" size="0.01 {half} 0.05"/>
+    <geom name="wall_high" type="box" pos="0.25 {SLOT_HALF_GAP + half} 0" size="0.01 {half} 0.05"/>
+    {links}<site name="tip" pos="{SLOT_LINK} 0 0"/>{"</body>" * SLOT_LINKS}
+  </worldbody>
+</mujoco>""")
+    (tmp_path / "slot.toml").write_text(f"""
+[task]
+model = "slot.xml"
+[state]
+joints = "joint_*"
+grid = 8
+[action]
+joints = "joint_*"
+cells = 9
+[goal]
+site = "tip"
+low = {SLOT_GOAL[0].tolist()}
+high = {SLOT_GOAL[1].tolist()}
+[initial]
+qpos = {{ joint_1 = 1.5 }}
+[obstacles]
+geoms = ["wall_*"]
+[motion]
+mode = "kinematic"
+speed = 3.0
+""")
+    return load(tmp_path / "slot.toml")
+
+
+def _free_in_goal(model: mujoco.MjModel, qpos: np.ndarray) -> bool:
+    """Raw MuJoCo, not rrcc: the tip inside the goal box and no contact at all (in this model
+    every contact MuJoCo makes is one the task counts)."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_collision(model, data)
+    tip = data.site("tip").xpos[:2]
+    return bool(np.all(tip >= SLOT_GOAL[0]) and np.all(tip <= SLOT_GOAL[1]) and data.ncon == 0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_goal_behind_a_narrow_slot_random_poses_miss_is_found_by_the_search(tmp_path, seed):
+    spec = _slot_arm(tmp_path)
+    model = spec.model
+    # The test's difficulty, independently: 2,000 uniform poses (the old check's count) by raw
+    # MuJoCo put the tip in the goal a few times, never contact-free.
+    rng = np.random.default_rng(seed)
+    poses = rng.uniform(np.radians(-150), np.radians(150), (2000, SLOT_LINKS))
+    assert not any(_free_in_goal(model, q) for q in poses)
+    found = reach.search(spec, Physics.for_task(spec), np.random.default_rng(seed), samples=2000, starts=500)
+    assert found.free == 0  # rrcc's random stage misses it too
+    assert found.found_by == "search" and found.starts <= 60
+    assert _free_in_goal(model, found.pose)
+    # the same verdict for every seed, and never an error
+    verdict = check.reach_findings(spec, 2000, np.random.default_rng(seed))
+    assert verdict[0].level == "ok" and "a goal-directed search" in verdict[0].message
+
+
+def test_a_search_that_finds_nothing_is_a_warning_and_the_decisions_still_run(tmp_path):
+    # The goal box inside the wall: in reach of the arm, never contact-free, and geometry
+    # cannot prove it.
+    spec = load(write(tmp_path, wall="0 0.55 0", goal_low="[-0.02, 0.53]", goal_high="[0.02, 0.57]"))
+    found = findings(spec, samples=200)
+    reach_line = next(f for f in found if f.topic == "reach")
+    assert reach_line.level == "warn"
+    assert "found none from 50 starts either. Not proof that none exists" in reach_line.message
+    assert "touching link_2 - wall" in reach_line.message or "fore/geom#1 - wall" in reach_line.message
+    assert "decisions" in [f.topic for f in found]
+    assert not [f for f in found if f.level == "error"]
+
+
+def test_the_reach_sphere_is_the_sum_of_the_link_lengths(tmp_path):
+    bound = reach.bound(_slot_arm(tmp_path), Physics.for_task(_slot_arm(tmp_path)))
+    assert bound.joint == "joint_1"
+    np.testing.assert_allclose(bound.centre, 0.0, atol=1e-12)
+    assert bound.radius == pytest.approx(SLOT_LINKS * SLOT_LINK, rel=1e-12)
+    np.testing.assert_allclose(np.abs(bound.axis), [0, 0, 1])
+
+
+# --- dynamics: robots as they ship ------------------------------------------------
+
+WELD = """<equality><weld {name} body1="target" body2="fore"/></equality>"""
+MOCAP = (
+    '<body name="target" mocap="true" pos="0.3 0 0">'
+    '<geom type="sphere" size="0.01" contype="0" conaffinity="0"/></body>'
+)
+
+
+def _welded(tmp_path: Path, name: str = "", motion: str = "") -> taskfile.TaskSpec:
+    """The two-link arm, dynamic, its forearm welded to a mocap body where it starts (as
+    metaworld's Sawyer and gymnasium-robotics' Fetch weld their hands)."""
+    path = write(tmp_path, mode="dynamic", actuators=WELD.format(name=name))
+    model = tmp_path / "robot.xml"
+    model.write_text(model.read_text().replace("<worldbody>", "<worldbody>" + MOCAP))
+    path.write_text(path.read_text() + motion)
+    return load(path)
+
+
+def test_a_weld_to_a_mocap_body_is_named_and_switching_it_off_frees_the_motions(tmp_path):
+    welded = _welded(tmp_path)
+    found = check.dynamics_findings(welded)
+    assert found[0].level == "warn"
+    assert found[0].message.startswith(
+        "equality#0 (weld of mocap body 'target' to body 'fore') holds what the action joints move"
+    )
+    assert found[0].message.endswith('to switch it off: [motion] disable_equality = ["equality#0"]')
+    timeouts = check.decision_findings(DecisionEnvironment(welded, seed=0), 10, np.random.default_rng(0))
+    assert "10 of 10 decisions (100%) hit the step cap" in messages(timeouts, "warn")
+
+    free = _welded(tmp_path, motion='disable_equality = ["equality#0"]\n')
+    assert free.disabled_equality == ("equality#0",) and free.model.eq_active0[0] == 0
+    env = DecisionEnvironment(free, seed=0)
+    env.reset()
+    assert env.physics.data.eq_active[0] == 0  # every reset starts with it off
+    outcomes = []
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        env.step(free.action.centre_of(rng.integers(0, free.action.cells)))
+        outcomes.append(env.last_decision.outcome if env.last_decision else "reset")
+    assert "timeout" not in outcomes and "arrived" in outcomes
+    assert [f.level for f in check.dynamics_findings(free)] == ["ok"]
+    assert "switched off by [motion] disable_equality: equality#0" in check.dynamics_findings(free)[0].message
+
+
+def test_a_named_weld_is_named_and_switched_off_by_its_name_or_a_pattern(tmp_path):
+    named = _welded(tmp_path, name='name="grip"')
+    assert check.dynamics_findings(named)[0].message.startswith("grip (weld of mocap body 'target' to body 'fore')")
+    assert _welded(tmp_path, name='name="grip"', motion='disable_equality = "gr*"\n').disabled_equality == ("grip",)
+    with pytest.raises(rrcc.TaskFileError, match=r"\[motion\] disable_equality: expected names or equality#k labels"):
+        _welded(tmp_path, name='name="grip"', motion='disable_equality = ["equality#3"]\n')
+
+
+def test_weld_findings_are_for_dynamic_mode_only(tmp_path):
+    assert check.dynamics_findings(_welded(tmp_path).with_motion(mode="kinematic")) == []
+
+
+# A planar arm in the vertical x-z plane: shoulder and elbow are action joints (servos added),
+# the wrist has no actuator and falls under gravity.
+HANGING = """
+<mujoco><option timestep="0.002"/>
+  <default><joint type="hinge" axis="0 1 0" damping="0.05" armature="0.01"/>
+    <geom type="capsule" size="0.02" mass="0.3"/></default>
+  <worldbody>
+    <geom name="floor" type="plane" pos="0 0 -1" size="2 2 0.1"/>
+    <body name="upper"><joint name="shoulder" range="-3 3"/><geom fromto="0 0 0 0.3 0 0"/>
+      <body name="fore" pos="0.3 0 0"><joint name="elbow" range="-3 3"/><geom fromto="0 0 0 0.3 0 0"/>
+        <body name="hand" pos="0.3 0 0"><joint name="wrist" range="-3 3"/><geom fromto="0 0 0 0.1 0 0"/>
+          <site name="tip" pos="0.1 0 0"/></body></body></body>
+  </worldbody>
+</mujoco>"""
+HANGING_TASK = """
+[task]
+model = "hanging.xml"
+[state]
+joints = ["shoulder", "elbow"]
+grid = 6
+[action]
+joints = ["shoulder", "elbow"]
+cells = 6
+[goal]
+site = "tip"
+low = [0.3, -0.1, -0.5]
+high = [0.5, 0.1, -0.3]
+[obstacles]
+geoms = ["floor"]
+[motion]
+mode = "dynamic"
+speed = 2.0
+max_steps = 500
+"""
+
+
+def _hanging(tmp_path: Path, motion: str = "") -> taskfile.TaskSpec:
+    (tmp_path / "hanging.xml").write_text(HANGING)
+    (tmp_path / "hanging.toml").write_text(HANGING_TASK + motion)
+    return load(tmp_path / "hanging.toml")
+
+
+def test_a_joint_without_an_actuator_that_moves_at_rest_is_named(tmp_path):
+    found = check.dynamics_findings(_hanging(tmp_path))
+    moved = [f.message for f in found if "that no actuator holds" in f.message]
+    assert len(moved) == 1 and all(f.level == "warn" for f in found)
+    assert "1 joint that no actuator holds moves more than [motion] tolerance 0.01: wrist " in moved[0]
+    assert "keep them still with [motion] hold = [JOINT, ...] or gravcomp = true" in moved[0]
+    # the independent account: at the horizontal start gravity pulls the wrist's 0.3 kg, centred
+    # 0.05 m out, with 0.3 * 9.81 * 0.05 N m about its axis, and no actuator pushes back
+    spec = _hanging(tmp_path)
+    data = mujoco.MjData(spec.model)
+    mujoco.mj_forward(spec.model, data)
+    wrist = spec.model.joint("wrist")
+    assert abs(data.qfrc_bias[wrist.dofadr[0]]) == pytest.approx(0.3 * 9.81 * 0.05, rel=1e-6)
+    assert wrist.id not in spec.model.actuator_trnid[:, 0]
+
+
+@pytest.mark.parametrize("motion", ['hold = ["wrist"]\n', "gravcomp = true\n"])
+def test_holding_or_compensating_gravity_keeps_the_joint_still(tmp_path, motion):
+    spec = _hanging(tmp_path, motion)
+    found = check.dynamics_findings(spec)
+    assert not [f for f in found if "that no actuator holds" in f.message], found
+    physics = Physics.for_task(spec)
+    ReachTask(spec, random=0).initialize_episode(physics)
+    for _ in range(500):
+        mujoco.mj_step(physics.model.ptr, physics.data.ptr)
+    assert abs(physics.data.ptr.joint("wrist").qpos[0]) < spec.motion.tolerance
+    if "hold" in motion:
+        assert spec.held_joints == ("wrist",) and "held by [motion] hold: wrist" in found[-1].message
+    else:
+        assert [f.level for f in found] == ["ok"], found
+        assert spec.gravcomp and spec.model.ngravcomp == 3  # the three bodies the action joints move
+
+
+def test_hold_refuses_action_joints(tmp_path):
+    with pytest.raises(rrcc.TaskFileError, match=r"\[motion\] hold: expected joints that are not action joints"):
+        _hanging(tmp_path, 'hold = ["elbow"]\n')
+
+
+# --- what check prints ------------------------------------------------------------
+
+
+def test_a_servo_without_damping_prints_kv_0(tmp_path):
+    spec = load(write(tmp_path, actuators=UNSTABLE.format(kp=10)))
+    kv = servos.gains_of(spec.model, spec.servos)[1]
+    assert not np.signbit(kv).any()
+    assert ", kv 0;" in check.servo_findings(spec)[0].message
+
+
+def test_a_visual_copy_beside_a_colliding_geom_is_counted_not_warned(tmp_path):
+    # fore has link_2 (colliding) and an unnamed sphere: made visual-only, it is a copy
+    path = write(tmp_path)
+    model = tmp_path / "robot.xml"
+    model.write_text(
+        model.read_text().replace('<geom type="sphere"', '<geom type="sphere" contype="0" conaffinity="0"')
+    )
+    found = check.contact_findings(load(path))
+    assert [f.level for f in found] == ["ok"]
+    assert found[0].message.endswith("(1 visual-only geom beside colliding ones on their bodies)")
+
+
+def test_a_share_of_timeouts_that_matters_is_a_warning_saying_why(tmp_path):
+    path = write(tmp_path)
+    path.write_text(path.read_text().replace("max_steps = 1000", "max_steps = 60"))  # 0.36 rad at most
+    spec = load(path)
+    found = check.decision_findings(DecisionEnvironment(spec, seed=0), 20, np.random.default_rng(0))
+    warned = [f.message for f in found if "hit the step cap" in f.message]
+    timeouts = int(re.search(r"timeout (\d+)", found[0].message).group(1))
+    assert timeouts >= 2 and len(warned) == 1
+    assert warned[0].startswith(f"{timeouts} of 20 decisions ({100 * timeouts / 20:.0f}%) hit the step cap")
+    assert f"{timeouts} of them longer than that at [motion] speed" in warned[0]
+
+
+def test_the_report_is_titled_by_the_task_description(tmp_path):
+    path = write(tmp_path)
+    path.write_text(path.read_text().replace('model = "robot.xml"', 'model = "robot.xml"\ndescription = "two links"'))
+    spec = load(path)
+    assert check.report(spec, []).splitlines()[0].startswith(f"two links ({path}): 2-D state")
+
+
+def test_the_added_servos_are_noted_when_a_command_switches_to_dynamic_motion(tmp_path, capsys):
+    path = write(tmp_path)  # kinematic in the file: nothing said at load
+    assert cli.main(["demo", str(path), "--decisions", "1"]) == 0
+    assert "added position servos" not in capsys.readouterr().err
+    assert cli.main(["demo", str(path), "--decisions", "1", "--motion", "dynamic"]) == 0
+    assert "rrcc: note: " in capsys.readouterr().err

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rrcc.env import taskfile
+from rrcc.env.names import geom_label
 from rrcc.view import geometry, recording
 
 # A puck on two slides in a fenced square. The names mislead on purpose: "wall_decoy" is an
@@ -81,7 +82,7 @@ def spec(tmp_path_factory) -> taskfile.TaskSpec:
 
 
 def _names(spec, geoms) -> set[str]:
-    return {geometry.geom_name(spec.model, g) for g in np.ravel(geoms).tolist()}
+    return {geom_label(spec.model, g) for g in np.ravel(geoms).tolist()}
 
 
 def test_the_scene_is_sorted_from_the_task_spec_not_from_names(spec):

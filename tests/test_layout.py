@@ -76,6 +76,7 @@ SIDES = {
     "rrcc.cli": {"rrcc.agent", "rrcc.env", "rrcc.view", "rrcc.runs"},
 }
 BASE = {"rrcc.config", "rrcc.schema", "rrcc.spaces", "rrcc.storage", "rrcc.resources", "rrcc.interrupts"}
+BASE |= {"rrcc.versions"}  # what MuJoCo rrcc needs, and the line to say when it cannot load
 
 
 def _side(module: str) -> str | None:

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import importlib.metadata
+import operator
 import os
+import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import mujoco
@@ -188,3 +192,59 @@ def test_importing_rrcc_needs_no_display():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "disable"
+
+
+# --- the install ------------------------------------------------------------------
+
+
+def _release(version: str) -> tuple[int, ...]:
+    return tuple(int(part) for part in re.match(r"\d+(?:\.\d+)*", version).group().split("."))
+
+
+def _satisfies(version: str, specifiers: str) -> bool:
+    """``version`` within ``">=4.1,<4.2"`` (the operators pyproject uses), release numbers compared."""
+    ops = {">=": operator.ge, "<": operator.lt, "==": operator.eq, ">": operator.gt, "<=": operator.le}
+    for spec in specifiers.split(","):
+        op, bound = re.match(r"(>=|<=|==|<|>)\s*(\S+)", spec.strip()).groups()
+        have, want = _release(version), _release(bound)
+        width = max(len(have), len(want))
+        if not ops[op](have + (0,) * (width - len(have)), want + (0,) * (width - len(want))):
+            return False
+    return True
+
+
+def test_the_pinned_mujoco_and_dm_control_are_the_installed_pair_and_agree():
+    project = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+    pins = dict(re.match(r"([A-Za-z0-9_-]+)(.*)", d).groups() for d in project["project"]["dependencies"])
+    for name in ("mujoco", "dm-control"):
+        assert _satisfies(importlib.metadata.version(name), pins[name]), (name, pins[name])
+    # what dm-control itself requires of MuJoCo admits the lowest MuJoCo rrcc allows
+    wanted = next(r for r in importlib.metadata.requires("dm-control") if re.match(r"mujoco\b(?![-_])", r))
+    lowest = re.search(r">=\s*(\S+?)(,|$)", pins["mujoco"]).group(1)
+    assert _satisfies(lowest, wanted[len("mujoco") :].split(";")[0])
+
+
+def test_a_mujoco_that_cannot_load_is_one_line_naming_the_package_to_reinstall(tmp_path):
+    # A mujoco package whose library file is gone, as a neighbour's `pip install mujoco==3.3.0`
+    # leaves MuJoCo 4.1: the loader's own OSError, from ctypes.
+    fake = tmp_path / "mujoco"
+    fake.mkdir()
+    (fake / "__init__.py").write_text(
+        "import ctypes, os\nctypes.CDLL(os.path.join(os.path.dirname(__file__), 'libmujoco.so.4.1.0'))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run(
+        [sys.executable, "-m", "rrcc", "check", "arm3"], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 1 and out.stdout == ""
+    assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr, out.stderr
+    assert out.stderr.startswith("rrcc: MuJoCo cannot load (")
+    assert "libmujoco.so.4.1.0: cannot open shared object file" in out.stderr
+    assert out.stderr.rstrip().endswith(
+        "reinstall mujoco 4.1.0 (pip uninstall -y mujoco && pip install --force-reinstall --no-deps "
+        '"mujoco-core==4.1.0" "mujoco-studio==4.1.0" "mujoco==4.1.0")'
+    )
+    # and for a program: an ImportError with the same line
+    code = "import rrcc; rrcc.load('arm3')"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.stderr.strip().splitlines()[-1].startswith("ImportError: rrcc: MuJoCo cannot load (")

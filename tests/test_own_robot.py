@@ -12,7 +12,9 @@ import pytest
 
 import rrcc
 from rrcc import DecisionEnvironment
+from rrcc.env import names as labelling
 from rrcc.env import taskfile
+from rrcc.view import geometry
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reacher3d"
 TASK = EXAMPLE / "task.toml"
@@ -233,3 +235,102 @@ def test_a_model_in_a_missing_package_is_a_clear_error(tmp_path):
     path.write_text(text.replace("jaco_arm.xml", "jaco_leg.xml"))
     with pytest.raises(taskfile.TaskFileError, match=r"has no file 'third_party/kinova/jaco_leg.xml'"):
         taskfile.load(path)
+
+
+# --- models as other packages ship them: unnamed geoms, unnamed keyframes ----------------
+
+SHIPPED = """
+<mujoco>
+  <compiler angle="radian"/>
+  <worldbody>
+    <geom type="plane" size="1 1 0.1"/>
+    <body name="table" pos="0.5 0 0.2">
+      <geom type="box" size="0.2 0.2 0.01"/>
+      <geom name="top" type="box" pos="0 0 0.02" size="0.1 0.1 0.01"/>
+      <geom type="box" pos="0.1 0 0.05" size="0.02 0.02 0.02"/>
+      <body name="leg" pos="0 0 -0.1"><geom type="box" size="0.02 0.02 0.1"/></body>
+    </body>
+    <body name="arm" pos="0 0 0.5">
+      <joint name="j1" type="hinge" axis="0 0 1" range="-3 3"/>
+      <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
+      <body pos="0.2 0 0"><joint name="j2" type="hinge" axis="0 0 1" range="-3 3"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/><site name="tip" pos="0.2 0 0"/></body>
+    </body>
+  </worldbody>
+  <keyframe><key qpos="0.5 -0.25"/></keyframe>
+</mujoco>"""
+SHIPPED_TASK = """
+[task]
+model = "shipped.xml"
+[state]
+joints = ["j1", "j2"]
+grid = 4
+[action]
+joints = ["j1", "j2"]
+cells = 4
+[goal]
+site = "tip"
+low = [-0.1, 0.3]
+high = [0.1, 0.4]
+[initial]
+{initial}
+[obstacles]
+{obstacles}
+[motion]
+speed = 1.0
+"""
+
+
+def _shipped(tmp_path: Path, obstacles: str = 'geoms = "table/geom#2"', initial: str = "") -> taskfile.TaskSpec:
+    (tmp_path / "shipped.xml").write_text(SHIPPED)
+    path = tmp_path / "shipped.toml"
+    path.write_text(SHIPPED_TASK.format(obstacles=obstacles, initial=initial))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return taskfile.load(path)
+
+
+def test_unnamed_geoms_are_named_as_rrcc_prints_them(tmp_path):
+    spec = _shipped(tmp_path)
+    model = spec.model
+    labels = [labelling.geom_label(model, g) for g in range(model.ngeom)]
+    assert labels == [
+        "world/geom#0",
+        "table/geom#0",
+        "top",
+        "table/geom#2",
+        "leg/geom#0",
+        "arm/geom#0",
+        "body#4/geom#0",
+    ]
+    # the task file takes the label it prints: the table's geom #2, counted from 0 over all its geoms
+    assert spec.obstacle_geoms.tolist() == [3]
+    assert model.geom_pos[3].tolist() == [0.1, 0.0, 0.05]
+    # patterns over labels, and the same labels in the pictures and the recordings' scene
+    assert _shipped(tmp_path, 'geoms = ["table/*"]').obstacle_geoms.tolist() == [1, 3]
+    outlines = geometry.scene_outlines(spec)
+    assert set(outlines["obstacles"]) == {"table/geom#2"}
+    with pytest.raises(rrcc.TaskFileError, match=r"\[obstacles\] geoms: expected names, body/geom#k labels"):
+        _shipped(tmp_path, 'geoms = ["table/geom#7"]')
+
+
+def test_bodies_select_their_geoms_and_those_of_the_bodies_they_carry(tmp_path):
+    spec = _shipped(tmp_path, 'bodies = ["table"]')
+    assert spec.obstacle_geoms.tolist() == [1, 2, 3, 4]  # the table's three and its leg's
+    assert _shipped(tmp_path, 'bodies = "le*"').obstacle_geoms.tolist() == [4]
+    # a body the robot moves gives no obstacle: robot geoms never are
+    assert _shipped(tmp_path, 'bodies = ["table", "arm"]').obstacle_geoms.tolist() == [1, 2, 3, 4]
+    with pytest.raises(rrcc.TaskFileError, match=r"\[obstacles\] bodies: expected names or patterns of bodies"):
+        _shipped(tmp_path, 'bodies = ["chair"]')
+
+
+@pytest.mark.parametrize("keyframe", ["0", '"0"'])
+def test_an_unnamed_keyframe_is_chosen_by_its_index(tmp_path, keyframe):
+    spec = _shipped(tmp_path, initial=f"keyframe = {keyframe}")
+    np.testing.assert_array_equal(spec.initial_qpos, [0.5, -0.25])
+    with pytest.raises(
+        rrcc.TaskFileError,
+        match=r"\[initial\] keyframe: expected the name or index \(0 to 0\) of a keyframe of the model "
+        r"\(it has #0 unnamed\), found 1",
+    ):
+        _shipped(tmp_path, initial="keyframe = 1")

@@ -14,7 +14,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from rrcc import config, resources, schema
+from rrcc import config, resources, schema, versions
 from rrcc.env import mjcf
 from rrcc.interrupts import quiet_while_loading
 from rrcc.runs.names import METRICS
@@ -39,8 +39,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RunError as err:  # a run that could not go on: what happened and what was kept
         print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
         return 1
-    except OSError as err:  # the machine: a folder that cannot be written, a device error
-        print(f"rrcc {args.command}: error: {err}", file=sys.stderr)
+    except (OSError, ImportError) as err:  # the machine: a folder that cannot be written, a broken install
+        broken = versions.mujoco_failure(err)
+        if broken is None and not isinstance(err, OSError):
+            raise
+        print(broken or f"rrcc {args.command}: error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # outside training's own handling (which checkpoints first)
         print(f"rrcc {args.command}: interrupted", file=sys.stderr)

@@ -197,12 +197,14 @@ def contact_findings(spec: TaskSpec) -> list[Finding]:
     obstacles = list(spec.obstacle_geoms)
     pairs = int(touch[np.ix_(spec.robot_geoms, obstacles)].sum()) if obstacles else 0
     if not found:
-        visual = f" ({copies} visual-only geoms beside colliding ones on their bodies)" if copies else ""
+        visual = (
+            f" ({copies} visual-only geom{'s' * (copies > 1)} beside colliding ones on their bodies)" if copies else ""
+        )
         found.append(
             Finding(
                 "ok",
                 "contacts",
-                f"{len(spec.robot_geoms)} robot geoms, {len(obstacles)} obstacles, "
+                f"{len(spec.robot_geoms)} robot geoms, {len(obstacles)} obstacle{'s' * (len(obstacles) != 1)}, "
                 f"{pairs} robot-obstacle pairs can touch; every robot body "
                 f"can touch something and every obstacle can be touched{visual}",
             )
@@ -416,7 +418,8 @@ def _drift_findings(spec: TaskSpec) -> list[Finding]:
             Finding(
                 "warn",
                 "dynamics",
-                f"{rest}, {len(moved)} joint{'s' * (len(moved) > 1)} that no actuator holds move more than [motion] "
+                f"{rest}, {len(moved)} joint{'s' * (len(moved) > 1)} that no actuator holds "
+                f"move{'s' * (len(moved) == 1)} more than [motion] "
                 f"tolerance {spec.motion.tolerance:g}: {listing(moved)}: gravity, springs or a constraint move "
                 "them, so motions are not the ones planned; keep them still with [motion] hold = [JOINT, ...] "
                 "or gravcomp = true",

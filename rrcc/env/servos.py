@@ -110,7 +110,8 @@ def derive(model: mujoco.MjModel, qpos: np.ndarray, dofs: np.ndarray) -> Gains:
 def gains_of(model: mujoco.MjModel, actuators: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The joint-space kp, kv of position actuators (bias -kp·length - kv·velocity, through the gear)."""
     gear = model.actuator_gear[actuators, 0]
-    return -model.actuator_biasprm[actuators, 1] * gear**2, -model.actuator_biasprm[actuators, 2] * gear**2
+    # 0.0 - x rather than -x: a servo without damping has kv 0, not -0.
+    return 0.0 - model.actuator_biasprm[actuators, 1] * gear**2, 0.0 - model.actuator_biasprm[actuators, 2] * gear**2
 
 
 def set_gains(model: mujoco.MjModel, actuators: np.ndarray, kp: np.ndarray, kv: np.ndarray) -> None:

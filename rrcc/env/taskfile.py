@@ -70,6 +70,7 @@ class TaskSpec:
     disabled_equality: tuple[str, ...]  # labels of the equality constraints [motion] switched off
     held_joints: tuple[str, ...]  # the joints [motion] hold keeps at their initial value
     gravcomp: bool  # [motion] gravcomp: gravity compensated on the bodies the action joints move
+    servo_note: str  # what rrcc chose for the servos it added ("" when it added none), said in dynamic mode
     settings: dict  # the task file as read, for the record of a run
 
     @property
@@ -79,8 +80,18 @@ class TaskSpec:
         return np.asarray(self.motion.speed) * self.model.opt.timestep
 
     def with_motion(self, **changes) -> TaskSpec:
-        """This task with motion settings changed (e.g. ``mode="dynamic"``)."""
-        return dataclasses.replace(self, motion=self.motion.replace(**changes))
+        """This task with motion settings changed (e.g. ``mode="dynamic"``); switched to dynamic
+        motion, it says what servos rrcc added, as ``load`` does for a dynamic task file."""
+        spec = dataclasses.replace(self, motion=self.motion.replace(**changes))
+        if self.motion.mode != "dynamic":
+            spec.note_servos()
+        return spec
+
+    def note_servos(self) -> None:
+        """Warn (to the first caller outside rrcc) what servos rrcc added, in dynamic motion:
+        kinematic motions never run them."""
+        if self.servo_note and self.motion.mode == "dynamic":
+            warnings.warn(f"{self.path}: {self.servo_note}", stacklevel=_outside_rrcc())
 
 
 def load(name_or_path: str | Path) -> TaskSpec:
@@ -124,14 +135,13 @@ def load(name_or_path: str | Path) -> TaskSpec:
     servos = np.array([servo_lib.servo_of(model, _joint_id(model, n)) for n in action_names], dtype=np.int64)
     state_qpos, state_dof = _addresses(model, state_names)
     action_qpos, action_dof = _addresses(model, action_names)
+    note = ""
     if added:
         joints = [action_names[i] for i in added]
         note = _servo_gains(model, servos[added], action_dof[added], initial_qpos, (servo_kp, servo_kv), joints, path)
-        if motion.mode == "dynamic":  # kinematic motions never run the servos
-            warnings.warn(f"{path}: {note}", stacklevel=_outside_rrcc())
     # The fields of a TaskSpec in its order: a table reads better than a column.
     # fmt: off
-    return TaskSpec(
+    spec = TaskSpec(
         name=path.stem, path=path, model_path=model_path, model=model, state=state, action=action,
         state_qpos=state_qpos, state_dof=state_dof, action_qpos=action_qpos, action_dof=action_dof,
         servos=servos, point_kind=point_kind, point_name=point_name, point_id=point_id,
@@ -139,9 +149,11 @@ def load(name_or_path: str | Path) -> TaskSpec:
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
         added_servos=tuple(action_names[i] for i in added), description=description,
-        disabled_equality=disabled, held_joints=tuple(held), gravcomp=gravcomp, settings=data,
+        disabled_equality=disabled, held_joints=tuple(held), gravcomp=gravcomp, servo_note=note, settings=data,
     )
     # fmt: on
+    spec.note_servos()
+    return spec
 
 
 def _task_table(task: Table) -> tuple[str, str | None, int, tuple[float | None, float | None], str]:

@@ -24,6 +24,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from rrcc.env.names import geom_label
 from rrcc.env.taskfile import TaskSpec
 from rrcc.spaces import as_slice
 
@@ -96,11 +97,6 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         ],
         axis=-1,
     )
-
-
-def geom_name(model: mujoco.MjModel, geom: int) -> str:
-    """The geom's name, or ``geom_<id>`` for an unnamed one."""
-    return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom) or f"geom_{geom}"
 
 
 def geom_axes(model: mujoco.MjModel, geoms: np.ndarray) -> np.ndarray:
@@ -271,6 +267,6 @@ def scene_outlines(spec: TaskSpec) -> dict[str, dict[str, np.ndarray]]:
     scene = fixed_scene(spec)
     model = spec.model
     return {
-        part: {geom_name(model, g): scene.outlines[g] for g in geoms.tolist() if g in scene.outlines}
+        part: {geom_label(model, g): scene.outlines[g] for g in geoms.tolist() if g in scene.outlines}
         for part, geoms in scene.parts.items()
     }

@@ -19,6 +19,7 @@ import pyarrow as pa
 import rerun as rr
 
 from rrcc.env.environment import OUTCOMES, Decision
+from rrcc.env.names import geom_label
 from rrcc.env.taskfile import TaskSpec
 from rrcc.view import geometry
 from rrcc.view.recording.layout import TRACKS, blueprint
@@ -109,7 +110,7 @@ class Recorder:
         self._dt_ns = int(round(spec.model.opt.timestep * 1e9))
         self._kin = geometry.Kinematics.of_robot(spec)
         self._axes = geometry.geom_axes(spec.model, self._kin.geoms)
-        self._names = [geometry.geom_name(spec.model, g) for g in self._kin.geoms]
+        self._names = [geom_label(spec.model, g) for g in self._kin.geoms]
         self._groups = robot_groups(spec.model, self._kin.geoms, self._names)
         self._trail_style = _trail_style(len(self._axes))
         self.flush_rows = 20_000  # physics-step rows a track buffers before sending them
@@ -177,7 +178,7 @@ class Recorder:
                 quat = np.empty(4)
                 mujoco.mju_mat2Quat(quat, data.geom_xmat[g])
                 rec.log(
-                    f"scene/{part}/{geometry.geom_name(model, g)}",
+                    f"scene/{part}/{geom_label(model, g)}",
                     shape,
                     rr.Transform3D(translation=data.geom_xpos[g], quaternion=xyzw(quat)),
                     static=True,
