@@ -5,29 +5,30 @@ Installing a package that pins another MuJoCo into the same environment (metawor
 pins ``mujoco==3.3.0``) replaces part of it: afterwards ``import mujoco`` fails with
 ``OSError: libmujoco.so.4.1.0: cannot open shared object file``. ``mujoco_failure``
 turns that into one line naming the broken package and the command that mends it.
-Light: ``import rrcc`` uses it before anything heavy is loaded.
+Light: ``import rrcc`` imports it before anything else, so it imports ``importlib.metadata``
+``re`` and ``traceback`` only when asked (a Ctrl-C at start-up finds nothing of it running).
 """
 
 from __future__ import annotations
 
-import importlib.metadata
-import re
-import traceback
-
-_LIBRARY = re.compile(r"libmujoco\.so\.(\d+(?:\.\d+)*)|mujoco(?:\.|-)(\d+\.\d+\.\d+)\.(?:dll|dylib)")
+_LIBRARY = r"libmujoco\.so\.(\d+(?:\.\d+)*)|mujoco(?:\.|-)(\d+\.\d+\.\d+)\.(?:dll|dylib)"
+"""The library's file name in the loader's message, and the version in it."""
 
 
 def mujoco_failure(err: BaseException) -> str | None:
     """A one-line diagnosis when ``err`` (raised while importing) is MuJoCo failing to load:
     ``rrcc: MuJoCo cannot load (WHY): reinstall mujoco X (pip install ...)``; None for any
     other error."""
+    import re
+    import traceback
+
     if not isinstance(err, (OSError, ImportError)):
         return None
     text = str(err).strip()
     frames = traceback.extract_tb(err.__traceback__)
     if "libmujoco" not in text and not any("/mujoco/" in frame.filename.replace("\\", "/") for frame in frames):
         return None
-    found = _LIBRARY.search(text)
+    found = re.search(_LIBRARY, text)
     version = next((v for v in found.groups() if v), None) if found else None
     version = version or _version("mujoco-core") or _version("mujoco") or "of dm-control's release"
     installed = ", ".join(f"{name} {v}" for name in ("mujoco", "mujoco-core", "dm-control") if (v := _version(name)))
@@ -53,6 +54,8 @@ def reinstall(version: str) -> str:
 
 def _version(distribution: str) -> str | None:
     """The installed version of a distribution, or None."""
+    import importlib.metadata
+
     try:
         return importlib.metadata.version(distribution)
     except importlib.metadata.PackageNotFoundError:
@@ -62,6 +65,9 @@ def _version(distribution: str) -> str | None:
 def _requirement(distribution: str, on: str) -> str:
     """``"dm-control 1.0.53 needs mujoco>=4.1.0"``: what an installed distribution requires of
     another, from its metadata ("" when it is not installed or requires nothing of it)."""
+    import importlib.metadata
+    import re
+
     try:
         requires = importlib.metadata.requires(distribution) or []
     except importlib.metadata.PackageNotFoundError:

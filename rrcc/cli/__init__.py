@@ -149,7 +149,12 @@ def _add_check(commands) -> None:
         "reachability, random decisions (exit 1 if it cannot work)",
     )
     chk.add_argument("task", help="a bundled task name or a task file path")
-    chk.add_argument("--samples", type=int, default=2000, help="random poses for the reachability sample")
+    chk.add_argument(
+        "--samples",
+        type=int,
+        default=2000,
+        help="random poses for the reach check; the goal-directed search after them has up to a quarter as many starts",
+    )
     chk.add_argument("--decisions", type=int, default=200, help="random decisions from the start")
     chk.add_argument("--seed", type=int, default=0)
     chk.add_argument(

@@ -59,7 +59,7 @@ def demo_command(args: argparse.Namespace) -> None:
     rng = np.random.default_rng(args.seed)
     timestep = env.reset()
     print(
-        f"{spec.name}: {spec.state.ndim}-D state, {spec.action.ndim}-D action, "
+        f"{spec.description or spec.name}: {spec.state.ndim}-D state, {spec.action.ndim}-D action, "
         f"{spec.motion.mode} motion; start tip {xy(timestep.observation['tip'])}"
     )
     outcomes: Counter[str] = Counter()

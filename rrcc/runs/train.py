@@ -329,7 +329,7 @@ def run(
         plots.learning_curves(
             [(f"{summary['coding']} coding", summary)],
             out / "curve.png",
-            title=f"{summary['task']}: {len(results)} seeds",
+            title=f"{spec.description or summary['task']}: {len(results)} seeds",
         )
     return summary
 
