@@ -289,7 +289,7 @@ def run(
         plots.learning_curves(
             [(f"{summary['coding']} coding", summary)],
             out / CURVE_PNG,
-            title=f"{summary['task']}: {len(results)} seeds",
+            title=f"{spec.description or summary['task']}: {len(results)} seeds",
         )
     return summary
 
