@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -132,3 +133,157 @@ def test_rerun_is_imported_only_by_the_recording_package():
             continue
         text = source.read_text()
         assert "import rerun" not in text and "from rerun" not in text, source
+
+
+# --- outlines, bounds and the plane of motion, against closed forms ------------------
+
+SHAPES = """
+<mujoco><worldbody>
+  <geom name="box" type="box" pos="0.3 -0.2 0.5" size="0.1 0.2 0.3" euler="20 -35 60"/>
+  <geom name="sphere" type="sphere" pos="-0.4 0.1 0.2" size="0.15"/>
+  <geom name="capsule" type="capsule" fromto="0 0 0 0.2 0.3 0.4" size="0.05"/>
+  <geom name="cylinder" type="cylinder" pos="0.5 0.5 0.1" size="0.08 0.12" euler="40 10 -25"/>
+  <geom name="ellipsoid" type="ellipsoid" pos="-0.2 -0.5 0.3" size="0.1 0.2 0.05" euler="-15 30 45"/>
+</worldbody></mujoco>"""
+
+
+def _posed(xml: str):
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    return model, data
+
+
+def _local(model, data, g: int, world: np.ndarray) -> np.ndarray:
+    """World points (n, 3) in the geom's own frame."""
+    return (world - data.geom_xpos[g]) @ data.geom_xmat[g].reshape(3, 3)
+
+
+def _on_surface(kind: str, size: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """How far each local point (n, 3) is from the geom's surface, from its closed form."""
+    if kind == "box":  # a corner: every coordinate at its half-size
+        return np.max(np.abs(np.abs(p) - size[:3]), axis=1)
+    if kind == "sphere":
+        return np.abs(np.linalg.norm(p, axis=1) - size[0])
+    if kind == "ellipsoid":
+        return np.abs(np.sqrt(np.sum((p / size[:3]) ** 2, axis=1)) - 1) * np.min(size[:3])
+    if kind == "capsule":  # distance to the axis segment z in [-h, h]
+        nearest = np.stack([np.zeros(len(p)), np.zeros(len(p)), np.clip(p[:, 2], -size[1], size[1])], axis=1)
+        return np.abs(np.linalg.norm(p - nearest, axis=1) - size[0])
+    # cylinder: the points drawn are on its two rims
+    return np.maximum(np.abs(np.hypot(p[:, 0], p[:, 1]) - size[0]), np.abs(np.abs(p[:, 2]) - size[1]))
+
+
+def _support(kind: str, size: np.ndarray, rotation: np.ndarray, u: np.ndarray) -> float:
+    """max over the shape of u . (p - centre), world direction u, from the shape's closed form."""
+    w = rotation.T @ u  # u in the geom's frame
+    if kind == "box":
+        return float(np.sum(np.abs(w) * size[:3]))
+    if kind == "sphere":
+        return float(size[0] * np.linalg.norm(w))
+    if kind == "ellipsoid":
+        return float(np.linalg.norm(w * size[:3]))
+    if kind == "capsule":
+        return float(abs(w[2]) * size[1] + size[0] * np.linalg.norm(w))
+    return float(abs(w[2]) * size[1] + size[0] * np.hypot(w[0], w[1]))
+
+
+@pytest.mark.parametrize("axes", list(geometry.VIEWS.values()))
+def test_outlines_lie_on_the_geoms_surface_and_span_its_projection(axes):
+    model, data = _posed(SHAPES)
+    for g in range(model.ngeom):
+        kind = geometry.geom_name(model, g)
+        size = model.geom_size[g]
+        rotation = data.geom_xmat[g].reshape(3, 3)
+        world = data.geom_xpos[g] + geometry.surface_points(model, g) @ rotation.T
+        assert np.max(_on_surface(kind, size, _local(model, data, g, world))) < 1e-9, kind
+        shape = geometry.outline(model, data, g, axes)
+        projected = world[:, list(axes)]
+        for vertex in shape:  # every vertex is a surface point seen along the third axis
+            assert np.min(np.linalg.norm(projected - vertex, axis=1)) < 1e-9, kind
+        centre = data.geom_xpos[g]
+        for angle in np.linspace(0, 2 * np.pi, 16, endpoint=False):
+            u2 = np.array([np.cos(angle), np.sin(angle)])
+            u = np.zeros(3)
+            u[list(axes)] = u2
+            exact = _support(kind, size, rotation, u)
+            drawn = float(np.max((shape - centre[list(axes)]) @ u2))
+            # round shapes are sampled every 7.5 degrees of longitude and 22.5 of latitude: the drawn
+            # extent falls short by at most (1 - cos(11.25 deg) cos(3.75 deg)) of the largest radius
+            radius = {"box": 0.0, "ellipsoid": max(size[:3])}.get(kind, size[0])
+            short = (1 - np.cos(np.radians(11.25)) * np.cos(np.radians(3.75))) * radius
+            assert exact - short - 1e-9 <= drawn <= exact + 1e-9, (kind, angle)
+
+
+def test_planes_height_fields_have_no_outline():
+    model, data = _posed('<mujoco><worldbody><geom type="plane" size="5 5 0.1"/></worldbody></mujoco>')
+    assert geometry.outline(model, data, 0) is None and geometry.surface_points(model, 0) is None
+
+
+ARM_XZ = """
+<mujoco>
+  <option gravity="0 0 0"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="10 10 0.1"/>
+    <geom name="far_table" type="box" pos="6 0 0.5" size="0.5 0.5 0.5"/>
+    <geom name="shelf" type="box" pos="0.25 0 0.6" size="0.1 0.05 0.02"/>
+    <body name="upper" pos="0 0 0.5">
+      <joint name="shoulder" type="hinge" axis="0 1 0" range="-115 115"/>
+      <geom name="upper" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
+      <body name="lower" pos="0.2 0 0">
+        <joint name="elbow" type="hinge" axis="0 1 0" range="-115 115"/>
+        <geom name="lower" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
+        <site name="tip" pos="0.2 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <position joint="shoulder" kp="10"/>
+    <position joint="elbow" kp="10"/>
+  </actuator>
+</mujoco>"""
+
+ARM_XZ_TASK = """
+[task]
+model = "arm.xml"
+[state]
+joints = ["shoulder", "elbow"]
+grid = 4
+[action]
+joints = ["shoulder", "elbow"]
+cells = 4
+[goal]
+site = "tip"
+low = [0.3, -0.05, 0.2]
+high = [0.4, 0.05, 0.3]
+[obstacles]
+geoms = ["floor", "far_table", "shelf"]
+[motion]
+mode = "kinematic"
+speed = 1.0
+"""
+
+
+@pytest.fixture(scope="module")
+def arm_xz(tmp_path_factory) -> taskfile.TaskSpec:
+    folder = tmp_path_factory.mktemp("arm_xz")
+    (folder / "arm.xml").write_text(ARM_XZ)
+    (folder / "task.toml").write_text(ARM_XZ_TASK)
+    return taskfile.load(folder / "task.toml")
+
+
+def test_an_arm_that_moves_in_x_z_is_seen_from_the_front(arm_xz, spec):
+    assert geometry.motion_view(geometry.reach(arm_xz)) == "front"
+    assert geometry.motion_view(geometry.reach(spec)) == "top"  # the puck slides in x-y
+
+
+def test_the_view_box_is_the_reach_and_the_goal_not_the_planes(arm_xz):
+    found = geometry.reach(arm_xz)
+    # the two links of 0.2 m about (0, 0, 0.5), the capsules' bounding spheres reaching 0.12 m further
+    assert np.all(found.low >= [-0.52 - 1e-9, -0.12 - 1e-9, -0.02 - 1e-9])
+    assert np.all(found.high <= [0.52 + 1e-9, 0.12 + 1e-9, 1.02 + 1e-9])
+    low, high = geometry.view_box(arm_xz, found, geometry.fixed_scene(arm_xz).data)
+    size = float(np.max(high - low))
+    assert size < 1.3  # neither the 20 m floor nor the table 6 m away
+    assert np.all(low <= [0.15, -0.05, 0.2]) and np.all(high >= [0.4, 0.05, 0.62])  # the shelf and the goal in it
+    assert high[0] < 5.5 - 0.1 * size

@@ -97,6 +97,21 @@ def _parser() -> argparse.ArgumentParser:
         "or a checkpoint file of a run of TASK)",
     )
     render_parser.add_argument("--seed", type=int, default=0, help="the greedy rollout's seed (with --path)")
+    _add_view(render_parser, extra=("all",))
+    render_parser.add_argument(
+        "--labels",
+        action="store_const",
+        const="all",
+        default="named",
+        help="label every obstacle in view (default: only those the task file names)",
+    )
+    render_parser.add_argument(
+        "--style",
+        choices=("auto", "3d", "outlines"),
+        default="auto",
+        help="auto: a 3-D picture by MuJoCo's offscreen renderer beside the outlines where EGL or OSMesa works, "
+        "else the outlines alone (with a note); 3d: fail without it; outlines: never",
+    )
     render_parser.set_defaults(run="tasks:render_command")
 
     _add_train(commands)
@@ -110,6 +125,17 @@ def _parser() -> argparse.ArgumentParser:
     review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
     review.set_defaults(run="figures:review_command")
     return parser
+
+
+def _add_view(parser, extra: tuple[str, ...] = ()) -> None:
+    parser.add_argument(
+        "--view",
+        choices=("auto", "top", "front", "side", *extra),
+        default="auto",
+        help="the plane drawn: top (x-y), front (x-z), side (y-z)"
+        + (", all three" if extra else "")
+        + "; auto: the plane the reaching point moves in most over random poses",
+    )
 
 
 def _add_plots(commands) -> None:
@@ -136,6 +162,7 @@ def _add_plots(commands) -> None:
     plot_path.add_argument("source", help="a recording (.rrd) or a run folder / seed folder / checkpoint")
     plot_path.add_argument("--out", default="path.png")
     plot_path.add_argument("--cap", type=int, help="decisions before giving up (default: the run's --eval-cap)")
+    _add_view(plot_path)
     plot_path.set_defaults(run="figures:plot_path_command")
 
 

@@ -61,8 +61,8 @@ def plot_path_command(args: argparse.Namespace) -> None:
         qpos, marks = pathplot.trajectory_of(collector.decisions)
         outcome = f"goal in {result['length']}" if result["reached"] else f"no goal after {len(result['path'])}"
         title = f"{spec.name}: greedy path, {outcome} decisions"
-    pathplot.plot_path(spec, qpos, args.out, decision_rows=marks, title=title)
-    print(f"wrote {args.out}")
+    drawn = pathplot.plot_path(spec, qpos, args.out, decision_rows=marks, title=title, view=args.view)
+    print(f"wrote {args.out} ({drawn.view} view)")
 
 
 def review_command(args: argparse.Namespace) -> None:

@@ -31,22 +31,28 @@ def check_command(args: argparse.Namespace) -> int:
 
 
 def render_command(args: argparse.Namespace) -> None:
+    options = {"view": args.view, "labels": args.labels, "style": args.style}
     if args.path is None:
-        views = render.render(taskfile.load(args.task), args.out)
-        print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)})")
+        _said(args.out, render.render(taskfile.load(args.task), args.out, **options))
         return
-    spec, agent, options = open_checkpoint(args.path)
+    spec, agent, run = open_checkpoint(args.path)
     task = task_argument(args.task)
-    if task != options.task:
-        raise ValueError(f"--path: the run at {args.path} trained task {options.task!r}, found {task!r}")
+    if task != run.task:
+        raise ValueError(f"--path: the run at {args.path} trained task {run.task!r}, found {task!r}")
     collector = DecisionCollector()
-    result = evaluate(agent, spec, temperature=0.0, cap=options.eval_cap, seed=args.seed, logger=collector)
-    poses = [d.final_qpos for d in collector.decisions]
+    result = evaluate(agent, spec, temperature=0.0, cap=run.eval_cap, seed=args.seed, logger=collector)
+    paths = [d.qpos for d in collector.decisions]
     ends = "reaches the goal" if result["reached"] else "does not reach the goal"
-    count = f"{len(poses)} decision{'s' * (len(poses) != 1)}"
-    title = f"{spec.name}: greedy path, {count}, {ends}\n(blue: where each ends; orange: the start)"
-    views = render.render(spec, args.out, poses=poses, title=title)
-    print(f"wrote {args.out} ({', '.join(views)} view{'s' * (len(views) > 1)}): {count}, {ends}")
+    count = f"{len(paths)} decision{'s' * (len(paths) != 1)}"
+    title = f"{spec.name}: greedy path, {count}, {ends}\n(blue: where each ends, the point's trail; orange: the start)"
+    _said(args.out, render.render(spec, args.out, paths=paths, title=title, **options), f": {count}, {ends}")
+
+
+def _said(out, drawn: render.Rendered, tail: str = "") -> None:
+    views = f"{', '.join(drawn.views)} view{'s' * (len(drawn.views) > 1)}"
+    print(f"wrote {out} ({'3-D and ' * drawn.three_d}{views}){tail}")
+    if drawn.note and not drawn.three_d:
+        print(f"note: {drawn.note}; drew the matplotlib views (see the README, 'Pictures')")
 
 
 def demo_command(args: argparse.Namespace) -> None:

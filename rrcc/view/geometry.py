@@ -30,6 +30,11 @@ from rrcc.spaces import as_slice
 _GEOM = mujoco.mjtGeom
 _AXIAL = (int(_GEOM.mjGEOM_CAPSULE), int(_GEOM.mjGEOM_CYLINDER))
 PARTS = ("walls", "obstacles", "fixed")
+VIEWS = {"top": (0, 1), "front": (0, 2), "side": (1, 2)}
+"""View name -> the world axes it shows (x, y, z = 0, 1, 2): top looks down z, front along +y
+(from -y), side along -x (from +x)."""
+REACH_POSES = 200
+"""Random poses that sample where the robot can be (:func:`reach`)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,19 +129,22 @@ def segments(xpos: np.ndarray, xmat: np.ndarray, axes: np.ndarray) -> np.ndarray
     return np.stack([xpos - half, xpos + half], axis=-2)
 
 
-def footprint(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarray | None:
-    """The geom's outline seen from above (k, 2): the convex hull of its surface points projected
-    on the xy-plane, at the pose in ``data``; None for planes, height fields and SDFs."""
-    local = _surface_points(model, geom)
+def outline(model: mujoco.MjModel, data: mujoco.MjData, geom: int, axes: tuple[int, int] = (0, 1)) -> np.ndarray | None:
+    """The geom's outline seen along the world axis that ``axes`` leave out (k, 2), metres: the
+    convex hull, counter-clockwise, of its surface points (:func:`surface_points`) posed by
+    ``data`` and projected on the world axes ``axes`` (``VIEWS``: top (0, 1), front (0, 2),
+    side (1, 2)). None for planes, height fields and SDFs, which have no outline."""
+    local = surface_points(model, geom)
     if local is None:
         return None
     world = data.geom_xpos[geom] + local @ data.geom_xmat[geom].reshape(3, 3).T
-    return convex_hull(world[:, :2])
+    return convex_hull(world[:, list(axes)])
 
 
-def _surface_points(model: mujoco.MjModel, geom: int) -> np.ndarray | None:
+def surface_points(model: mujoco.MjModel, geom: int) -> np.ndarray | None:
     """Points on the geom's surface in its own frame (k, 3) whose hull is its shape (meshes: the
-    vertices; round shapes: 48 x 9 samples); None for planes, height fields and SDFs."""
+    vertices; boxes: the corners; round shapes: 48 x 9 samples); None for planes, height fields
+    and SDFs."""
     kind = int(model.geom_type[geom])
     size = model.geom_size[geom]
     if kind == _GEOM.mjGEOM_MESH:
@@ -153,22 +161,32 @@ def _surface_points(model: mujoco.MjModel, geom: int) -> np.ndarray | None:
         return _sphere_points(ring) * size[0]
     if kind == _GEOM.mjGEOM_ELLIPSOID:
         return _sphere_points(ring) * size[:3]
-    if kind == _GEOM.mjGEOM_CAPSULE:
+    if kind == _GEOM.mjGEOM_CAPSULE:  # the outer half of a ball at each end: the inner halves lie inside
         ball = _sphere_points(ring) * size[0]
-        return np.vstack([ball + [0, 0, size[1]], ball - [0, 0, size[1]]])
+        top, bottom = ball[ball[:, 2] >= 0], ball[ball[:, 2] <= 0]
+        return np.vstack([top + [0, 0, size[1]], bottom - [0, 0, size[1]]])
     disc = np.hstack([ring * size[0], np.zeros((len(ring), 1))])
     return np.vstack([disc + [0, 0, size[1]], disc - [0, 0, size[1]]])
 
 
 def _sphere_points(ring: np.ndarray) -> np.ndarray:
-    u = np.linspace(-1, 1, 9)
-    r = np.sqrt(1 - u**2)
+    """The unit sphere at 9 latitudes 22.5 degrees apart (poles included), ``ring`` on each."""
+    u = np.sin(np.linspace(-np.pi / 2, np.pi / 2, 9))
+    r = np.sqrt(np.maximum(1 - u**2, 0))
     return np.vstack([np.hstack([ring * ri, np.full((len(ring), 1), ui)]) for ri, ui in zip(r, u)])
 
 
+_DIRECTIONS = np.stack([np.cos(a := np.linspace(0, 2 * np.pi, 32, endpoint=False)), np.sin(a)], axis=1)
+
+
 def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Andrew's monotone chain: the hull's vertices (k, 2) counter-clockwise, of points (n, 2)."""
+    """Andrew's monotone chain: the hull's vertices (k, 2) counter-clockwise, of points (n, 2)
+    (a segment or a point for degenerate input). Points strictly inside the polygon of the
+    extremes in 32 directions cannot be vertices and are dropped first (Akl and Toussaint's
+    filter): a mesh of thousands of vertices leaves a few dozen to the chain."""
     pts = np.unique(np.round(points, 12), axis=0)
+    if len(pts) > 64:
+        pts = pts[~_inside(pts, pts[np.unique(np.argmax(pts @ _DIRECTIONS.T, axis=0))])]
     if len(pts) < 3:
         return pts
 
@@ -184,6 +202,18 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
         return out[:-1]
 
     return np.array(half(pts) + half(pts[::-1]))
+
+
+def _inside(points: np.ndarray, extremes: np.ndarray) -> np.ndarray:
+    """Which points lie strictly inside the convex polygon of ``extremes`` (any order)."""
+    if len(extremes) < 3:
+        return np.zeros(len(points), dtype=bool)
+    centre = extremes.mean(axis=0)
+    polygon = extremes[np.argsort(np.arctan2(*(extremes - centre).T[::-1]))]
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    rel = points[:, None, :] - polygon[None, :, :]
+    cross = edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0]
+    return np.all(cross > 1e-12, axis=1)
 
 
 # --- the fixed scene --------------------------------------------------------
@@ -216,9 +246,9 @@ def fixed_scene(spec: TaskSpec) -> Scene:
     others = [g for g in range(model.ngeom) if g not in moving and g not in set(obstacles)]
     outlines = {}
     for g in obstacles + others:
-        outline = footprint(model, data, g)
-        if outline is not None and len(outline) >= 3:
-            outlines[g] = outline
+        shape = outline(model, data, g)
+        if shape is not None and len(shape) >= 3:
+            outlines[g] = shape
     arena = [outlines[g] for g in obstacles if g in outlines]
     walls = [g for g in obstacles if g in outlines and is_wall(outlines[g], arena)]
     markers = [g for g in others if _inside_goal(spec, data, g, outlines.get(g))]
@@ -265,12 +295,78 @@ def _inside_goal(spec: TaskSpec, data: mujoco.MjData, geom: int, outline: np.nda
     return low.size == 2 or bool(low[2] - eps <= data.geom_xpos[geom, 2] <= high[2] + eps)
 
 
-def scene_outlines(spec: TaskSpec) -> dict[str, dict[str, np.ndarray]]:
-    """Outlines (k, 2) of the fixed geoms seen from above, at the initial pose, by part and geom
-    name: ``{"walls": ..., "obstacles": ..., "fixed": ...}`` (robot and goal markers left out)."""
+def scene_outlines(spec: TaskSpec, axes: tuple[int, int] = (0, 1)) -> dict[str, dict[str, np.ndarray]]:
+    """Outlines (k, 2) of the fixed geoms at the initial pose projected on the world ``axes``
+    (default: seen from above), by part and geom name: ``{"walls": ..., "obstacles": ...,
+    "fixed": ...}`` (robot and goal markers left out; the parts are sorted from above)."""
     scene = fixed_scene(spec)
     model = spec.model
-    return {
-        part: {geom_name(model, g): scene.outlines[g] for g in geoms.tolist() if g in scene.outlines}
-        for part, geoms in scene.parts.items()
-    }
+    found: dict[str, dict[str, np.ndarray]] = {}
+    for part, geoms in scene.parts.items():
+        found[part] = {}
+        for g in (g for g in geoms.tolist() if g in scene.outlines):
+            shape = scene.outlines[g] if tuple(axes) == (0, 1) else outline(model, scene.data, g, axes)
+            if len(shape) >= 3:
+                found[part][geom_name(model, g)] = shape
+    return found
+
+
+# --- where the robot goes: the bounds of a picture and the plane it moves in ----------
+
+
+@dataclasses.dataclass(frozen=True)
+class Reach:
+    """Where the robot can be: the initial pose and random poses of its joints."""
+
+    point: np.ndarray
+    """The reaching point at each pose (n, 3), world frame, metres; row 0 is the initial pose."""
+    low: np.ndarray
+    """The lower corner (3,) of the box holding every robot geom's bounding sphere at every pose."""
+    high: np.ndarray
+    """Its upper corner (3,)."""
+
+
+def reach(spec: TaskSpec, *, poses: int = REACH_POSES, seed: int = 0) -> Reach:
+    """The robot at its initial pose and at ``poses`` random ones: the state joints uniform in
+    the state box, then the action joints uniform in the action box (the same poses for a seed)."""
+    rng = np.random.default_rng(seed)
+    qpos = np.tile(np.asarray(spec.initial_qpos, dtype=np.float64), (poses + 1, 1))
+    for box, address in ((spec.state, spec.state_qpos), (spec.action, spec.action_qpos)):
+        qpos[1:, address] = rng.uniform(box.low, box.high, size=(poses, len(address)))
+    kin = Kinematics.of_robot(spec)
+    posed = kin(qpos)
+    radius = spec.model.geom_rbound[kin.geoms][None, :, None]
+    corners = np.concatenate([(posed.xpos - radius).reshape(-1, 3), (posed.xpos + radius).reshape(-1, 3), posed.point])
+    return Reach(point=posed.point, low=corners.min(axis=0), high=corners.max(axis=0))
+
+
+def motion_view(found: Reach) -> str:
+    """The view (a key of ``VIEWS``) in the plane of the reaching point's largest motion over the
+    sampled poses: the one that looks along the axis where it spreads least (ties: top first)."""
+    spread = found.point.std(axis=0)
+    normal = min((2, 1, 0), key=lambda axis: spread[axis] - 1e-9 * axis)  # z, then y, then x on ties
+    return {2: "top", 1: "front", 0: "side"}[normal]
+
+
+def view_box(spec: TaskSpec, found: Reach, data: mujoco.MjData, *, near: float = 0.15) -> tuple[np.ndarray, np.ndarray]:
+    """The world box (low (3,), high (3,)) a picture shows: the robot's reach and the goal box,
+    grown by the obstacles that come within ``near`` times its size of it, cut there. Planes,
+    height fields and SDFs have no extent and never size it (a 10 m floor stays out)."""
+    goal_low, goal_high = np.asarray(spec.goal_low, float), np.asarray(spec.goal_high, float)
+    if goal_low.size == 2:  # a planar goal box leaves z to the robot
+        goal_low, goal_high = np.append(goal_low, found.low[2]), np.append(goal_high, found.high[2])
+    low, high = np.minimum(found.low, goal_low), np.maximum(found.high, goal_high)
+    pad = near * float(np.max(high - low))
+    cut_low, cut_high = low - pad, high + pad
+    model = spec.model
+    robot = set(spec.robot_geoms.tolist())
+    for g in (g for g in spec.obstacle_geoms.tolist() if g not in robot):
+        local = surface_points(model, g)
+        if local is None:
+            continue
+        world = data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T
+        lo, hi = world.min(axis=0), world.max(axis=0)
+        if np.all(lo <= cut_high) and np.all(hi >= cut_low):
+            low, high = np.minimum(low, np.maximum(lo, cut_low)), np.maximum(high, np.minimum(hi, cut_high))
+    margin = 0.03 * float(np.max(high - low))
+    return low - margin, high + margin

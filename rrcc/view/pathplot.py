@@ -1,10 +1,12 @@
 """A path drawn in the paper's style (Kimura 2007, Figs. 4, 6-8), from the model's own geometry.
 
-The picture is a top view of a planar task: the walls and obstacles as filled
-polygons, the goal box, the robot drawn dark at each decision point and light
-in between, and the path of the reaching point. Every shape comes from the
-posed model (``rrcc.view.geometry``), so any planar MJCF task draws without extra
-code. This module only draws: where the qpos rows come from (a recording, a
+The picture is one orthographic view, by default the plane the reaching point moves in
+(``geometry.motion_view``: the top view of a planar task, the front view of an arm that
+moves in x-z): the walls and obstacles as filled polygons, the goal box, the robot drawn
+dark at each decision point and light in between, and the path of the reaching point.
+It frames the robot's reach, the goal and the obstacles near them (``geometry.view_box``).
+Every shape comes from the posed model (``rrcc.view.geometry``), so any MJCF task draws
+without extra code. This module only draws: where the qpos rows come from (a recording, a
 greedy rollout) is the caller's business (``rrcc.cli``).
 """
 
@@ -17,14 +19,17 @@ from pathlib import Path
 import numpy as np
 
 from rrcc.env.taskfile import TaskSpec
-from rrcc.view.geometry import Kinematics, geom_axes, scene_outlines, segments
+from rrcc.view import geometry
+from rrcc.view.geometry import VIEWS, Kinematics, geom_axes, scene_outlines, segments
 
 
 @dataclasses.dataclass(frozen=True)
 class PathDrawing:
-    """What :func:`plot_path` drew, in metres (world x, y)."""
+    """What :func:`plot_path` drew, in metres (the two world axes of ``view``)."""
 
     out: Path
+    view: str
+    """The view drawn (a key of ``VIEWS``)."""
     qpos: np.ndarray
     """The qpos rows drawn (n, nq)."""
     decision_rows: np.ndarray
@@ -65,13 +70,15 @@ def plot_path(
     motion_every: int = 1,
     title: str | None = None,
     number_decisions: bool = True,
+    view: str = "auto",
     dpi: int = 150,
 ) -> PathDrawing:
     """Draw the path of qpos rows (n, nq) over the task's arena to ``out_png``.
 
     ``decision_rows`` are the rows where a decision was taken (drawn dark, numbered); by
     default every row is one (qpos holds only decision points). Rows in between are drawn
-    light, every ``motion_every``-th of them. Returns what was drawn (:class:`PathDrawing`).
+    light, every ``motion_every``-th of them. ``view``: top, front, side, or auto (the plane
+    the reaching point moves in). Returns what was drawn (:class:`PathDrawing`).
     """
     import matplotlib
 
@@ -81,15 +88,23 @@ def plot_path(
 
     model = spec.model
     qpos, marks = _checked_rows(spec, qpos, decision_rows, motion_every)
+    if view not in (*VIEWS, "auto"):
+        raise ValueError(f"plot_path: expected view top, front, side or auto, found {view!r}")
+    found = geometry.reach(spec)
+    view = geometry.motion_view(found) if view == "auto" else view
+    axes = list(VIEWS[view])
     kin = Kinematics.of_robot(spec)
     poses = kin(qpos)
-    point = poses.point
-    segs = segments(poses.xpos, poses.xmat, geom_axes(model, kin.geoms))[..., :2]
+    point = poses.point[:, axes]
+    segs = segments(poses.xpos, poses.xmat, geom_axes(model, kin.geoms))[..., axes]
     between = np.setdiff1d(np.arange(0, len(qpos), motion_every), marks)
+    low, high = geometry.view_box(spec, found, geometry.fixed_scene(spec).data)
+    low = np.minimum(low[axes], np.vstack([segs.reshape(-1, 2), point]).min(axis=0))
+    high = np.maximum(high[axes], np.vstack([segs.reshape(-1, 2), point]).max(axis=0))
 
-    scene = scene_outlines(spec)
+    scene = _in_view(scene_outlines(spec, tuple(axes)), low, high)
     fig, ax = plt.subplots(figsize=(5.2, 5.2))
-    _draw_arena(ax, spec, scene)
+    _draw_arena(ax, spec, scene, axes, (low, high))
     if len(between):
         ax.add_collection(LineCollection(segs[between].reshape(-1, 2, 2), colors="0.72", linewidths=0.6, zorder=2))
     ax.add_collection(
@@ -100,20 +115,29 @@ def plot_path(
     if number_decisions:
         for i, row in enumerate(marks):
             ax.annotate(
-                str(i), point[row, :2], xytext=(3, 3), textcoords="offset points", fontsize=7, color="tab:red", zorder=5
+                str(i), point[row], xytext=(3, 3), textcoords="offset points", fontsize=7, color="tab:red", zorder=5
             )
-    _frame(ax, np.vstack([*(o for part in scene.values() for o in part.values()), segs.reshape(-1, 2), point[:, :2]]))
+    _frame(ax, low, high, axes)
     ax.set_title(title if title is not None else f"{spec.name}: {len(marks) - 1} decisions", fontsize=10)
     out = _save(plt, fig, out_png, dpi)
     return PathDrawing(
         out=out,
+        view=view,
         qpos=qpos,
         decision_rows=marks,
         decision_segments=segs[marks],
         motion_segments=segs[between],
-        point_path=point[:, :2],
+        point_path=point,
         obstacles={**scene["walls"], **scene["obstacles"]},
     )
+
+
+def _in_view(scene: dict[str, dict[str, np.ndarray]], low: np.ndarray, high: np.ndarray):
+    """The outlines that reach into the box low..high (2,)."""
+    return {
+        part: {name: o for name, o in shapes.items() if np.all(o.max(axis=0) >= low) and np.all(o.min(axis=0) <= high)}
+        for part, shapes in scene.items()
+    }
 
 
 def _save(plt, fig, out_png: str | Path, dpi: int) -> Path:
@@ -139,19 +163,19 @@ def _checked_rows(spec: TaskSpec, qpos, decision_rows, motion_every: int) -> tup
     return qpos, marks
 
 
-def _frame(ax, points: np.ndarray) -> None:
-    """Equal-aspect x-y axes around every point drawn, with a small margin."""
-    low, high = points.min(axis=0), points.max(axis=0)
+def _frame(ax, low: np.ndarray, high: np.ndarray, axes: list[int]) -> None:
+    """Equal-aspect axes over the box low..high (2,), with a small margin."""
     pad = 0.02 * float(np.max(high - low))
     ax.set_xlim(low[0] - pad, high[0] + pad)
     ax.set_ylim(low[1] - pad, high[1] + pad)
     ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
+    ax.set_xlabel("xyz"[axes[0]])
+    ax.set_ylabel("xyz"[axes[1]])
 
 
-def _draw_arena(ax, spec: TaskSpec, scene: dict[str, dict[str, np.ndarray]]) -> None:
-    """The walls dark, the obstacles hatched, other fixed geoms black and the goal box green."""
+def _draw_arena(ax, spec: TaskSpec, scene: dict[str, dict[str, np.ndarray]], axes: list[int], box) -> None:
+    """The walls dark, the obstacles hatched, other fixed geoms black and the goal box green (a
+    2-D goal box, which leaves z free, as a band across a view that shows z)."""
     from matplotlib.patches import Polygon, Rectangle
 
     for outline in scene["walls"].values():
@@ -160,7 +184,9 @@ def _draw_arena(ax, spec: TaskSpec, scene: dict[str, dict[str, np.ndarray]]) -> 
         ax.add_patch(Polygon(outline, closed=True, facecolor="0.78", edgecolor="0.2", lw=0.8, hatch="///", zorder=1))
     for outline in scene["fixed"].values():
         ax.add_patch(Polygon(outline, closed=True, facecolor="0.2", edgecolor="none", zorder=4))
-    lo, hi = spec.goal_low[:2], spec.goal_high[:2]
+    low, high = box
+    lo = np.array([spec.goal_low[a] if a < spec.goal_low.size else low[i] for i, a in enumerate(axes)])
+    hi = np.array([spec.goal_high[a] if a < spec.goal_high.size else high[i] for i, a in enumerate(axes)])
     ax.add_patch(
         Rectangle(
             tuple(lo), *(hi - lo), facecolor=(0.3, 0.75, 0.35, 0.35), edgecolor="green", lw=1.0, ls="--", zorder=1

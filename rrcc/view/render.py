@@ -1,14 +1,26 @@
 """``rrcc render TASK``: the scene as the task sees it, drawn from the MuJoCo model itself.
 
-The robot at its initial pose, the obstacles labelled by name, the goal box drawn
-over everything and the reaching point marked, as orthographic outlines of every
-geom: a top view for a planar task (a 2-D goal box), top, front and side views for
-a 3-D one. matplotlib's Agg backend: no display is needed.
+Two kinds of picture, side by side where both can be had:
+
+- a 3-D picture with the model's own meshes, by MuJoCo's offscreen renderer where a
+  headless OpenGL (EGL or OSMesa) works (``rrcc.view.offscreen``);
+- orthographic outlines of the geoms (``rrcc.view.geometry.outline``) in one plane, by
+  matplotlib's Agg backend: the robot at its initial pose (orange), the obstacles (grey),
+  the goal box (green, over everything) and the reaching point (red star).
+
+The view frames the robot's reach, the goal and the obstacles near them
+(``geometry.view_box``): a floor plane or a counter far away does not size it. The plane
+drawn is the one the robot moves in (``geometry.motion_view``) unless asked for
+(``view="top" | "front" | "side" | "all"``). Only the obstacles the task file names are
+labelled (``labels="named"``), every obstacle in view with ``labels="all"``. A path
+(the qpos rows of each macro-motion) adds the robot where each decision ends (blue,
+numbered) and the reaching point's trail along every motion.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
+import fnmatch
 from collections.abc import Sequence
 
 import matplotlib
@@ -17,174 +29,255 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
+from matplotlib.collections import LineCollection, PolyCollection
 
 from rrcc.env.check import geom_label
-from rrcc.env.physics import Physics
 from rrcc.env.taskfile import TaskSpec
+from rrcc.view import geometry, offscreen
+from rrcc.view.geometry import VIEWS
 
-VIEWS = {"top": (0, 1), "front": (0, 2), "side": (1, 2)}
-"""View name -> the world axes it shows (x, y, z = 0, 1, 2): top looks down z, front along y, side along x."""
 _AXIS = "xyz"
-_INFINITE_PLANE = 1.5  # m: how far an infinite plane is drawn
 _ROBOT, _OBSTACLE, _OTHER, _GOAL, _POINT = "#e07b39", "#7f8c9d", "#d9d9d9", "#1a9e3f", "#d62728"
 _PATH = "#3b6fb6"  # the robot at the poses of a path
+STYLES = ("auto", "3d", "outlines")
+"""``auto``: the 3-D picture beside the outlines where MuJoCo can render offscreen, else the
+outlines alone; ``3d``: the same, but an error where it cannot; ``outlines``: no 3-D."""
 
 
-def render(spec: TaskSpec, out, *, poses: Sequence[np.ndarray] = (), title: str = "", dpi: int = 110) -> list[str]:
-    """Draw ``spec``'s scene at its initial pose into the PNG ``out``; the views drawn.
+@dataclasses.dataclass(frozen=True)
+class Rendered:
+    """What :func:`render` drew."""
 
-    ``poses`` (full qpos vectors, e.g. where each decision of a greedy path ended) are
-    drawn as the robot's outline at each, numbered 1, 2, ... at the reaching point."""
-    physics = Physics.for_task(spec)
-    model, data = physics.model.ptr, physics.data.ptr
-    views = ["top"] if spec.goal_low.size == 2 else ["top", "front", "side"]
-    fig, axes = plt.subplots(1, len(views), figsize=(5.2 * len(views), 5.2), squeeze=False)
-    for ax, view in zip(axes[0], views):
-        for k, pose in enumerate(poses, start=1):
-            data.qpos[:] = pose
-            mujoco.mj_kinematics(model, data)
-            _draw_pose(ax, spec, model, data, VIEWS[view], physics.point_position(), k)
-        data.qpos[:] = spec.initial_qpos
-        mujoco.mj_kinematics(model, data)
-        _draw_view(ax, spec, model, data, VIEWS[view], physics.point_position())
-        ax.set_title(f"{view} ({_AXIS[VIEWS[view][0]]}-{_AXIS[VIEWS[view][1]]})")
-    fig.suptitle(
-        title
-        or f"{spec.name}: initial pose, obstacles (grey, named), goal box (green), "
-        f"{spec.point_kind} {spec.point_name!r} (red)",
-        fontsize=10,
-    )
+    views: list[str]
+    """The outline views drawn (keys of ``VIEWS``)."""
+    three_d: bool
+    """Whether the 3-D picture is in it."""
+    note: str
+    """How the 3-D picture was made, or why there is none ("" when not asked for)."""
+    labels: list[str]
+    """The obstacle labels drawn (in the first view)."""
+    low: np.ndarray
+    """The world box the views show: its lower corner (3,), metres."""
+    high: np.ndarray
+    """Its upper corner (3,)."""
+
+
+def render(
+    spec: TaskSpec,
+    out,
+    *,
+    paths: Sequence[np.ndarray] = (),
+    view: str = "auto",
+    labels: str = "named",
+    style: str = "auto",
+    title: str = "",
+    dpi: int = 110,
+) -> Rendered:
+    """Draw ``spec``'s scene at its initial pose into the PNG ``out``; what was drawn.
+
+    ``paths``: the qpos rows (n_i, nq) of each macro-motion of a path, in order (e.g. each
+    Decision's ``qpos``); the robot is drawn where each ends, the reaching point along all."""
+    if view not in (*VIEWS, "auto", "all") or labels not in ("named", "all") or style not in STYLES:
+        raise ValueError(
+            f"render: expected view in top/front/side/auto/all, labels named/all and style in {STYLES}, "
+            f"found {view!r}, {labels!r}, {style!r}"
+        )
+    model = spec.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = spec.initial_qpos
+    mujoco.mj_kinematics(model, data)
+    found = geometry.reach(spec)
+    low, high = geometry.view_box(spec, found, data)
+    chosen = geometry.motion_view(found) if view == "auto" else view
+    views = list(VIEWS) if chosen == "all" else [chosen]
+    motion = _motion(spec, paths)
+    image, note = None, ""
+    if style != "outlines":
+        ends = np.array([p[-1] for p in paths]) if len(paths) else None
+        image, note = offscreen.picture(spec, (low, high), views[0], ends=ends, trail=motion.trail)
+        if image is None and style == "3d":
+            raise RuntimeError(f"render: {note}")
+    panels = len(views) + (image is not None)
+    fig, axes = plt.subplots(1, panels, figsize=(5.4 * panels, 5.4), squeeze=False)
+    if image is not None:
+        axes[0][0].imshow(image)
+        axes[0][0].set_axis_off()
+        axes[0][0].set_title(f"3-D by MuJoCo's renderer, toward the {views[0]} view", fontsize=9)
+    named = _labelled(spec, labels)
+    drawn = []
+    for ax, name in zip(axes[0][panels - len(views) :], views):
+        drawn.append(_draw_view(ax, spec, data, VIEWS[name], (low, high), named, motion))
+        ax.set_title(f"{name} ({_AXIS[VIEWS[name][0]]}-{_AXIS[VIEWS[name][1]]})", fontsize=9)
+    fig.suptitle(title or _title(spec), fontsize=10)
     fig.tight_layout()
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
-    return views
+    return Rendered(views=views, three_d=image is not None, note=note, labels=drawn[0], low=low, high=high)
 
 
-def _draw_view(ax, spec: TaskSpec, model, data, axes: tuple[int, int], point: np.ndarray) -> None:
-    robot, obstacles = set(spec.robot_geoms.tolist()), set(spec.obstacle_geoms.tolist())
-    depth_axis = ({0, 1, 2} - set(axes)).pop()
-    # far geoms first, so that nearer ones cover them
-    order = sorted(range(model.ngeom), key=lambda g: data.geom_xpos[g, depth_axis] * (1 if depth_axis == 2 else -1))
-    for g in order:
-        if model.geom_rgba[g, 3] == 0 and g not in obstacles:
-            continue
-        hull = _hull(_surface_points(model, data, g)[:, axes])
-        plane = model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE  # a floor: light, or it hides the top view
-        colour = _ROBOT if g in robot else _OTHER if plane else _OBSTACLE if g in obstacles else _OTHER
-        ax.fill(
-            hull[:, 0],
-            hull[:, 1],
-            facecolor=colour,
-            edgecolor="black",
-            linewidth=0.4,
-            alpha=0.9 if g in robot else 0.6,
-            zorder=2 if g in robot else 1,
-        )
-        if g in obstacles and not plane:
-            centre = hull.mean(axis=0)
-            ax.annotate(
-                geom_label(model, g),
-                centre,
-                ha="center",
-                va="center",
-                fontsize=7,
-                zorder=5,
-                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.7, "lw": 0},
-            )
-    _draw_goal(ax, spec, axes)
-    ax.plot(point[axes[0]], point[axes[1]], marker="*", markersize=13, color=_POINT, markeredgecolor="black", zorder=7)
-    ax.set_xlabel(f"{_AXIS[axes[0]]} (m)")
-    ax.set_ylabel(f"{_AXIS[axes[1]]} (m)")
-    ax.set_aspect("equal")
-    ax.autoscale_view()
-
-
-def _draw_pose(ax, spec: TaskSpec, model, data, axes: tuple[int, int], point: np.ndarray, number: int) -> None:
-    """The robot's geoms at one pose as outlines, and the pose's number at its reaching point."""
-    for g in spec.robot_geoms.tolist():
-        if model.geom_rgba[g, 3] == 0:
-            continue
-        hull = _hull(_surface_points(model, data, g)[:, axes])
-        ax.fill(hull[:, 0], hull[:, 1], facecolor=_PATH + "30", edgecolor=_PATH, linewidth=0.6, zorder=3)
-    ax.annotate(
-        str(number),
-        point[list(axes)],
-        ha="center",
-        va="center",
-        fontsize=8,
-        color="white",
-        zorder=8,
-        bbox={"boxstyle": "circle,pad=0.2", "fc": _PATH, "lw": 0},
+def _title(spec: TaskSpec) -> str:
+    description = spec.settings.get("task", {}).get("description") or spec.name
+    return (
+        f"{description}\ninitial pose (orange), obstacles (grey), goal box (green), "
+        f"{spec.point_kind} {spec.point_name!r} (red)"
     )
 
 
-def _draw_goal(ax, spec: TaskSpec, axes: tuple[int, int]) -> None:
-    """The goal box over everything; a 2-D box leaves z free (a band in a view that shows z)."""
-    low = [*spec.goal_low.tolist(), -math.inf][:3]
-    high = [*spec.goal_high.tolist(), math.inf][:3]
-    (x0, x1), (y0, y1) = ((low[a], high[a]) for a in axes)
-    if not math.isfinite(y0):
-        y0, y1 = ax.get_ylim()
+@dataclasses.dataclass(frozen=True)
+class _Motion:
+    """A path's poses: where each decision ends, a few poses along each motion, and the trail."""
+
+    ends: np.ndarray
+    """qpos rows (k, nq) where the decisions end."""
+    between: np.ndarray
+    """qpos rows (m, nq) along the motions, drawn faint."""
+    trail: np.ndarray | None
+    """The reaching point along every motion (n, 3), a NaN row between motions; None without a path."""
+
+
+_BETWEEN = 3  # faint poses drawn along each macro-motion
+
+
+def _motion(spec: TaskSpec, paths: Sequence[np.ndarray]) -> _Motion:
+    nq = spec.model.nq
+    if not len(paths):
+        return _Motion(np.zeros((0, nq)), np.zeros((0, nq)), None)
+    rows = [np.atleast_2d(np.asarray(p, dtype=np.float64)) for p in paths]
+    for p in rows:
+        if p.shape[1] != nq or not len(p):
+            raise ValueError(f"{spec.name}: expected qpos rows of {nq} numbers per motion, found shape {p.shape}")
+    kin = geometry.Kinematics.of_robot(spec)
+    trail = np.vstack([np.vstack([kin(p).point, np.full((1, 3), np.nan)]) for p in rows])[:-1]
+    between = [p[np.linspace(0, len(p) - 1, _BETWEEN + 2).round().astype(int)[1:-1]] for p in rows if len(p) > 2]
+    return _Motion(np.array([p[-1] for p in rows]), np.vstack(between) if between else np.zeros((0, nq)), trail)
+
+
+def _labelled(spec: TaskSpec, labels: str) -> set[int]:
+    """The obstacle geoms to label: those the task file names (``[obstacles] geoms`` patterns,
+    matched as the task file matches them, on geom names), or every obstacle."""
+    obstacles = spec.obstacle_geoms.tolist()
+    if labels == "all":
+        return set(obstacles)
+    patterns = spec.settings.get("obstacles", {}).get("geoms", [])
+    patterns = [patterns] if isinstance(patterns, str) else patterns
+    model = spec.model
+    names = {g: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in obstacles}
+    return {g for g in obstacles if names[g] and any(fnmatch.fnmatchcase(names[g], p) for p in patterns)}
+
+
+def _draw_view(ax, spec: TaskSpec, data, axes: tuple[int, int], box, named: set[int], motion: _Motion) -> list[str]:
+    """One outline view; the labels drawn."""
+    low, high = (np.asarray(b)[list(axes)] for b in box)
+    labels = _draw_fixed(ax, spec, data, axes, (low, high), named)
+    kin = geometry.Kinematics.of_robot(spec)
+    for rows, face, edge, width, z in (
+        (motion.between, _PATH + "10", _PATH + "60", 0.4, 2),
+        (motion.ends, _PATH + "30", _PATH, 0.6, 3),
+    ):
+        for qpos in rows:
+            ax.add_collection(
+                PolyCollection(
+                    _robot_outlines(kin, qpos, axes), facecolors=face, edgecolors=edge, linewidths=width, zorder=z
+                )
+            )
+    initial = _robot_outlines(kin, spec.initial_qpos, axes)
+    ax.add_collection(
+        PolyCollection(initial, facecolors=_ROBOT, edgecolors="black", linewidths=0.4, alpha=0.9, zorder=4)
+    )
+    if motion.trail is not None:
+        trail = motion.trail[:, list(axes)]
+        ax.plot(trail[:, 0], trail[:, 1], color=_PATH, lw=1.0, alpha=0.8, zorder=5)
+        for k, qpos in enumerate(motion.ends, start=1):
+            ax.annotate(
+                str(k),
+                kin(qpos).point[0, list(axes)],
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="white",
+                zorder=8,
+                bbox={"boxstyle": "circle,pad=0.2", "fc": _PATH, "lw": 0},
+            )
+    _draw_goal(ax, spec, axes, (low, high))
+    point = kin(spec.initial_qpos).point[0]
+    ax.plot(point[axes[0]], point[axes[1]], marker="*", markersize=13, color=_POINT, markeredgecolor="black", zorder=7)
+    ax.set_xlim(low[0], high[0])
+    ax.set_ylim(low[1], high[1])
+    ax.set_xlabel(f"{_AXIS[axes[0]]} (m)")
+    ax.set_ylabel(f"{_AXIS[axes[1]]} (m)")
+    ax.set_aspect("equal")
+    return labels
+
+
+def _robot_outlines(kin: geometry.Kinematics, qpos: np.ndarray, axes: tuple[int, int]) -> list[np.ndarray]:
+    model, data = kin.model, kin.data
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    shapes = (geometry.outline(model, data, g, axes) for g in kin.geoms.tolist() if model.geom_rgba[g, 3] > 0)
+    return [s for s in shapes if s is not None and len(s) >= 3]
+
+
+def _draw_fixed(ax, spec: TaskSpec, data, axes: tuple[int, int], box, named: set[int]) -> list[str]:
+    """Every fixed geom with an outline inside the view's box, far ones first; horizontal planes
+    (floors) as a line in views that show z; labels on the ``named`` obstacles (returned)."""
+    model = spec.model
+    robot, obstacles = set(spec.robot_geoms.tolist()), set(spec.obstacle_geoms.tolist())
+    if spec.point_kind == "geom":
+        robot.add(int(spec.point_id))
+    low, high = box
+    depth = ({0, 1, 2} - set(axes)).pop()
+    toward_viewer = -1.0 if depth == 1 else 1.0  # the front view looks along +y, top along -z, side along -x
+    shapes, colours, placed = [], [], []
+    for g in sorted(range(model.ngeom), key=lambda g: toward_viewer * data.geom_xpos[g, depth]):
+        if g in robot or (model.geom_rgba[g, 3] == 0 and g not in obstacles):
+            continue
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+            _draw_floor(ax, data, g, axes, box)
+            continue
+        shape = geometry.outline(model, data, g, axes)
+        if shape is None or len(shape) < 3 or np.any(shape.max(axis=0) < low) or np.any(shape.min(axis=0) > high):
+            continue
+        shapes.append(shape)
+        colours.append(_OBSTACLE if g in obstacles else _OTHER)
+        if g in named:
+            placed.append((g, np.clip(shape.mean(axis=0), low, high)))
+    ax.add_collection(
+        PolyCollection(shapes, facecolors=colours, edgecolors="black", linewidths=0.3, alpha=0.6, zorder=1)
+    )
+    labels = [geom_label(model, g) for g, _ in placed]
+    for label, (_, centre) in zip(labels, placed):
+        ax.annotate(
+            label,
+            centre,
+            ha="center",
+            va="center",
+            fontsize=7,
+            zorder=6,
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "alpha": 0.7, "lw": 0},
+        )
+    return labels
+
+
+def _draw_floor(ax, data, g: int, axes: tuple[int, int], box) -> None:
+    """A horizontal plane as a line at its height, in a view that shows z and where it is in view."""
+    normal = data.geom_xmat[g].reshape(3, 3)[:, 2]
+    if axes[1] != 2 or abs(normal[2]) < 0.999:
+        return
+    z = data.geom_xpos[g, 2]
+    low, high = box
+    if low[1] <= z <= high[1]:
+        ax.add_collection(LineCollection([[(low[0], z), (high[0], z)]], colors="0.45", linewidths=1.2, zorder=1))
+
+
+def _draw_goal(ax, spec: TaskSpec, axes: tuple[int, int], box) -> None:
+    """The goal box over everything; a 2-D box leaves z free (a band across a view that shows z)."""
+    low, high = box
+    goal_low = [*spec.goal_low.tolist(), None][:3]
+    goal_high = [*spec.goal_high.tolist(), None][:3]
+    (x0, x1), (y0, y1) = ((goal_low[a], goal_high[a]) for a in axes)
+    if y0 is None:
+        y0, y1 = low[1], high[1]
     rectangle = plt.Rectangle(
         (x0, y0), x1 - x0, y1 - y0, facecolor=_GOAL + "55", edgecolor=_GOAL, linewidth=2.0, zorder=6
     )
     ax.add_patch(rectangle)
-
-
-def _surface_points(model, data, g: int) -> np.ndarray:
-    """Points whose convex hull is the geom's shape, in world coordinates (n x 3)."""
-    kind, size = int(model.geom_type[g]), model.geom_size[g]
-    circle = np.array([[math.cos(t), math.sin(t)] for t in np.linspace(0, 2 * math.pi, 24, endpoint=False)])
-    if kind == mujoco.mjtGeom.mjGEOM_MESH:
-        adr, n = model.mesh_vertadr[model.geom_dataid[g]], model.mesh_vertnum[model.geom_dataid[g]]
-        local = model.mesh_vert[adr : adr + n]
-    elif kind == mujoco.mjtGeom.mjGEOM_BOX:
-        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size
-    elif kind == mujoco.mjtGeom.mjGEOM_PLANE:
-        half = [s if s > 0 else _INFINITE_PLANE for s in size[:2]]
-        local = np.array([[sx * half[0], sy * half[1], 0.0] for sx in (-1, 1) for sy in (-1, 1)])
-    else:  # sphere, ellipsoid, capsule, cylinder: rings of the shape's radius
-        local = _round_points(kind, size, circle)
-    return data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T
-
-
-def _round_points(kind: int, size: np.ndarray, circle: np.ndarray) -> np.ndarray:
-    r = size[0]
-    zero = np.zeros(len(circle))
-    rings = [np.c_[circle * r, zero], np.c_[circle[:, :1] * r, zero, circle[:, 1:] * r], np.c_[zero, circle * r]]
-    ball = np.vstack(rings)
-    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return ball
-    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-        return ball / r * size
-    half = np.array([0.0, 0.0, size[1]])
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        return np.vstack([ball + half, ball - half])
-    disc = np.c_[circle * r, np.zeros(len(circle))]  # cylinder
-    return np.vstack([disc + half, disc - half])
-
-
-def _hull(points: np.ndarray) -> np.ndarray:
-    """Convex hull of 2-D points (Andrew's monotone chain), counter-clockwise; a segment or a
-    point for degenerate input."""
-    pts = sorted(set(map(tuple, np.round(points, 9).tolist())))
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def half(sequence):
-        chain: list[tuple[float, float]] = []
-        for p in sequence:
-            while (
-                len(chain) >= 2
-                and (
-                    (chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
-                    - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])
-                )
-                <= 0
-            ):
-                chain.pop()
-            chain.append(p)
-        return chain
-
-    lower, upper = half(pts), half(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1])
