@@ -98,7 +98,7 @@ def render(
         if image is None and style == "3d":
             raise RuntimeError(f"render: {note}")
     panels = len(views) + (image is not None)
-    fig, axes = plt.subplots(1, panels, figsize=(5.4 * panels, 5.4), squeeze=False)
+    fig, axes = plt.subplots(1, panels, figsize=(5.4 * panels, 5.4), squeeze=False, layout="constrained")
     if image is not None:
         axes[0][0].imshow(image)
         axes[0][0].set_axis_off()
@@ -109,8 +109,7 @@ def render(
         drawn.append(_draw_view(ax, spec, data, VIEWS[name], (low, high), named, motion))
         ax.set_title(f"{name} ({_AXIS[VIEWS[name][0]]}-{_AXIS[VIEWS[name][1]]})", fontsize=9)
     fig.suptitle(title or _title(spec), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(out, dpi=dpi)
+    fig.savefig(out, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return Rendered(views=views, three_d=image is not None, note=note, labels=drawn[0], low=low, high=high)
 
