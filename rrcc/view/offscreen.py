@@ -135,6 +135,7 @@ def _draw(request: dict) -> np.ndarray:
     extent = float(np.max(high - low))
     with mujoco.Renderer(model, height, width) as renderer:
         renderer.update_scene(data, camera=_camera(low, high, view))
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False  # a second pass, for glossy floors only
         _ghosts(spec, data, renderer, request["ends"])
         scene = renderer.scene
         goal_low = np.asarray(spec.goal_low, float)
