@@ -87,6 +87,22 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_check(commands)
 
+    _add_render(commands)
+
+    _add_train(commands)
+    _add_eval(commands)
+    _add_sweep(commands)
+
+    _add_plots(commands)
+
+    review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
+    review.add_argument("paths", nargs="+", help="run folders or .rrd files")
+    review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
+    review.set_defaults(run="figures:review_command")
+    return parser
+
+
+def _add_render(commands) -> None:
     render_parser = commands.add_parser("render", help="draw a task's scene at its initial pose (no display needed)")
     render_parser.add_argument("task", help="a bundled task name or a task file path")
     render_parser.add_argument("--out", default="scene.png", help="the PNG to write")
@@ -113,18 +129,6 @@ def _parser() -> argparse.ArgumentParser:
         "else the outlines alone (with a note); 3d: fail without it; outlines: never",
     )
     render_parser.set_defaults(run="tasks:render_command")
-
-    _add_train(commands)
-    _add_eval(commands)
-    _add_sweep(commands)
-
-    _add_plots(commands)
-
-    review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
-    review.add_argument("paths", nargs="+", help="run folders or .rrd files")
-    review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
-    review.set_defaults(run="figures:review_command")
-    return parser
 
 
 def _add_view(parser, extra: tuple[str, ...] = ()) -> None:

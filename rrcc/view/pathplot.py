@@ -84,7 +84,6 @@ def plot_path(
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
-    from matplotlib.collections import LineCollection
 
     model = spec.model
     qpos, marks = _checked_rows(spec, qpos, decision_rows, motion_every)
@@ -98,25 +97,12 @@ def plot_path(
     point = poses.point[:, axes]
     segs = segments(poses.xpos, poses.xmat, geom_axes(model, kin.geoms))[..., axes]
     between = np.setdiff1d(np.arange(0, len(qpos), motion_every), marks)
-    low, high = geometry.view_box(spec, found, geometry.fixed_scene(spec).data)
-    low = np.minimum(low[axes], np.vstack([segs.reshape(-1, 2), point]).min(axis=0))
-    high = np.maximum(high[axes], np.vstack([segs.reshape(-1, 2), point]).max(axis=0))
+    low, high = _box(spec, found, axes, np.vstack([segs.reshape(-1, 2), point]))
 
     scene = _in_view(scene_outlines(spec, tuple(axes)), low, high)
     fig, ax = plt.subplots(figsize=(5.2, 5.2))
     _draw_arena(ax, spec, scene, axes, (low, high))
-    if len(between):
-        ax.add_collection(LineCollection(segs[between].reshape(-1, 2, 2), colors="0.72", linewidths=0.6, zorder=2))
-    ax.add_collection(
-        LineCollection(segs[marks].reshape(-1, 2, 2), colors="black", linewidths=1.6, capstyle="round", zorder=3)
-    )
-    ax.plot(point[:, 0], point[:, 1], color="tab:red", lw=0.9, zorder=3)
-    ax.plot(point[marks, 0], point[marks, 1], "o", color="tab:red", ms=3, zorder=5)
-    if number_decisions:
-        for i, row in enumerate(marks):
-            ax.annotate(
-                str(i), point[row], xytext=(3, 3), textcoords="offset points", fontsize=7, color="tab:red", zorder=5
-            )
+    _draw_robot(ax, segs, point, marks, between, number_decisions)
     _frame(ax, low, high, axes)
     ax.set_title(title if title is not None else f"{spec.name}: {len(marks) - 1} decisions", fontsize=10)
     out = _save(plt, fig, out_png, dpi)
@@ -130,6 +116,28 @@ def plot_path(
         point_path=point,
         obstacles={**scene["walls"], **scene["obstacles"]},
     )
+
+
+def _draw_robot(ax, segs, point, marks, between, number_decisions: bool) -> None:
+    """The robot dark at the decision rows, light at the rows between, and the reaching point's path."""
+    from matplotlib.collections import LineCollection
+
+    if len(between):
+        ax.add_collection(LineCollection(segs[between].reshape(-1, 2, 2), colors="0.72", linewidths=0.6, zorder=2))
+    ax.add_collection(
+        LineCollection(segs[marks].reshape(-1, 2, 2), colors="black", linewidths=1.6, capstyle="round", zorder=3)
+    )
+    ax.plot(point[:, 0], point[:, 1], color="tab:red", lw=0.9, zorder=3)
+    ax.plot(point[marks, 0], point[marks, 1], "o", color="tab:red", ms=3, zorder=5)
+    if number_decisions:
+        for i, row in enumerate(marks):
+            ax.annotate(str(i), point[row], xytext=(3, 3), textcoords="offset points", fontsize=7, color="tab:red")
+
+
+def _box(spec: TaskSpec, found: geometry.Reach, axes: list[int], drawn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The picture's box in the view's two axes: ``geometry.view_box`` and every point drawn (n, 2)."""
+    low, high = geometry.view_box(spec, found, geometry.fixed_scene(spec).data)
+    return np.minimum(low[axes], drawn.min(axis=0)), np.maximum(high[axes], drawn.max(axis=0))
 
 
 def _in_view(scene: dict[str, dict[str, np.ndarray]], low: np.ndarray, high: np.ndarray):
