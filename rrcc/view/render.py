@@ -152,16 +152,23 @@ def _motion(spec: TaskSpec, paths: Sequence[np.ndarray]) -> _Motion:
 
 
 def _labelled(spec: TaskSpec, labels: str) -> set[int]:
-    """The obstacle geoms to label: those the task file names (``[obstacles] geoms`` patterns,
-    matched as the task file matches them, on geom names), or every obstacle."""
+    """The obstacle geoms to label: those the task file names (``[obstacles] geoms`` patterns on
+    geom names and ``bodies`` patterns on body names, matched as the task file matches them), or
+    every obstacle."""
     obstacles = spec.obstacle_geoms.tolist()
     if labels == "all":
         return set(obstacles)
-    patterns = spec.settings.get("obstacles", {}).get("geoms", [])
-    patterns = [patterns] if isinstance(patterns, str) else patterns
+    table = spec.settings.get("obstacles", {})
     model = spec.model
-    names = {g: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in obstacles}
-    return {g for g in obstacles if names[g] and any(fnmatch.fnmatchcase(names[g], p) for p in patterns)}
+    named = set()
+    for key, kind, of in (("geoms", mujoco.mjtObj.mjOBJ_GEOM, None), ("bodies", mujoco.mjtObj.mjOBJ_BODY, "body")):
+        patterns = table.get(key, [])
+        patterns = [patterns] if isinstance(patterns, str) else patterns
+        for g in obstacles:
+            name = mujoco.mj_id2name(model, kind, int(model.geom_bodyid[g]) if of else g) or ""
+            if name and any(fnmatch.fnmatchcase(name, p) for p in patterns):
+                named.add(g)
+    return named
 
 
 def _draw_view(ax, spec: TaskSpec, data, axes: tuple[int, int], box, named: set[int], motion: _Motion) -> list[str]:
