@@ -1,0 +1,82 @@
+"""docs/results.md's "Real arms" rows from run folders RUNS/TASK-MODE (the seeds finished so far).
+
+    python examples/real_arms_table.py RUNS
+
+A run folder is ``rrcc train TASK --seeds 10 --motion MODE --out RUNS/TASK-MODE``.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+from pathlib import Path
+
+RUNS = Path(sys.argv[1] if len(sys.argv) > 1 else "runs")
+ARMS = [  # name, task, package, check verdict, picture
+    (
+        "Kinova Jaco under a table (bundled)",
+        "jaco_table",
+        "dm_control",
+        "0 errors, 0 warnings: ready to train",
+        "real_jaco_table.png",
+    ),
+    (
+        "planar manipulator under a table (bundled)",
+        "manipulator",
+        "dm_control",
+        "0 errors, 1 warning (no random decision reached the goal)",
+        "real_manipulator.png",
+    ),
+    (
+        "planar manipulator, mouth of its cup",
+        "examples/manipulator_cup",
+        "dm_control",
+        "0 errors, 0 warnings",
+        "real_manipulator_cup.png",
+    ),
+    (
+        "Pusher behind a block",
+        "examples/pusher_block",
+        "gymnasium",
+        "0 errors, 14 warnings (visual-only geoms)",
+        "real_pusher_block.png",
+    ),
+    ("Fetch over a wall", "examples/fetch_wall", "gymnasium-robotics", "0 errors, 0 warnings", "real_fetch_wall.png"),
+    (
+        "Franka in the kitchen",
+        "examples/franka_kitchen",
+        "gymnasium-robotics",
+        "0 errors, 10 warnings (visual-only geoms)",
+        "real_franka_kitchen.png",
+    ),
+    (
+        "Sawyer over the reach-wall wall",
+        "examples/sawyer_wall",
+        "metaworld",
+        "0 errors, 15 warnings (visual-only geoms)",
+        "real_sawyer_wall.png",
+    ),
+]
+
+
+def mode(task: str, motion: str) -> tuple[str, str, str]:
+    """Seeds whose greedy policy reaches the goal / seeds finished, their median path, decisions/s."""
+    folder = RUNS / f"{Path(task).name}-{motion}"
+    rs = [json.loads(p.read_text()) for p in sorted(folder.glob("seed_*/result.json"))]
+    if not rs:
+        return "not run", "-", "-"
+    ok = [r for r in rs if r["greedy_path_length"] is not None]
+    lengths = [r["greedy_path_length"] for r in ok]
+    return (
+        f"{len(ok)}/{len(rs)}",
+        f"{statistics.median(lengths):g}" if lengths else "-",
+        f"{statistics.median(r['decisions_per_second'] for r in rs):.0f}",
+    )
+
+
+if __name__ == "__main__":
+    for name, task, package, verdict, picture in ARMS:
+        k, d = mode(task, "kinematic"), mode(task, "dynamic")
+        cells = [name, package, f"`{task}`", verdict, f"[picture](img/{picture})", k[0], d[0]]
+        print("| " + " | ".join([*cells, f"{k[1]} / {d[1]}", f"{k[2]} / {d[2]}"]) + " |")
