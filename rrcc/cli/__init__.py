@@ -90,17 +90,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_check(commands)
 
-    render_parser = commands.add_parser("render", help="draw a task's scene at its initial pose (no display needed)")
-    render_parser.add_argument("task", help="a bundled task name or a task file path")
-    render_parser.add_argument("--out", default="scene.png", help="the PNG to write")
-    render_parser.add_argument(
-        "--path",
-        metavar="CHECKPOINT",
-        help="also draw where each decision of this checkpoint's greedy path ends (a run folder, a seed folder "
-        "or a checkpoint file of a run of TASK)",
-    )
-    render_parser.add_argument("--seed", type=int, default=0, help="the greedy rollout's seed (with --path)")
-    render_parser.set_defaults(run="tasks:render_command")
+    _add_render(commands)
 
     _add_train(commands)
     _add_eval(commands)
@@ -113,6 +103,46 @@ def _parser() -> argparse.ArgumentParser:
     review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
     review.set_defaults(run="figures:review_command")
     return parser
+
+
+def _add_render(commands) -> None:
+    render_parser = commands.add_parser("render", help="draw a task's scene at its initial pose (no display needed)")
+    render_parser.add_argument("task", help="a bundled task name or a task file path")
+    render_parser.add_argument("--out", default="scene.png", help="the PNG to write")
+    render_parser.add_argument(
+        "--path",
+        metavar="CHECKPOINT",
+        help="also draw where each decision of this checkpoint's greedy path ends (a run folder, a seed folder "
+        "or a checkpoint file of a run of TASK)",
+    )
+    render_parser.add_argument("--seed", type=int, default=0, help="the greedy rollout's seed (with --path)")
+    _add_view(render_parser, extra=("all",))
+    render_parser.add_argument(
+        "--labels",
+        action="store_const",
+        const="all",
+        default="named",
+        help="label every obstacle in view (default: only those the task file names)",
+    )
+    render_parser.add_argument(
+        "--style",
+        choices=("auto", "3d", "outlines"),
+        default="auto",
+        help="auto: a 3-D picture by MuJoCo's offscreen renderer beside the outlines where EGL or OSMesa works, "
+        "else the outlines alone (with a note); 3d: fail without it; outlines: never",
+    )
+    render_parser.set_defaults(run="tasks:render_command")
+
+
+def _add_view(parser, extra: tuple[str, ...] = ()) -> None:
+    parser.add_argument(
+        "--view",
+        choices=("auto", "top", "front", "side", *extra),
+        default="auto",
+        help="the plane drawn: top (x-y), front (x-z), side (y-z)"
+        + (", all three" if extra else "")
+        + "; auto: the plane the reaching point moves in most over random poses",
+    )
 
 
 def _add_plots(commands) -> None:
@@ -139,6 +169,7 @@ def _add_plots(commands) -> None:
     plot_path.add_argument("source", help="a recording (.rrd) or a run folder / seed folder / checkpoint")
     plot_path.add_argument("--out", default="path.png")
     plot_path.add_argument("--cap", type=int, help="decisions before giving up (default: the run's --eval-cap)")
+    _add_view(plot_path)
     plot_path.set_defaults(run="figures:plot_path_command")
 
 
