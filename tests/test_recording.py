@@ -107,7 +107,11 @@ def test_entities_and_timelines_are_there(arm4_run):
     assert read.seeds == [3, 5]
     assert read.blueprints >= 1
     assert read.properties["task"] == "arm4"
-    assert read.properties["task_file"] == str(arm4_run["spec"].path)
+    assert "task_file" not in read.properties  # a bundled task: found again by its name
+    assert read.properties["run_folder"] == "."
+    for value in read.properties.values():  # no path of the machine that recorded
+        assert not any(str(v).startswith("/") for v in (value if isinstance(value, list) else [value]))
+    assert "arm4 test" in read.application_id and read.recording_id[:8] in read.application_id
 
 
 @pytest.mark.parametrize("task, obstacles", [("arm8", planar.ARM_OBSTACLES), ("rod_maze", planar.ROD_OBSTACLES)])
@@ -215,8 +219,10 @@ def test_the_episode_filter_keeps_exactly_the_wanted_episodes(arm4_run):
     greedy = read.decisions(seed=3, track="greedy")
     assert len(greedy) == len(arm4_run["greedy"]) and all(d["greedy"] for d in greedy)
     assert {d["decision"] for d in greedy} == set(range(len(arm4_run["greedy"])))
-    episodes = read.column("/seed_3/train/qpos", "Scalars:scalars").times["episode"]
+    episodes = read.column("/seed_3/train/robot/capsules", "Capsules3D:translations").times["episode"]
     assert set(episodes.tolist()) == set(range(0, EPISODES, EVERY))
+    # joint positions only against sim_time: on decision and episode a decision's rows would stack
+    assert set(read.column("/seed_3/train/qpos", "Scalars:scalars").times) == {"sim_time"}
     rec = recording.Recorder.__new__(recording.Recorder)
     rec.episodes_every, rec.greedy = 50, True
     assert [e for e in range(201) if rec.wants_episode(e)] == [0, 50, 100, 150, 200]
@@ -234,8 +240,8 @@ def test_per_decision_scalars_and_curves(arm4_run):
     assert steps.tolist() == [r.steps for r in train]
     q = read.column("/seed_3/train/scalars/q", "Scalars:scalars", timeline="decision")
     np.testing.assert_allclose(q.array()[:, 0], 0.01 * q.times["decision"])
-    assert "/seed_3/greedy/scalars/td" not in read.entities  # td=None is not logged
-    assert "/seed_5/train/scalars/q" not in read.entities
+    assert "Scalars:scalars" not in read.components("/seed_3/greedy/scalars/td")  # td=None is not logged
+    assert "Scalars:scalars" not in read.components("/seed_5/train/scalars/q")
     curve = read.column("/curves/seed_3/reward_100", "Scalars:scalars", timeline="decision")
     assert curve.array()[:, 0].tolist() == [float(e) for e in range(EPISODES)]
     assert "sim_time" not in curve.times
@@ -300,16 +306,133 @@ def test_settings_are_checked_and_a_missing_viewer_is_a_warning(tmp_path, monkey
     nothing.close()
 
 
-def test_viewer_command_finds_recordings(tmp_path, arm4_run):
-    (tmp_path / "run" / "seed_0").mkdir(parents=True)
-    (tmp_path / "run" / "seed_0" / "recording.rrd").write_bytes(arm4_run["path"].read_bytes())
-    command = recording.viewer_command([tmp_path / "run"])
-    assert command[0].endswith("rerun") and command[1:] == [str(tmp_path / "run" / "seed_0" / "recording.rrd")]
-    with pytest.raises(FileNotFoundError, match="no rerun recording"):
-        recording.viewer_command([tmp_path / "nothing"])
+def test_greedy_evaluations_have_their_own_place_on_the_timelines(arm4_run):
+    """The greedy episode comes after the training on every timeline: its decisions one after
+    another after the last training decision seen (the last curve point's), as the next episode."""
+    read = arm4_run["read"]
+    trained = sum(len(r) for r in arm4_run["episodes"])
+    greedy = read.column("/seed_3/greedy/decisions", "decision")
+    assert np.ravel(greedy.values).tolist() == list(range(len(arm4_run["greedy"])))  # the caller's numbers, kept
+    np.testing.assert_array_equal(greedy.times["decision"], trained + 1 + np.arange(len(arm4_run["greedy"])))
+    assert set(greedy.times["episode"].tolist()) == {EPISODES}  # the episode after the last one, 4
+    train_ns = read.column("/seed_3/train/qpos", "Scalars:scalars").times["sim_time"]
+    assert read.column("/seed_3/greedy/qpos", "Scalars:scalars").times["sim_time"].min() > train_ns.max()
+    log = read.column("/seed_3/greedy/log", "TextLog:text")
+    assert all(str(v[0]).startswith("greedy evaluation 1 decision ") for v in log.values)
 
 
-def test_blueprint_has_a_scene_per_seed_beside_the_curves():
+def test_line_series_break_where_episodes_were_not_logged(arm4_run, tmp_path):
+    """A Clear on each line series just before a logged episode that does not follow the last one
+    logged (episodes 2 and 4 of 0, 2, 4): the plots show a gap there, not a line across."""
+    read = arm4_run["read"]
+    dt = round(arm4_run["spec"].model.opt.timestep * 1e9)
+    clock, starts, first_decision, decision = 0, {}, {}, 0
+    for e, records in enumerate(arm4_run["episodes"]):
+        clock += 1  # the reset tick: the episode's first row
+        starts[e], first_decision[e] = clock * dt, decision
+        clock += sum(r.steps + (r.outcome == "collision") for r in records)
+        decision += len(records)
+    for entity in ("qpos", "scalars/q", "scalars/td"):
+        clears = read.column(f"/seed_3/train/{entity}", "Clear:is_recursive")
+        np.testing.assert_array_equal(clears.times["sim_time"], [starts[2] - 1, starts[4] - 1])
+        np.testing.assert_array_equal(clears.times["decision"], [first_decision[2] - 1, first_decision[4] - 1])
+        assert clears.values == [[False], [False]]
+    assert "Clear:is_recursive" not in read.components("/seed_3/greedy/qpos")  # consecutive: no gap
+    env = rrcc.load("arm4")
+    path = tmp_path / "every.rrd"
+    with recording.Recorder(env.task_spec, path, episodes_every=1) as rec:
+        decision = 0
+        for episode in range(3):
+            for k, r in enumerate(_run(env, np.random.default_rng(episode), 2)):
+                rec.log_decision(seed=0, episode=episode, decision=decision, step_in_episode=k, record=r, q=0.0, td=0.0)
+                decision += 1
+    assert "Clear:is_recursive" not in recording.read_recording(path).components("/seed_0/train/qpos")
+
+
+def test_series_are_named(tmp_path):
+    env = rrcc.load("arm4")
+    records = _run(env, np.random.default_rng(3), 2)
+    path = tmp_path / "named.rrd"
+    with recording.Recorder(env.task_spec, path) as rec:
+        for k, r in enumerate(records):
+            rec.log_decision(seed=2, episode=0, decision=k, step_in_episode=k, record=r, q=0.1, td=0.0)
+            rec.log_decision(seed=2, episode=-1, decision=k, step_in_episode=k, record=r, q=0.1, td=None, greedy=True)
+    static = recording.read_recording(path).static
+    assert static["/seed_2/train/scalars/q"]["SeriesLines:names"] == ["Q of the chosen action (train)"]
+    assert static["/seed_2/train/scalars/td"]["SeriesLines:names"] == ["TD error (train)"]
+    assert static["/seed_2/greedy/scalars/q"]["SeriesLines:names"] == ["Q of the chosen action (greedy)"]
+    names = [f"joint_{i} (train)" for i in range(1, 5)]
+    assert static["/seed_2/train/qpos"]["SeriesLines:names"] == names
+
+
+def test_a_run_folders_recording_names_paths_relative_to_it(tmp_path):
+    """A task file of one's own is named relative to the run folder, not by an absolute path,
+    and the reader finds it again from the recording's folder."""
+    own = tmp_path / "tasks" / "mine.toml"
+    own.parent.mkdir()
+    bundled = taskfile.load("arm4").path
+    own.write_text(bundled.read_text().replace('"arm4.xml"', f'"{(bundled.parent.parent / "models" / "arm4.xml")}"'))
+    spec = taskfile.load(own)
+    run = tmp_path / "runs" / "mine"
+    path = run / "seed_0" / "path.rrd"
+    records = _run(rrcc.load(own), np.random.default_rng(0), 2)
+    with recording.Recorder(spec, path, root=run) as rec:
+        for k, r in enumerate(records):
+            rec.log_decision(seed=0, episode=-1, decision=k, step_in_episode=k, record=r, q=0.0, td=None, greedy=True)
+    read = recording.read_recording(path)
+    assert read.properties["task_file"] == "../../tasks/mine.toml"
+    assert read.properties["run_folder"] == ".."
+    assert "model_file" not in read.properties  # the bundled model
+    assert read.episode_path().task_file == str(own.resolve())
+
+
+@pytest.mark.filterwarnings("ignore:RRD file has no footer")  # rerun's note on the truncated file
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda good: b"",
+        lambda good: good[: len(good) // 2],
+        lambda good: bytes(range(256)) * 8,
+        lambda good: b"task = 'not a recording'\n",
+    ],
+    ids=["empty", "truncated", "garbage", "text"],
+)
+def test_an_unreadable_recording_is_a_named_error(tmp_path, arm4_run, damage):
+    path = tmp_path / "bad.rrd"
+    path.write_bytes(damage(arm4_run["path"].read_bytes()))
+    with pytest.raises(recording.RecordingError, match=r"bad\.rrd: not a readable rerun recording"):
+        recording.read_recording(path).episode_path()
+    with pytest.raises(recording.RecordingError, match=r"bad\.rrd"):
+        recording.read_curves(path)
+    with pytest.raises(recording.RecordingError, match=r"nothing\.rrd: no such recording"):
+        recording.read_recording(tmp_path / "nothing.rrd")
+
+
+def test_blueprints_name_only_their_own_seeds():
+    spec = taskfile.load("arm4")
+    layout = recording.blueprint(spec, [1]).root_container
+    plots = [type(v).__name__ for v in layout.contents[1].contents]
+    assert plots == ["TimeSeriesView", "TimeSeriesView", "TextLogView"]
+    named = " ".join(" ".join(map(str, v.contents)) + f" {v.origin} {v.name}" for v in _views(layout))
+    assert "seed_1" in named and "seed_0" not in named and "seed 0" not in named
+    jaco = recording.blueprint(taskfile.load("jaco"), [0]).root_container
+    scene = jaco.contents[0]  # the 3-D arm: the top view beside a perspective view
+    assert [type(v).__name__ for v in scene.contents] == ["Spatial3DView", "Spatial3DView"]
+    assert recording.layout.is_3d(taskfile.load("jaco")) and not recording.layout.is_3d(spec)
+
+
+def _views(container):
+    """Every view inside a blueprint container, depth first."""
+    import rerun.blueprint as rrb
+
+    for item in container.contents:
+        if isinstance(item, rrb.Container):
+            yield from _views(item)
+        else:
+            yield item
+
+
+def test_blueprint_has_a_scene_per_seed_beside_the_plots():
     import rerun.blueprint as rrb
 
     spec = taskfile.load("arm4")
@@ -318,4 +441,5 @@ def test_blueprint_has_a_scene_per_seed_beside_the_curves():
     layout = blueprint.root_container
     views = [type(v).__name__ for v in layout.contents[1].contents]
     assert type(layout.contents[0]).__name__ == "Tabs" and len(layout.contents[0].contents) == 2
-    assert views == ["TimeSeriesView", "TimeSeriesView", "TimeSeriesView", "TextLogView"]
+    assert views == ["TimeSeriesView", "TimeSeriesView", "TextLogView"]
+    assert blueprint.time_panel.timeline == "sim_time"

@@ -105,11 +105,46 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_plots(commands)
 
-    review = commands.add_parser("review", help="open a run's rerun recordings in the viewer")
-    review.add_argument("paths", nargs="+", help="run folders or .rrd files")
-    review.add_argument("--wait", action="store_true", help="keep the viewer in the foreground")
-    review.set_defaults(run="figures:review_command")
+    _add_review(commands)
     return parser
+
+
+def _add_review(commands) -> None:
+    review = commands.add_parser(
+        "review",
+        help="open runs' rerun recordings in a viewer of rrcc's own (the web viewer when there is no display)",
+    )
+    review.add_argument("paths", nargs="+", help="run folders, seed folders or .rrd files (several: side by side)")
+    how = review.add_mutually_exclusive_group()
+    how.add_argument(
+        "--web",
+        action="store_true",
+        help="serve rerun's web viewer and the recordings from this machine until Ctrl-C (the default without "
+        "a display); prints the address to open and the ssh -L line for another machine",
+    )
+    how.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve only the .rrd files over HTTP (CORS allowed) for a viewer elsewhere, until Ctrl-C",
+    )
+    how.add_argument(
+        "--screenshot",
+        metavar="OUT.png",
+        help="write a picture of the web viewer once every recording has loaded, one per recording side by "
+        "side (needs `pip install 'rrcc[review]'` and the system's Chromium)",
+    )
+    review.add_argument(
+        "--port",
+        type=int,
+        help="the port the recordings are served on (the native viewer's gRPC port; default: a free one)",
+    )
+    review.add_argument("--web-port", type=int, help="the web viewer's port (default: a free one)")
+    review.add_argument(
+        "--bind",
+        default="127.0.0.1",
+        help="the address the servers listen on (default: 127.0.0.1, this machine only; 0.0.0.0: every interface)",
+    )
+    review.set_defaults(run="figures:review_command")
 
 
 def _add_plots(commands) -> None:

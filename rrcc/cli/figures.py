@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from rrcc.cli.common import check_args
@@ -65,8 +66,54 @@ def plot_path_command(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}")
 
 
-def review_command(args: argparse.Namespace) -> None:
-    recording.review([s for p in args.paths for s in _segments(Path(p))], spawn=not args.wait)
+def review_command(args: argparse.Namespace) -> int:
+    for name in ("port", "web_port"):
+        value = getattr(args, name)
+        if value is not None and not 0 < value < 65536:
+            raise ValueError(f"option --{name.replace('_', '-')}: expected a port from 1 to 65535, found {value}")
+    runs = _labelled([_review_run(Path(p)) for p in args.paths])
+    if args.screenshot:
+        mode = "screenshot"
+    elif args.serve:
+        mode = "serve"
+    elif args.web or recording.no_display():
+        mode = "web"
+        if not args.web:
+            print("rrcc review: no display here: serving rerun's web viewer instead (--web)", file=sys.stderr)
+    else:
+        mode = "native"
+    shot = Path(args.screenshot) if args.screenshot else None
+    recording.review(runs, mode=mode, bind=args.bind, port=args.port, web_port=args.web_port, screenshot=shot)
+    return 0
+
+
+def _review_run(path: Path) -> recording.Run:
+    """A review argument's recordings: a file with its segments, or every recording in a folder
+    (a run folder or a seed folder), each with its segments."""
+    if path.is_file():
+        return recording.Run(path.parent.name, [_segments(path)])
+    found = sorted(path.rglob("*.rrd")) if path.is_dir() else []
+    firsts = [f for f in found if not _is_segment(f)]
+    if not firsts:
+        raise FileNotFoundError(f"{path}: no rerun recording (.rrd) there")
+    return recording.Run(path.resolve().name, [_segments(f) for f in firsts])
+
+
+def _labelled(runs: list[recording.Run]) -> list[recording.Run]:
+    """The runs, a label that another run already has numbered (arm3, arm3 (2), ...)."""
+    seen: dict[str, int] = {}
+    out = []
+    for run in runs:
+        seen[run.label] = seen.get(run.label, 0) + 1
+        label = run.label if seen[run.label] == 1 else f"{run.label} ({seen[run.label]})"
+        out.append(recording.Run(label, run.recordings))
+    return out
+
+
+def _is_segment(path: Path) -> bool:
+    """Whether a recording is a resumed run's later segment (NAME.k.rrd beside NAME.rrd)."""
+    stem, _, k = path.stem.rpartition(".")
+    return bool(stem) and k.isdigit() and path.with_name(f"{stem}.rrd").is_file()
 
 
 def _segments(path: Path) -> list[Path]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import sys
 import time
@@ -18,7 +19,7 @@ from rrcc.runs.checkpoint import open_checkpoint
 from rrcc.runs.folder import saved_options
 from rrcc.runs.loop import evaluate
 from rrcc.runs.options import RunOptions, task_argument
-from rrcc.view.recording import Recorder
+from rrcc.view.recording import Recorder, grpc_url, own_viewer
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -35,7 +36,13 @@ def train_command(args: argparse.Namespace) -> int:
         if saved.task != task:
             raise ValueError(f"--resume: the run in {options.folder} trained task {saved.task!r}, found {task!r}")
         options = dataclasses.replace(saved, **given)
-    summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress())
+    if options.rerun_viewer is not None:
+        address = grpc_url(options.rerun_viewer, what="option --rerun-viewer")
+        options = dataclasses.replace(options, rerun_viewer=address)
+    own = options.rerun_spawn and options.rerun_viewer is None  # one viewer of rrcc's own for every seed
+    with own_viewer() if own else contextlib.nullcontext(options.rerun_viewer) as address:
+        options = dataclasses.replace(options, rerun_viewer=address)
+        summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress())
     out = options.folder
     if "interrupted" in summary:
         print(

@@ -13,6 +13,8 @@ MAX_SEEDS = 10_000
 """Seeds one run may train (a count beyond it is a typo, not a plan)."""
 SEED_LIMIT = 2**32
 """Seeds are integers in [0, 2^32): the task's random state takes no other."""
+SESSION_ONLY = ("rerun_viewer",)
+"""Options of one ``rrcc train`` session, not of the run: not stored, not compared on --resume."""
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -60,7 +62,13 @@ class RunOptions:
     rerun_every: int = 50
     """Log every n-th training episode to the recording (greedy evaluations always)."""
     rerun_spawn: bool = False
-    """Also stream the recordings to a rerun viewer (spawned if none runs)."""
+    """Also stream the recordings to a rerun viewer of rrcc's own on a free port (without a display:
+    the web viewer, served while the run lasts); never to one found on rerun's default port."""
+    rerun_viewer: str | None = None
+    """Stream the recordings to the rerun viewer you started at this address (PORT, HOST:PORT or
+    rerun+http://HOST:PORT/proxy); this session's, not kept in settings.json."""
+    rerun_stride: int = 1
+    """Log every n-th physics step of a logged decision (its first and last always): the recording's size."""
 
     def __post_init__(self) -> None:
         for name, low in (
@@ -70,6 +78,7 @@ class RunOptions:
             ("eval_cap", 1),
             ("eval_episodes", 0),
             ("rerun_every", 1),
+            ("rerun_stride", 1),
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -103,7 +112,8 @@ class RunOptions:
         return Path("runs") / f"{Path(self.task).stem}{'-' + coding if coding else ''}"
 
     def to_dict(self) -> dict[str, Any]:
-        return schema.to_dict(self)
+        """The options a run keeps (settings.json) and --resume compares: all but the session's viewer."""
+        return {k: v for k, v in schema.to_dict(self).items() if k not in SESSION_ONLY}
 
     def recording(self, seed: int, segment: int = 0) -> Path | None:
         """Seed ``seed``'s recording file of ``segment`` (0: NAME.rrd, k: NAME.k.rrd), or None

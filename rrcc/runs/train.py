@@ -205,7 +205,7 @@ def _progress(seed: int, state: LoopState, options: RunOptions) -> dict:
 def _recorder(options: RunOptions, spec: TaskSpec, seed: int, *, resumed: bool) -> Recorder | None:
     """The seed's recorder: a resumed seed records to a new segment (NAME.k.rrd) and keeps
     what the earlier ones hold; a seed started afresh drops any old segments."""
-    if not (options.rerun or options.rerun_spawn):
+    if not (options.rerun or options.rerun_spawn or options.rerun_viewer):
         return None
     path = None
     if options.rerun:
@@ -221,9 +221,12 @@ def _recorder(options: RunOptions, spec: TaskSpec, seed: int, *, resumed: bool) 
             spec,
             path,
             spawn=options.rerun_spawn,
+            viewer=options.rerun_viewer,
             episodes_every=options.rerun_every,
+            step_stride=options.rerun_stride,
             recording_name=f"{spec.name} seed {seed}",
             recording_id=recording_id(options, seed),
+            root=options.folder,
         )
     except OSError as err:
         if storage.is_full(err):

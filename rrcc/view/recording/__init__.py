@@ -1,19 +1,25 @@
-"""Rerun recordings of training: what the robot did, decision by decision (issue 5).
+"""Rerun recordings of training: what the robot did, decision by decision (issue 5), and their
+review in a viewer of rrcc's own (issue 20).
 
 This package is the only place that imports rerun (pinned: rerun-sdk 0.41.0; its
 API changes between releases):
 
 - ``writer``: the :class:`Recorder`, which writes one recording (an ``.rrd`` file,
-  and/or a spawned viewer);
+  and/or a stream to a viewer);
 - ``shapes``: the model's geoms as rerun archetypes;
-- ``layout``: the viewer's default blueprint;
-- ``reader``: recordings read back (:func:`read_recording`);
-- ``viewer``: starting rerun's viewer (:func:`review`, :func:`viewer_command`).
+- ``layout``: the viewer's blueprints (a seed's recording, the curves recording);
+- ``reader``: recordings read back (:func:`read_recording`, :func:`read_curves`);
+- ``curves``: the learning curves of all of a run's seeds as one recording;
+- ``viewer``: rerun's native and web viewers on ports of rrcc's own;
+- ``serve``: recordings over HTTP with CORS, for a viewer elsewhere;
+- ``screenshot``: the web viewer in headless Chromium, pictured once loaded;
+- ``review``: ``rrcc review``'s four ways of opening runs (:func:`review`).
 
 A Recorder can hold several seeds (entity paths start with ``seed_<n>``);
-``rrcc.runs.train`` writes one file per seed, each its own recording, and
-``review`` opens them side by side. Give Recorders the same ``recording_id``
-to have the viewer merge their files into one recording.
+``rrcc.runs.train`` writes one file per seed, each its own recording with its own
+application id (so that the viewer keeps a blueprint per recording, naming only its
+seed), and ``review`` opens them together. Give Recorders the same ``recording_id``
+to have the viewer merge their files into one recording (a resumed seed's segments).
 
 Entity layout::
 
@@ -22,13 +28,16 @@ Entity layout::
     scene/goal                                   static: the TaskSpec's goal box
     seed_<n>/<track>/robot/<geom>                each robot geom: its shape, then one
                                                  Transform3D per logged physics step
-    seed_<n>/<track>/qpos                        full qpos per logged physics step (Scalars)
+    seed_<n>/<track>/qpos                        full qpos per logged physics step (Scalars, named by
+                                                 joint; on ``sim_time`` only)
     seed_<n>/<track>/trail/d<k>                  decision k of the current episode: the robot
                                                  at its decision point (dark) and the path of
                                                  the reaching point during it (LineStrips3D)
     seed_<n>/<track>/decisions                   per decision (at its start): episode,
                                                  step_in_episode, decision, steps, outcome, greedy
-    seed_<n>/<track>/scalars/{q,td,outcome,steps}  per decision (at its end)
+    seed_<n>/<track>/scalars/{q,td,outcome,steps}  per decision (at its end); the line series
+                                                 (qpos, q, td) are cleared before an episode that
+                                                 does not follow the last one logged: a gap
     seed_<n>/<track>/log                         one line of text per decision
     curves/seed_<n>/{reward_100,episode_length}  learning curves (``decision`` timeline only)
 
@@ -46,24 +55,38 @@ Timelines:
   called for them, so call it for every decision to keep ``sim_time`` the run's
   clock (it filters by itself); calling it only for wanted episodes also works, and
   then ``sim_time`` counts only the logged steps.
-- ``decision`` (sequence): the caller's decision counter. A greedy evaluation is
-  placed at the last training decision seen for its seed (it happened after it).
-- ``episode`` (sequence): the caller's episode number (greedy evaluations: as given).
+- ``decision`` (sequence): the caller's decision counter. A greedy evaluation's decisions
+  come one after another after the last training decision seen for its seed.
+- ``episode`` (sequence): the caller's episode number; a greedy evaluation is the next
+  episode after the last training episode seen (the caller's numbers stay in ``decisions``).
+
+The properties (``/__properties/rrcc``) hold no absolute path: the task and model files
+relative to the run folder (empty for bundled ones), the run folder relative to the
+recording's folder.
 """
 
-from rrcc.view.recording.layout import TRACKS, blueprint
-from rrcc.view.recording.reader import Column, RecordedPath, Recording, read_recording
-from rrcc.view.recording.viewer import review, viewer_command
+from rrcc.view.recording.layout import TRACKS, blueprint, curves_blueprint
+from rrcc.view.recording.reader import Column, RecordedPath, Recording, RecordingError, read_curves, read_recording
+from rrcc.view.recording.review import MODES, Run, review
+from rrcc.view.recording.viewer import ViewerError, grpc_url, no_display, own_viewer
 from rrcc.view.recording.writer import Recorder
 
 __all__ = [
+    "MODES",
     "TRACKS",
     "Column",
     "RecordedPath",
     "Recorder",
     "Recording",
+    "RecordingError",
+    "Run",
+    "ViewerError",
     "blueprint",
+    "curves_blueprint",
+    "grpc_url",
+    "no_display",
+    "own_viewer",
+    "read_curves",
     "read_recording",
     "review",
-    "viewer_command",
 ]

@@ -1,4 +1,4 @@
-"""The viewer's default layout (its blueprint) for the entities a Recorder writes."""
+"""The viewer's layouts (blueprints): a seed's recording, and the learning curves of a run's seeds together."""
 
 from __future__ import annotations
 
@@ -13,43 +13,37 @@ from rrcc.view.geometry import scene_outlines
 TRACKS = ("train", "greedy")
 """The robots of one seed: training episodes and greedy evaluations (entity ``seed_<n>/<track>``)."""
 
+SERIES = {
+    "q": ("Q of the chosen action", {"train": (0.85, 0.35, 0.1), "greedy": (0.1, 0.45, 0.95)}),
+    "td": ("TD error", {"train": (0.55, 0.1, 0.6), "greedy": (0.2, 0.6, 0.6)}),
+}
+"""The per-decision scalars drawn as lines: their names and, per track, their colours (0..1)."""
+
+
+def is_3d(spec: TaskSpec) -> bool:
+    """Whether a task is reviewed in 3-D: its goal box has a height (a planar task's goal is 2-D)."""
+    return spec.goal_low.size == 3
+
 
 def blueprint(spec: TaskSpec, seeds: Sequence[int]) -> rrb.Blueprint:
-    """The default layout: the scene seen from above (one tab per seed) beside the learning
-    curves, the per-decision scalars, the joint positions and the decision log, on the
-    ``decision`` timeline (play ``sim_time`` to watch the motion)."""
-    points = np.vstack(
-        [o for part in scene_outlines(spec).values() for o in part.values()]
-        + [spec.goal_low[None, :2], spec.goal_high[None, :2]]
-    )
-    low, high = points.min(axis=0), points.max(axis=0)
-    centre = np.r_[(low + high) / 2, 0.0]
-    # straight down from high enough that the whole arena fits a roughly square view
-    eye = rrb.EyeControls3D(
-        position=centre + [0.0, 0.0, 1.2 * float(np.max(high - low))], look_target=centre, eye_up=[0.0, 1.0, 0.0]
-    )
-
-    def spatial(name: str, contents: list[str]) -> rrb.Spatial3DView:
-        return rrb.Spatial3DView(name=name, origin="/", contents=contents, eye_controls=eye, line_grid=False)
-
+    """A recording's layout, naming only the seeds it holds: the scene seen from above (one
+    tab per seed; beside a perspective view for a 3-D task), the Q and TD error of each
+    decision, the joint positions and the decision log, on the ``sim_time`` timeline, which
+    follows the data to its end. The learning curves are the curves recording's
+    (:func:`curves_blueprint`): on ``sim_time`` they would have no place."""
     if seeds:
-        scenes = [spatial(f"seed {s}", ["+ /scene/**", f"+ /seed_{s}/**"]) for s in seeds]
+        scenes = [_scene(spec, f"seed {s}", ["+ /scene/**", f"+ /seed_{s}/**"]) for s in seeds]
     else:
-        scenes = [spatial(spec.name, ["+ /scene/**"])]
+        scenes = [_scene(spec, spec.name, ["+ /scene/**"])]
     first = f"seed_{seeds[0]}" if seeds else "seed_0"
     plots = rrb.Vertical(
         rrb.TimeSeriesView(
-            name="reward over the last 100 decisions",
-            origin="/curves",
-            contents=[f"+ /curves/seed_{s}/reward_100" for s in seeds] or ["+ /curves/**"],
-        ),
-        rrb.TimeSeriesView(
             name="Q and TD error of each decision",
             origin="/",
-            contents=[f"+ /seed_{s}/{t}/scalars/{k}" for s in seeds for t in TRACKS for k in ("q", "td")] or ["- /**"],
+            contents=[f"+ /seed_{s}/{t}/scalars/{k}" for s in seeds for t in TRACKS for k in SERIES] or ["- /**"],
         ),
         rrb.TimeSeriesView(
-            name=f"joint positions ({first.replace('_', ' ')})",
+            name=f"joint positions ({first.replace('_', ' ')}), every logged step",
             origin=f"/{first}",
             contents=[f"+ /{first}/{t}/qpos" for t in TRACKS],
         ),
@@ -57,6 +51,46 @@ def blueprint(spec: TaskSpec, seeds: Sequence[int]) -> rrb.Blueprint:
     )
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Tabs(*scenes) if len(scenes) > 1 else scenes[0], plots, column_shares=[3, 2]),
-        rrb.TimePanel(timeline="decision"),
+        rrb.TimePanel(timeline="sim_time", play_state="following", state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        collapse_panels=False,
+    )
+
+
+def _scene(spec: TaskSpec, name: str, contents: list[str]) -> rrb.Container | rrb.Spatial3DView:
+    """One seed's scene: the top view, and for a 3-D task a perspective view beside it."""
+    points = np.vstack(
+        [o for part in scene_outlines(spec).values() for o in part.values()]
+        + [spec.goal_low[None, :2], spec.goal_high[None, :2]]
+    )
+    low, high = points.min(axis=0), points.max(axis=0)
+    span = float(np.max(high - low))
+    centre = np.r_[(low + high) / 2, 0.0]
+    # straight down from high enough that the whole arena fits a roughly square view
+    top = rrb.EyeControls3D(position=centre + [0.0, 0.0, 1.2 * span], look_target=centre, eye_up=[0.0, 1.0, 0.0])
+    view = rrb.Spatial3DView(name=name, origin="/", contents=contents, eye_controls=top, line_grid=False)
+    if not is_3d(spec):
+        return view
+    target = np.r_[(low + high) / 2, (spec.goal_low[2] + spec.goal_high[2]) / 2]
+    oblique = rrb.EyeControls3D(
+        position=target + span * np.array([0.9, -1.1, 0.8]), look_target=target, eye_up=[0.0, 0.0, 1.0]
+    )
+    perspective = rrb.Spatial3DView(
+        name=f"{name}, perspective", origin="/", contents=contents, eye_controls=oblique, line_grid=False
+    )
+    return rrb.Horizontal(view, perspective, name=name)
+
+
+def curves_blueprint(runs: Sequence[str]) -> rrb.Blueprint:
+    """The curves recording's layout: per run, the reward over the last 100 decisions of each
+    seed, their mean and mean ± sd, on the ``decision`` timeline."""
+    views = [
+        rrb.TimeSeriesView(name=f"{run}: reward over the last 100 decisions", origin=f"/runs/{i}")
+        for i, run in enumerate(runs)
+    ]
+    return rrb.Blueprint(
+        rrb.Vertical(*views) if len(views) > 1 else views[0],
+        rrb.TimePanel(timeline="decision", play_state="following"),
+        rrb.SelectionPanel(state="collapsed"),
         collapse_panels=False,
     )

@@ -1,6 +1,8 @@
 """Recordings read back: an .rrd's entities, columns over time, and one episode's path.
 
-Read with rerun's chunk API (``rerun.chunk.RrdReader``, ``Chunk.to_record_batch``).
+Read with rerun's chunk API (``rerun.chunk.RrdReader``, ``Chunk.to_record_batch``). A file
+rerun cannot read (empty, truncated inside a frame, not an .rrd) is a :class:`RecordingError`
+naming it, not rerun's RuntimeError.
 Rerun's dataframe API (``ChunkStore.reader``) is not used: it keeps one row per
 index value (the latest), so the rows a decision shares on the ``decision``
 timeline would be lost, and it needs datafusion besides.
@@ -8,12 +10,18 @@ timeline would be lost, and it needs datafusion besides.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
+
+
+class RecordingError(ValueError):
+    """A file that is not a readable rerun recording: the message names it and says why."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +56,8 @@ class RecordedPath:
     """Seconds on the ``sim_time`` timeline of each row."""
     task: str
     task_file: str
+    """The task file where the recording says it is (relative paths resolved from the
+    recording's folder); empty for a bundled task, which ``task`` names."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,21 +73,17 @@ class Recording:
     """What a recording holds, read back with rerun's own reader (``rerun.chunk.RrdReader``)."""
 
     def __init__(self, path: str | Path):
-        from rerun.chunk import RrdReader
-
         self.path = Path(path)
-        reader = RrdReader(self.path)
-        stores = reader.recordings()
-        if not stores:
-            raise ValueError(f"{self.path}: not a rerun recording (no recording store in it)")
-        self.application_id = stores[0].application_id
-        self.recording_id = stores[0].recording_id
+        reader, store = _open(self.path)
+        self.application_id = store.application_id
+        self.recording_id = store.recording_id
         self.blueprints = len(reader.blueprints())
         self.static: dict[str, dict[str, list]] = {}
         self.timelines: set[str] = set()
         self._parts: dict[tuple[str, str], list[_Part]] = {}
-        for chunk in reader.stream(store=stores[0]):
-            self._add(chunk)
+        with _named(self.path):
+            for chunk in reader.stream(store=store):
+                self._add(chunk)
 
     def _add(self, chunk) -> None:
         """File one chunk's columns: static values by entity, temporal rows by (entity, component)."""
@@ -186,13 +192,81 @@ class Recording:
             decision_rows=np.append(starts, len(qpos) - 1),
             sim_time=ns * 1e-9,
             task=str(props.get("task", "")),
-            task_file=str(props.get("task_file", "")),
+            task_file=_resolved(self.path, props),
         )
 
 
 def read_recording(path: str | Path) -> Recording:
     """Read an .rrd written by :class:`rrcc.view.recording.Recorder` (or any rerun recording) into memory."""
     return Recording(path)
+
+
+def read_curves(path: str | Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Each seed's learning curve in a recording, read alone (rerun's stream filter skips the
+    rest of the file): seed -> (decisions, reward over the last 100 decisions), by decision."""
+    path = Path(path)
+    reader, store = _open(path)
+    found: dict[int, list[tuple[np.ndarray, list]]] = {}
+    with _named(path):
+        for chunk in reader.stream(store=store).filter(content="/curves/*/reward_100", has_timeline="decision"):
+            batch = chunk.to_record_batch()
+            seed = int(chunk.entity_path.split("/")[2][len("seed_") :])
+            for field, column in zip(batch.schema, batch.columns):
+                meta = field.metadata or {}
+                if meta.get(b"rerun:kind") == b"index" and meta.get(b"rerun:index_name", b"").decode() == "decision":
+                    decisions = _int_times(column)
+                elif meta.get(b"rerun:kind") == b"data" and field.name == "Scalars:scalars":
+                    values = [v[0] for v in column.to_pylist()]
+            found.setdefault(seed, []).append((decisions, values))
+    curves = {}
+    for seed, parts in sorted(found.items()):
+        decisions = np.concatenate([d for d, _ in parts])
+        values = np.array([v for _, vs in parts for v in vs], dtype=np.float64)
+        order = np.argsort(decisions, kind="stable")
+        curves[seed] = (decisions[order], values[order])
+    return curves
+
+
+def _open(path: Path):
+    """rerun's reader on ``path`` and its first recording store; RecordingError naming the file
+    when it is missing, empty, truncated or not a recording."""
+    from rerun.chunk import RrdReader
+
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording (.rrd) file")
+    with _named(path):
+        reader = RrdReader(path)
+        stores = reader.recordings()
+    if not stores:
+        raise RecordingError(f"{path}: not a rerun recording (no recording store in it)")
+    return reader, stores[0]
+
+
+@contextlib.contextmanager
+def _named(path: Path) -> Iterator[None]:
+    """Turns rerun's errors while reading ``path`` into a RecordingError naming it."""
+    try:
+        yield
+    except (RuntimeError, ValueError) as err:
+        # rerun-sdk 0.41 raises RuntimeError ("Failed to read RRD file at ...: Failed to decode
+        # frame: ...") for an empty, truncated or foreign file
+        if isinstance(err, RecordingError):
+            raise
+        size = path.stat().st_size if path.is_file() else 0
+        why = str(err).split(": ", 1)[-1] if str(err).startswith("Failed to read RRD file") else str(err)
+        raise RecordingError(
+            f"{path}: not a readable rerun recording ({size:,} bytes; expected an .rrd written by "
+            f"rerun-sdk 0.41, found: {why})"
+        ) from None
+
+
+def _resolved(path: Path, props: dict) -> str:
+    """The recording's task file on this machine: relative paths (rrcc's recordings hold
+    only those) from the recording's folder through its run folder; "" if none is named."""
+    task_file = str(props.get("task_file", "") or "")
+    if not task_file:
+        return ""
+    return str((path.parent / str(props.get("run_folder", ".") or ".") / task_file).resolve())
 
 
 def _slash(entity: str) -> str:

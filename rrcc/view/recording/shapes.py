@@ -1,4 +1,5 @@
-"""The model's geoms as rerun archetypes: fixed geoms one by one, robot geoms grouped by kind."""
+"""The model's geoms as rerun archetypes: fixed geoms one by one, robot geoms grouped by kind; trail
+strips as columns; names of the joint positions."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import warnings
 
 import mujoco
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 _GEOM = mujoco.mjtGeom
@@ -135,3 +137,47 @@ def robot_groups(model: mujoco.MjModel, geoms: np.ndarray, names: list[str]) -> 
             f"Recorder: robot geoms {', '.join(skipped)} are of a type rerun cannot draw; left out", stacklevel=3
         )
     return groups
+
+
+class _Arrow:
+    """An arrow array standing in for a rerun component batch (no per-element conversion)."""
+
+    def __init__(self, array: pa.Array):
+        self.array = array
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
+
+
+_VEC3_TYPE = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
+_STRIP_TYPE = pa.list_(pa.field("item", _VEC3_TYPE, nullable=False))
+
+
+def strip_columns(drawings: list[tuple]) -> list[rr.ComponentColumn]:
+    """LineStrips3D columns (strips, colours, radii) for buffered trail drawings, one row each:
+    built as arrow arrays directly, since rerun converts line strips one by one."""
+    points = np.concatenate([d[1] for d in drawings]).astype(np.float32)
+    lengths = np.concatenate([d[2] for d in drawings]).astype(np.int32)
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
+    inner = pa.FixedSizeListArray.from_arrays(points.ravel(), type=_VEC3_TYPE)
+    strips = pa.ListArray.from_arrays(pa.array(offsets), inner, type=_STRIP_TYPE)
+    colours = pa.array(np.concatenate([d[3] for d in drawings]).astype(np.uint32), pa.uint32())
+    radii = pa.array(np.concatenate([d[4] for d in drawings]).astype(np.float32))
+    per_row = [len(d[2]) for d in drawings]
+    return [
+        rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), _Arrow(strips), lengths=per_row),
+        rr.ComponentColumn(rr.LineStrips3D.descriptor_colors(), _Arrow(colours), lengths=per_row),
+        rr.ComponentColumn(rr.LineStrips3D.descriptor_radii(), _Arrow(radii), lengths=per_row),
+    ]
+
+
+def qpos_names(model: mujoco.MjModel) -> list[str]:
+    """A name for each qpos entry: its joint's name (suffixed with the index for multi-entry joints)."""
+    names = [f"qpos_{i}" for i in range(model.nq)]
+    for j in range(model.njnt):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint_{j}"
+        adr = int(model.jnt_qposadr[j])
+        width = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}.get(int(model.jnt_type[j]), 1)
+        for i in range(width):
+            names[adr + i] = name if width == 1 else f"{name}[{i}]"
+    return names

@@ -9,21 +9,31 @@ entity layout and the timelines are described in ``rrcc.view.recording``.
 from __future__ import annotations
 
 import dataclasses
+import os
+import re
 import uuid
 import warnings
 from pathlib import Path
 
 import mujoco
 import numpy as np
-import pyarrow as pa
 import rerun as rr
 
+from rrcc import resources
 from rrcc.env.environment import OUTCOMES, Decision
 from rrcc.env.taskfile import TaskSpec
 from rrcc.view import geometry
-from rrcc.view.recording.layout import TRACKS, blueprint
-from rrcc.view.recording.shapes import geom_rgba, geom_shape, rgba8, robot_groups, xyzw
-from rrcc.view.recording.viewer import spawn_viewer
+from rrcc.view.recording.layout import SERIES, TRACKS, blueprint
+from rrcc.view.recording.shapes import (
+    geom_rgba,
+    geom_shape,
+    qpos_names,
+    rgba8,
+    robot_groups,
+    strip_columns,
+    xyzw,
+)
+from rrcc.view.recording.viewer import grpc_url, spawn_viewer
 
 _TRAIL_COLOURS = {"train": ((0.55, 0.2, 0.05), (0.8, 0.1, 0.1)), "greedy": ((0.05, 0.2, 0.55), (0.1, 0.45, 0.95))}
 _GREEDY_RGBA = (0.2, 0.45, 0.95, 1.0)
@@ -55,7 +65,11 @@ def _rgba32(rgb) -> int:
 @dataclasses.dataclass
 class _Seed:
     clock: int = 0  # physics steps (and reset / put-back ticks) so far
-    last_train_decision: int = 0
+    last_train_decision: int = -1
+    last_train_episode: int = -1
+    greedy_after: tuple[int, int] | None = None  # (decision, episode) the current greedy run follows
+    greedy_decisions: int = 0  # decisions and episodes of that greedy run so far
+    greedy_episodes: int = 0
 
 
 @dataclasses.dataclass
@@ -64,6 +78,7 @@ class _Track:
 
     root: str
     last_qpos: np.ndarray | None = None
+    last_decision: int | None = None  # where its last decision is on the ``decision`` timeline
     episodes: int = 0
     rows: int = 0  # physics-step rows buffered
     steps: list = dataclasses.field(default_factory=list)  # (times, xpos, xmat, quat, qpos) per decision
@@ -81,19 +96,25 @@ class Recorder:
         path: str | Path | None = None,
         *,
         spawn: bool = False,
+        viewer: str | None = None,
         episodes_every: int = 50,
         step_stride: int = 1,
         recording_name: str | None = None,
-        application_id: str = "rrcc",
+        application_id: str | None = None,
         greedy: bool = True,
         trail: int = 100,
         recording_id: str | None = None,
+        root: str | Path | None = None,
     ):
-        """Write an .rrd at ``path`` and/or stream to a spawned viewer (``spawn``; a viewer that
-        cannot be started is a warning). Log every ``episodes_every``-th training episode
-        (0: none) and, when ``greedy``, every greedy evaluation; every ``step_stride``-th
-        physics step of each logged decision (always its first and last); keep the last
-        ``trail`` decisions of an episode drawn."""
+        """Write an .rrd at ``path`` and/or stream to a viewer: the one at ``viewer`` (an
+        address, HOST:PORT or rerun+http://HOST:PORT/proxy) or, with ``spawn``, one started
+        for this Recorder on a free port of its own (a viewer that cannot be started is a
+        warning); never to a viewer found on rerun's default port. Log every
+        ``episodes_every``-th training episode (0: none) and, when ``greedy``, every greedy
+        evaluation; every ``step_stride``-th physics step of each logged decision (always its
+        first and last); keep the last ``trail`` decisions of an episode drawn. The application
+        id is the recording's own (its name and id: the viewer keeps a blueprint per application);
+        the paths in its properties are relative to ``root`` (default: the recording's folder)."""
         for name, value, low in (
             ("episodes_every", episodes_every, 0),
             ("step_stride", step_stride, 1),
@@ -101,8 +122,8 @@ class Recorder:
         ):
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"Recorder: expected {name} an integer >= {low}, found {value!r}")
-        if path is None and not spawn:
-            raise ValueError("Recorder: expected a path to write to or spawn=True, found neither")
+        if path is None and not spawn and viewer is None:
+            raise ValueError("Recorder: expected a path to write to, a viewer or spawn=True, found none")
         self.spec = spec
         self.path = Path(path) if path is not None else None
         self.episodes_every, self.step_stride, self.greedy, self.trail = episodes_every, step_stride, greedy, trail
@@ -115,27 +136,36 @@ class Recorder:
         self.flush_rows = 20_000  # physics-step rows a track buffers before sending them
         self._seeds: dict[int, _Seed] = {}
         self._tracks: dict[tuple[int, str], _Track] = {}
-        self._rec = rr.RecordingStream(application_id, recording_id=recording_id or str(uuid.uuid4()))
+        recording_id = recording_id or str(uuid.uuid4())
+        # rerun 0.41 takes letters, digits, spaces, '-' and '_' in an application id as they are
+        own = re.sub(r"[^A-Za-z0-9 _-]", "-", f"{recording_name or spec.name} {recording_id[:8]}")
+        self.application_id = application_id or own
+        self._rec = rr.RecordingStream(self.application_id, recording_id=recording_id)
         self._rec.set_log_time_enabled(False)
-        self._closed = not self._open_sinks(spawn)
+        self._closed = not self._open_sinks(spawn, viewer)
         if self._closed:
             warnings.warn("Recorder: no viewer and no file: nothing will be recorded", stacklevel=2)
             return
-        self._send_properties(recording_name)
+        self._send_properties(recording_name, Path(root) if root is not None else None)
         self._log_scene()
         self._rec.send_blueprint(blueprint(spec, []))
 
-    def _send_properties(self, recording_name: str | None) -> None:
-        """The recording's name and what the reader needs to know of the task and the logging."""
+    def _send_properties(self, recording_name: str | None, root: Path | None) -> None:
+        """The recording's name and what the reader needs to know of the task and the logging.
+        Paths are relative: the task and model files to ``root`` (absent for bundled ones,
+        which the task's name finds), ``root`` to the recording's folder."""
         spec = self.spec
+        here = self.path.parent if self.path is not None else Path.cwd()
+        root = root if root is not None else here
         if recording_name:
             self._rec.send_recording_name(recording_name)
         self._rec.send_property(
             "rrcc",
             rr.AnyValues(
                 task=spec.name,
-                task_file=str(spec.path),
-                model_file=str(spec.model_path),
+                task_file=_relative(spec.path, root),
+                model_file=_relative(spec.model_path, root),
+                run_folder=os.path.relpath(root.resolve(), here.resolve()),
                 timestep=float(spec.model.opt.timestep),
                 episodes_every=self.episodes_every,
                 step_stride=self.step_stride,
@@ -143,11 +173,14 @@ class Recorder:
             ),
         )
 
-    def _open_sinks(self, spawn: bool) -> bool:
-        """Point the stream at the file and/or a spawned viewer; False when there is neither."""
+    def _open_sinks(self, spawn: bool, viewer: str | None) -> bool:
+        """Point the stream at the file and/or a viewer (the one named, else one spawned);
+        False when there is neither."""
         sinks = [rr.FileSink(self.path)] if self.path is not None else []
-        if spawn and spawn_viewer(self._rec):
-            sinks.append(rr.GrpcSink())
+        if viewer is None and spawn:
+            viewer = spawn_viewer()
+        if viewer is not None:
+            sinks.append(rr.GrpcSink(grpc_url(viewer)))
         if not sinks:
             return False
         if self.path is not None:
@@ -210,7 +243,14 @@ class Recorder:
                 f"{track.root}/robot/{group.entity}",
                 group.shape(self.spec.model, self._kin.geoms, self._names, _GREEDY_RGBA if greedy else None),
             )
-        self._rec.log(f"{track.root}/qpos", rr.SeriesLines(names=_qpos_names(self.spec.model)), static=True)
+        names = [f"{n} ({key[1]})" for n in qpos_names(self.spec.model)]
+        self._rec.log(f"{track.root}/qpos", rr.SeriesLines(names=names), static=True)
+        for name, (label, colours) in SERIES.items():
+            self._rec.log(
+                f"{track.root}/scalars/{name}",
+                rr.SeriesLines(names=[f"{label} ({key[1]})"], colors=[rgba8(colours[key[1]])]),
+                static=True,
+            )
         self._rec.log(
             f"{track.root}/scalars/outcome",
             rr.SeriesPoints(
@@ -226,8 +266,9 @@ class Recorder:
         state = self._seeds.get(seed)
         if state is None:
             state = self._seeds[seed] = _Seed()
-            self._rec.log(f"curves/seed_{seed}/reward_100", rr.SeriesLines(names=[f"seed {seed}"]), static=True)
-            self._rec.log(f"curves/seed_{seed}/episode_length", rr.SeriesLines(names=[f"seed {seed}"]), static=True)
+            for name, label in (("reward_100", "reward/100"), ("episode_length", "episode length")):
+                series = rr.SeriesLines(names=[f"{label}, seed {seed}"])
+                self._rec.log(f"curves/seed_{seed}/{name}", series, static=True)
             self._rec.send_blueprint(blueprint(self.spec, sorted(self._seeds)))
         return state
 
@@ -252,22 +293,34 @@ class Recorder:
         state = self._seed(seed)
         first = step_in_episode == 0
         start = self._advance_clock(state, record, first=first, decision=None if greedy else decision)
+        if not greedy:
+            state.last_train_episode = max(state.last_train_episode, episode)
         if not self.wants_episode(episode, greedy=greedy):
             return
         rows = self._logged_rows(record)
         ns = (start + rows) * self._dt_ns  # the put-back row (steps + 1) comes one tick after the last step
-        decision_t = state.last_train_decision if greedy else decision
-        track = self._track(seed, greedy, int(ns[0]), decision_t, episode)
+        at = _greedy_place(state, first) if greedy else (decision, episode)
+        track = self._track(seed, greedy, int(ns[0]), *at)
         if first:
             self._flush(track)  # the previous episode, so that its trail is cleared after it
             track.episodes += 1
-            self._set_time(ns[0], decision_t, episode)
+            self._set_time(ns[0], *at)
             self._rec.log(f"{track.root}/trail", rr.Clear(recursive=True))
+            if track.last_decision is not None and at[0] > track.last_decision + 1:
+                self._break_series(track, int(ns[0]) - 1, at[0] - 1, at[1] - 1)
+        track.last_decision = at[0]
         self._buffer_decision(
-            track, record, rows, ns, decision_t, greedy=greedy, info=(episode, step_in_episode, decision), q=q, td=td
+            track, record, rows, ns, at, greedy=greedy, info=(episode, step_in_episode, decision), q=q, td=td
         )
         if track.rows >= self.flush_rows:
             self._flush(track)
+
+    def _break_series(self, track: _Track, ns: int, decision: int, episode: int) -> None:
+        """End a track's line series before an episode that does not follow the last one logged
+        (the episodes between were not logged): a Clear there leaves a gap in the plots."""
+        self._set_time(ns, decision, episode)
+        for entity in ("qpos", *(f"scalars/{name}" for name in SERIES)):
+            self._rec.log(f"{track.root}/{entity}", rr.Clear(recursive=False))
 
     @staticmethod
     def _advance_clock(state: _Seed, record: Decision, *, first: bool, decision: int | None) -> int:
@@ -297,7 +350,7 @@ class Recorder:
         record: Decision,
         rows: np.ndarray,
         ns: np.ndarray,
-        decision_t: int,
+        at: tuple[int, int],
         *,
         greedy: bool,
         info: tuple[int, int, int],
@@ -305,7 +358,8 @@ class Recorder:
         td: float | None,
     ) -> None:
         """Buffer one wanted decision's rows: poses and qpos, its record at its start, its
-        scalars and log line at its end, and its trail drawings."""
+        scalars and log line at its end, and its trail drawings. ``at``: the decision's place
+        on the ``decision`` and ``episode`` timelines; ``info``: the caller's numbers."""
         episode, step_in_episode, decision = info
         first, steps = step_in_episode == 0, int(record.steps)
         qpos = record.qpos[rows]
@@ -313,10 +367,10 @@ class Recorder:
         keep = 0
         if not first and track.last_qpos is not None and np.array_equal(qpos[0], track.last_qpos):
             keep = 1  # the previous decision's last row, already logged at this very time
-        at_start, at_end = (int(ns[0]), decision_t, episode), (int(ns[-1]), decision_t, episode)
+        at_start, at_end = (int(ns[0]), *at), (int(ns[-1]), *at)
         track.steps.append(
             (
-                (ns[keep:], decision_t, episode),
+                (ns[keep:], *at),
                 poses.xpos[keep:],
                 poses.xmat[keep:],
                 poses.body_quat[keep:],
@@ -329,10 +383,8 @@ class Recorder:
         )
         q_text = "" if q is None else f", Q {q:.4f}"
         td_text = "" if td is None else f", TD {td:+.4f}"
-        text = (
-            f"episode {episode} decision {step_in_episode} ({TRACKS[greedy]}): {record.outcome} "
-            f"after {steps} steps{q_text}{td_text}"
-        )
+        where = f"greedy evaluation {track.episodes}" if greedy else f"episode {episode}"
+        text = f"{where} decision {step_in_episode}: {record.outcome} after {steps} steps{q_text}{td_text}"
         track.ends.append((at_end, q, td, OUTCOMES.index(record.outcome), steps, text))
         k = step_in_episode % self.trail
         if first:  # the decision point, while the decision runs (later ones: the previous slot's end)
@@ -371,11 +423,13 @@ class Recorder:
             self._send_ends(track)
         for slot, drawings in sorted(track.trail.items()):
             times = self._time_columns(*_join_times([d[0] for d in drawings]))
-            self._rec.send_columns(f"{track.root}/trail/d{slot:03d}", indexes=times, columns=_strip_columns(drawings))
+            self._rec.send_columns(f"{track.root}/trail/d{slot:03d}", indexes=times, columns=strip_columns(drawings))
         track.steps, track.starts, track.ends, track.trail, track.rows = [], [], [], {}, 0
 
     def _send_steps(self, track: _Track) -> None:
-        """The robot's instance poses and the full qpos at every buffered physics-step row."""
+        """The robot's instance poses (on every timeline) and the full qpos (on ``sim_time``
+        only: on the others a decision's rows share one time, and the lines would stack
+        vertically) at every buffered physics-step row."""
         times = self._time_columns(*_join_times([t for t, *_ in track.steps]))
         xpos = np.concatenate([x for _, x, _, _, _ in track.steps])
         xmat = np.concatenate([x for _, _, x, _, _ in track.steps])
@@ -388,7 +442,7 @@ class Recorder:
             )
         self._rec.send_columns(
             f"{track.root}/qpos",
-            indexes=times,
+            indexes=times[:1],
             columns=rr.Scalars.columns(scalars=np.concatenate([x for *_, x in track.steps])),
         )
 
@@ -485,6 +539,26 @@ class Recorder:
         self.close()
 
 
+def _greedy_place(state: _Seed, first: bool) -> tuple[int, int]:
+    """Where a greedy decision goes on the ``decision`` and ``episode`` timelines: after the last
+    training decision and episode seen for its seed, one decision (and episode) after another."""
+    after = (state.last_train_decision, state.last_train_episode)
+    if state.greedy_after != after:  # training went on since the last greedy evaluation
+        state.greedy_after, state.greedy_decisions, state.greedy_episodes = after, 0, 0
+    state.greedy_episodes += first
+    state.greedy_decisions += 1
+    return after[0] + state.greedy_decisions, after[1] + max(state.greedy_episodes, 1)
+
+
+def _relative(path: Path, root: Path) -> str:
+    """A task or model file as a recording names it: relative to ``root`` (the run folder), or
+    empty for a bundled one (found again by the task's name; rerun leaves an empty text out)."""
+    path = path.resolve()
+    if any(path.is_relative_to(resources.bundled_dir(kind).resolve()) for kind in ("tasks", "models")):
+        return ""
+    return os.path.relpath(path, root.resolve())
+
+
 def _collided(record: Decision) -> bool:
     """Whether a decision ended in a collision: its qpos has the put-back row after its steps."""
     return len(record.qpos) == int(record.steps) + 2
@@ -499,47 +573,3 @@ def _join_times(times: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         np.repeat([t[1] for t in times], sizes).astype(np.int64),
         np.repeat([t[2] for t in times], sizes).astype(np.int64),
     )
-
-
-class _Arrow:
-    """An arrow array standing in for a rerun component batch (no per-element conversion)."""
-
-    def __init__(self, array: pa.Array):
-        self.array = array
-
-    def as_arrow_array(self) -> pa.Array:
-        return self.array
-
-
-_VEC3_TYPE = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
-_STRIP_TYPE = pa.list_(pa.field("item", _VEC3_TYPE, nullable=False))
-
-
-def _strip_columns(drawings: list[tuple]) -> list[rr.ComponentColumn]:
-    """LineStrips3D columns (strips, colours, radii) for buffered trail drawings, one row each:
-    built as arrow arrays directly, since rerun converts line strips one by one."""
-    points = np.concatenate([d[1] for d in drawings]).astype(np.float32)
-    lengths = np.concatenate([d[2] for d in drawings]).astype(np.int32)
-    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
-    inner = pa.FixedSizeListArray.from_arrays(points.ravel(), type=_VEC3_TYPE)
-    strips = pa.ListArray.from_arrays(pa.array(offsets), inner, type=_STRIP_TYPE)
-    colours = pa.array(np.concatenate([d[3] for d in drawings]).astype(np.uint32), pa.uint32())
-    radii = pa.array(np.concatenate([d[4] for d in drawings]).astype(np.float32))
-    per_row = [len(d[2]) for d in drawings]
-    return [
-        rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), _Arrow(strips), lengths=per_row),
-        rr.ComponentColumn(rr.LineStrips3D.descriptor_colors(), _Arrow(colours), lengths=per_row),
-        rr.ComponentColumn(rr.LineStrips3D.descriptor_radii(), _Arrow(radii), lengths=per_row),
-    ]
-
-
-def _qpos_names(model: mujoco.MjModel) -> list[str]:
-    """A name for each qpos entry: its joint's name (suffixed with the index for multi-entry joints)."""
-    names = [f"qpos_{i}" for i in range(model.nq)]
-    for j in range(model.njnt):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint_{j}"
-        adr = int(model.jnt_qposadr[j])
-        width = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}.get(int(model.jnt_type[j]), 1)
-        for i in range(width):
-            names[adr + i] = name if width == 1 else f"{name}[{i}]"
-    return names
