@@ -29,12 +29,14 @@ from rrcc.env import taskfile
 from rrcc.runs import train
 from rrcc.runs.folder import agent_config, check_resume, load_spec, read_json, write_csv, write_json, write_settings
 from rrcc.runs.names import METRICS, SETTINGS, SUMMARY, seed_dir
-from rrcc.runs.options import RunOptions
+from rrcc.runs.options import SESSION_ONLY, RunOptions
 from rrcc.view import plots
 
 AGENT_KEYS = config.FIELD_NAMES
 RUN_KEYS = tuple(
-    f.name for f in dataclasses.fields(RunOptions) if f.name not in ("task", "out", "seeds", "agent", "rerun_spawn")
+    f.name
+    for f in dataclasses.fields(RunOptions)
+    if f.name not in ("task", "out", "seeds", "agent", "rerun_spawn", *SESSION_ONLY)
 )
 META_KEYS = {"sweep": ("description",), "cells": ("name",)}
 LAYOUT = "sweep.json"

@@ -55,7 +55,8 @@ def mean_and_sd(curves: Mapping[int, Curve]) -> tuple[np.ndarray, np.ndarray, np
 def write_curves(runs: Mapping[str, Mapping[int, Curve]], path: Path) -> Path:
     """The curves recording of ``runs`` (a label -> each seed's curve) at ``path``, with its own
     application id and blueprint (:func:`rrcc.view.recording.layout.curves_blueprint`)."""
-    rec = rr.RecordingStream(f"rrcc learning curves ({uuid.uuid4().hex[:8]})", recording_id=str(uuid.uuid4()))
+    recording_id = str(uuid.uuid4())
+    rec = rr.RecordingStream(f"rrcc learning curves {recording_id[:8]}", recording_id=recording_id)
     rec.set_log_time_enabled(False)
     rec.set_sinks(rr.FileSink(path))
     rec.send_blueprint(curves_blueprint(list(runs)))

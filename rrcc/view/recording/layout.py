@@ -14,8 +14,8 @@ TRACKS = ("train", "greedy")
 """The robots of one seed: training episodes and greedy evaluations (entity ``seed_<n>/<track>``)."""
 
 SERIES = {
-    "q": ("Q of the chosen action", {"train": (0.85, 0.35, 0.1), "greedy": (0.1, 0.45, 0.95)}),
-    "td": ("TD error", {"train": (0.55, 0.1, 0.6), "greedy": (0.2, 0.6, 0.6)}),
+    "q": ("Q of the chosen action", {"train": (0.8, 0.1, 0.45), "greedy": (0.1, 0.55, 0.85)}),
+    "td": ("TD error", {"train": (0.45, 0.2, 0.75), "greedy": (0.15, 0.65, 0.55)}),
 }
 """The per-decision scalars drawn as lines: their names and, per track, their colours (0..1)."""
 
@@ -46,6 +46,7 @@ def blueprint(spec: TaskSpec, seeds: Sequence[int]) -> rrb.Blueprint:
             name=f"joint positions ({first.replace('_', ' ')}), every logged step",
             origin=f"/{first}",
             contents=[f"+ /{first}/{t}/qpos" for t in TRACKS],
+            plot_legend=rrb.PlotLegend(visible=False),  # one entry per joint and track would hide the lines
         ),
         rrb.TextLogView(name="decisions", origin="/", contents=[f"+ /seed_{s}/**" for s in seeds] or ["- /**"]),
     )

@@ -208,7 +208,9 @@ def read_curves(path: str | Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     reader, store = _open(path)
     found: dict[int, list[tuple[np.ndarray, list]]] = {}
     with _named(path):
-        for chunk in reader.stream(store=store).filter(content="/curves/*/reward_100", has_timeline="decision"):
+        for chunk in reader.stream(store=store).filter(content="/curves/**", has_timeline="decision"):
+            if not chunk.entity_path.endswith("/reward_100"):
+                continue
             batch = chunk.to_record_batch()
             seed = int(chunk.entity_path.split("/")[2][len("seed_") :])
             for field, column in zip(batch.schema, batch.columns):

@@ -18,6 +18,7 @@ reaped before this returns.
 from __future__ import annotations
 
 import dataclasses
+import signal
 import tempfile
 import threading
 from collections.abc import Callable, Sequence
@@ -34,6 +35,7 @@ MODES = ("native", "web", "serve", "screenshot")
 CURVES = "learning_curves.rrd"
 """The name the curves recording is served under."""
 Say = Callable[[str], None]
+_INTERRUPTED = (0, -signal.SIGINT, 128 + signal.SIGINT)  # rerun's exits on the terminal's Ctrl-C, which it gets too
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,7 +112,7 @@ def _native(files: list[Path], *, bind: str, port: int | None, say: Say) -> None
     finally:
         reason = process.reason()
         process.stop()
-    if code != 0:
+    if code not in _INTERRUPTED:
         raise ViewerError(
             f"rerun's viewer stopped with an error ({reason}); without a display, `rrcc review --web` serves "
             "the web viewer instead"
@@ -133,7 +135,8 @@ def _web(runs: Sequence[Run], server: FileServer, viewer, say: Say) -> None:
         code = viewer.process.wait()
     except KeyboardInterrupt:
         return
-    raise ViewerError(f"rerun's web viewer stopped by itself ({viewer.process.reason()}; exit status {code})")
+    if code not in _INTERRUPTED:
+        raise ViewerError(f"rerun's web viewer stopped by itself ({viewer.process.reason()})")
 
 
 def _serve(server: FileServer, say: Say) -> None:

@@ -72,26 +72,27 @@ def chromium() -> str:
 
 
 def capture(pages: Sequence[Page], *, viewport: tuple[int, int] = VIEWPORT, timeout: float = 600.0) -> list[Capture]:
-    """Each page loaded in headless Chromium (one after the other, in one browser) and pictured
-    once loaded; ViewerError if one has not loaded after ``timeout`` seconds or the viewer crashed."""
+    """Each page loaded in headless Chromium (one after the other, in one browser that may reach
+    only the servers the pages name) and pictured once loaded; ViewerError if one has not loaded
+    after ``timeout`` seconds or the viewer crashed."""
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
         raise ViewerError("screenshots need playwright: pip install 'rrcc[review]'") from None
     executable = chromium()
+    allowed = {_origin(u) for page in pages for u in (page.url, *page.files)}
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=executable, args=list(CHROMIUM_ARGS), headless=True)
         try:
-            return [_capture(browser, page, viewport, timeout) for page in pages]
+            context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]}, device_scale_factor=1)
+            context.route("**/*", lambda r: r.continue_() if _origin(r.request.url) in allowed else r.abort())
+            return [_capture(context, page, timeout) for page in pages]
         finally:
             browser.close()
 
 
-def _capture(browser, page: Page, viewport: tuple[int, int], timeout: float) -> Capture:
-    """One page, in a browser context of its own that may reach only the servers it names."""
-    allowed = {_origin(page.url), *(_origin(u) for u in page.files)}
-    context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]}, device_scale_factor=1)
-    context.route("**/*", lambda route: route.continue_() if _origin(route.request.url) in allowed else route.abort())
+def _capture(context, page: Page, timeout: float) -> Capture:
+    """One page in a tab of its own (the viewer's code compiled once for all, in one context)."""
     received: dict[str, int] = {}
 
     def finished(request) -> None:
@@ -99,15 +100,15 @@ def _capture(browser, page: Page, viewport: tuple[int, int], timeout: float) -> 
             received[request.url] = request.sizes()["responseBodySize"]
 
     start = time.monotonic()
+    tab = context.new_page()
     try:
-        tab = context.new_page()
         tab.on("requestfinished", finished)
         tab.goto(page.url)
         tab.wait_for_function("window._handle !== undefined", timeout=timeout * 1000)
         state, image = _wait_loaded(tab, page, received, start + timeout)
         return Capture(image, state["views"], state["recordings"], time.monotonic() - start)
     finally:
-        context.close()
+        tab.close()
 
 
 def _wait_loaded(tab, page: Page, received: dict[str, int], deadline: float) -> tuple[dict, np.ndarray]:

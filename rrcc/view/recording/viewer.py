@@ -27,6 +27,8 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+import psutil
+
 DEFAULT_PORT = 9876
 """rerun's default port for its viewer's gRPC server: rrcc never uses it unless told to."""
 LOOPBACK = "127.0.0.1"
@@ -105,17 +107,27 @@ class ViewerProcess:
             start_new_session=detach,  # a detached viewer outlives rrcc and its Ctrl-C
         )
 
-    def wait_listening(self, host: str, ports: list[int], *, timeout: float = _START_SECONDS) -> None:
-        """Return once every port accepts connections; ViewerError with rerun's reason if the
-        process ends first, or if it is still not listening after ``timeout`` seconds."""
+    def wait_listening(self, ports: list[int], *, timeout: float = _START_SECONDS) -> None:
+        """Return once this process itself listens on every port (not merely someone: a port
+        taken by another program must not pass for rerun's); ViewerError with rerun's reason if
+        the process ends first, or if it is still not listening after ``timeout`` seconds."""
         deadline = time.monotonic() + timeout
-        while not all(_listening(host, p) for p in ports):
+        while not set(ports) <= self._listening():
             if self.process.poll() is not None:
                 raise ViewerError(f"rerun could not start ({self.reason()})")
             if time.monotonic() > deadline:
+                why = self.reason()
                 self.stop()
-                raise ViewerError(f"rerun was not listening on ports {ports} after {timeout:.0f} s ({self.reason()})")
+                raise ViewerError(f"rerun was not listening on ports {ports} after {timeout:.0f} s ({why})")
             time.sleep(0.05)
+
+    def _listening(self) -> set[int]:
+        """The TCP ports the process listens on (psutil comes with rerun-sdk, which needs it)."""
+        try:
+            sockets = psutil.Process(self.process.pid).net_connections(kind="inet")
+        except (psutil.NoSuchProcess, psutil.ZombieProcess):
+            return set()
+        return {c.laddr.port for c in sockets if c.status == psutil.CONN_LISTEN}
 
     def reason(self) -> str:
         """What rerun said last: its error line if it printed one, else its exit status."""
@@ -143,14 +155,6 @@ class ViewerProcess:
         self._log.close()
 
 
-def _listening(host: str, port: int) -> bool:
-    try:
-        with socket.create_connection((host, port), timeout=0.5):
-            return True
-    except OSError:
-        return False
-
-
 def _plain(line: str) -> str:
     return re.sub(r"\x1b\[[0-9;]*m", "", line)
 
@@ -164,7 +168,7 @@ def start_web_viewer(*, bind: str = LOOPBACK, port: int | None = None, web_port:
     args = ["--serve-web", "--bind", bind, "--port", str(port), "--web-viewer-port", str(web_port)]
     process = ViewerProcess([*args, "--hide-welcome-screen"])
     try:
-        process.wait_listening(connect_host(bind), [port, web_port])
+        process.wait_listening([port, web_port])
     except BaseException:
         process.stop()
         raise
@@ -203,7 +207,7 @@ def open_native(files: list[Path], *, bind: str = LOOPBACK, port: int | None = N
     port = port or free_port(bind)
     process = ViewerProcess(["--bind", bind, "--port", str(port), *map(str, files)])
     try:
-        process.wait_listening(connect_host(bind), [port])
+        process.wait_listening([port])
     except BaseException:
         process.stop()
         raise
@@ -231,7 +235,7 @@ def start_native_viewer() -> str:
     address to stream to. ViewerError with rerun's reason if it cannot start."""
     port = free_port()
     process = ViewerProcess(["--bind", LOOPBACK, "--port", str(port), "--expect-data-soon"], detach=True)
-    process.wait_listening(LOOPBACK, [port])
+    process.wait_listening([port])
     # rerun 0.41 listens before it opens its window, and a window that cannot open (a display
     # that is set but unreachable) ends the process within milliseconds
     deadline = time.monotonic() + _WINDOW_SECONDS

@@ -102,7 +102,7 @@ class Recorder:
         recording_name: str | None = None,
         application_id: str | None = None,
         greedy: bool = True,
-        trail: int = 100,
+        trail: int = 25,
         recording_id: str | None = None,
         root: str | Path | None = None,
     ):
@@ -302,7 +302,6 @@ class Recorder:
         at = _greedy_place(state, first) if greedy else (decision, episode)
         track = self._track(seed, greedy, int(ns[0]), *at)
         if first:
-            self._flush(track)  # the previous episode, so that its trail is cleared after it
             track.episodes += 1
             self._set_time(ns[0], *at)
             self._rec.log(f"{track.root}/trail", rr.Clear(recursive=True))
