@@ -24,8 +24,9 @@ from rrcc.storage import RunError
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one ``rrcc`` command; the exit status (0 on success, 2 on bad input)."""
-    parser = _parser()
-    args = parser.parse_args(argv)
+    with quiet_while_loading():  # a Ctrl-C while the parser is built: exit 130, one line
+        parser = _parser()
+        args = parser.parse_args(argv)
     if not getattr(args, "run", None):
         parser.print_help()
         return 2
