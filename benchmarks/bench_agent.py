@@ -13,10 +13,11 @@
 4. ``--by-n 2,4,8,16,32``: instead of the above, the agent's whole cost per decision
    (select+update, as in 1) as the robot grows: N state and N action joints at D = 10,
    arm8's other settings, Gibbs and (while D^N is within ``flat_limit``) flat.
-5. ``--against PATH``: instead of the above, select+update (as in 1, arm8) of this
-   checkout's agent against the agent of the checkout at PATH, run in one worker process
-   (PYTHONPATH=PATH): the two take turns, ``--batch`` decisions each, on the same states
-   and rewards, so that a change in the machine's load falls on both alike.
+5. ``--against PATH``: instead of the above, select+update (as in 1; arm8, or N joints
+   with ``--joints N`` as in 4, and ``--selection``) of this checkout's agent against the
+   agent of the checkout at PATH, run in one worker process (PYTHONPATH=PATH): the two take
+   turns, ``--batch`` decisions each, on the same states and rewards, so that a change in
+   the machine's load falls on both alike.
 
 Each figure is the median over ``--repeats`` runs (seeds 0, 1, ...) of the
 per-run median; a ratio is the median of the per-run ratios. The machine is named
@@ -25,7 +26,8 @@ in the output and the JSON.
     python benchmarks/bench_agent.py [--decisions 3000] [--repeats 5] [--json out.json]
                                      [--reference-only]
     python benchmarks/bench_agent.py --by-n 2,4,6,8,12,16,24,32 [--repeats 3] [--json out.json]
-    python benchmarks/bench_agent.py --against ../other-checkout [--decisions 3000] [--repeats 5] [--batch 100]
+    python benchmarks/bench_agent.py --against ../other-checkout [--joints 8] [--selection gibbs]
+                                     [--decisions 3000] [--repeats 5] [--batch 100]
 """
 
 from __future__ import annotations
@@ -490,13 +492,13 @@ def reference_run(decisions: int, seed: int) -> dict[str, float]:
 
 
 class Stepper:
-    """select+update of an arm8 agent on a fixed stream of random states and rewards, a few
-    decisions at a time (``--against``)."""
+    """select+update of an agent with N joints on a fixed stream of random states and
+    rewards, a few decisions at a time (``--against``)."""
 
-    def __init__(self, seed: int, decisions: int) -> None:
-        self.agent = arm_agent(8, seed)
+    def __init__(self, seed: int, decisions: int, n: int, method: str) -> None:
+        self.agent = arm_agent(n, seed, selection=method)
         rng = np.random.default_rng(seed)
-        self.states = rng.uniform(-LIMIT, LIMIT, (decisions + 1, 8))
+        self.states = rng.uniform(-LIMIT, LIMIT, (decisions + 1, n))
         self.rewards = (rng.random(decisions) < 0.05).astype(float)
         timestep = dm_env.restart({"position": self.states[0]})
         self.agent.observe_first(timestep)
@@ -517,19 +519,19 @@ class Stepper:
 
 
 def serve() -> None:
-    """The worker of ``--against``: "start SEED DECISIONS" makes a Stepper, "step K" answers
-    its K seconds as a JSON list, one line each."""
+    """The worker of ``--against``: "start SEED DECISIONS N METHOD" makes a Stepper, "step K"
+    answers its K seconds as a JSON list, one line each."""
     stepper = None
     for line in sys.stdin:
         command, *values = line.split()
         if command == "start":
-            stepper = Stepper(int(values[0]), int(values[1]))
+            stepper = Stepper(int(values[0]), int(values[1]), int(values[2]), values[3])
             print("[]", flush=True)
         else:
             print(json.dumps(stepper.step(int(values[0]))), flush=True)
 
 
-def against(other: Path, decisions: int, repeats: int, batch: int) -> dict:
+def against(other: Path, args) -> dict:
     """Table 5, printed; returns its figures."""
     env = {**os.environ, "PYTHONPATH": str(other.resolve())}
     worker = subprocess.Popen(
@@ -541,11 +543,11 @@ def against(other: Path, decisions: int, repeats: int, batch: int) -> dict:
         worker.stdin.flush()
         return json.loads(worker.stdout.readline())
 
-    runs = []
+    runs, decisions, batch = [], args.decisions, args.batch
     try:
-        for seed in range(repeats):
-            here, there = Stepper(seed, decisions), []
-            ask(f"start {seed} {decisions}")
+        for seed in range(args.repeats):
+            here, there = Stepper(seed, decisions, args.joints, args.selection), []
+            ask(f"start {seed} {decisions} {args.joints} {args.selection}")
             here.step(5), ask("step 5")  # compile (or load the numba cache) outside the timing
             mine = []
             for i in range(0, decisions - 5, batch):
@@ -559,10 +561,14 @@ def against(other: Path, decisions: int, repeats: int, batch: int) -> dict:
         worker.stdin.close()
         worker.wait()
     report = {name: statistics.median(r[name] for r in runs) for name in runs[0]}
-    print(f"select+update (arm8, {decisions} decisions x {repeats} runs, turns of {batch}): this checkout vs {other}")
+    print(
+        f"select+update ({args.joints} joints, {args.selection}, {decisions} decisions x {args.repeats} runs, "
+        f"turns of {batch}): this checkout vs {other}"
+    )
     for name in runs[0]:
         print(f"{name:<10}{report[name]:>10.3f}   " + " ".join(f"{r[name]:.3f}" for r in runs))
-    return {"machine": machine(), "settings": ARM8, "against": str(other), "batch": batch, "runs": runs, **report}
+    settings = {**ARM8, "joints": args.joints, "selection": args.selection}
+    return {"machine": machine(), "settings": settings, "against": str(other), "batch": batch, "runs": runs, **report}
 
 
 def main() -> None:
@@ -577,12 +583,14 @@ def main() -> None:
     parser.add_argument("--by-n", metavar="N,N,...", help="only the cost per decision for these N (table 4)")
     parser.add_argument("--against", metavar="PATH", type=Path, help="only this agent against PATH's, in turns (5)")
     parser.add_argument("--batch", type=int, default=100, help="decisions per turn with --against")
+    parser.add_argument("--joints", type=int, default=8, help="N state and N action joints with --against")
+    parser.add_argument("--selection", choices=("gibbs", "flat"), default="gibbs", help="selection with --against")
     parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.serve:
         return serve()
     if args.against:
-        report = against(args.against, args.decisions, args.repeats, args.batch)
+        report = against(args.against, args)
         if args.json:
             Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
         return None

@@ -58,15 +58,21 @@ def gibbs(v, table, cell, uniforms, sweeps, scale, greedy, best_cell):
     return selection.gibbs_in(v, table, cell, uniforms, sweeps, scale, greedy, best_cell, work(table))
 
 
-def choose(v, table, settings, uniforms, temperature, start, cell, best_cell):
+def choose(v, table, settings, uniforms, temperature, previous, cell, best_cell):
     """``selection.choose``: ``cell`` ends as the chosen cell, ``best_cell`` as the best met."""
     room = work(table, settings.n_random)
-    return selection.choose(v, table, settings, uniforms, temperature, start, cell, best_cell, room)
+    return selection.choose(v, table, settings, uniforms, temperature, previous, cell, best_cell, room)
 
 
-def settings(method, n_random, sweeps, width_floor, norm):
-    config = AgentConfig(selection=method, width_samples=n_random, sweeps=sweeps, width_floor=width_floor)
+def settings(method, n_random, sweeps, width_floor, norm, start="best_random"):
+    config = AgentConfig(
+        selection=method, width_samples=n_random, sweeps=sweeps, width_floor=width_floor, chain_start=start
+    )
     return selection.settings_for(config, norm)
+
+
+NONE = np.zeros(0, dtype=np.int64)
+"""No previous cell."""
 
 
 def select(
@@ -85,12 +91,13 @@ def select(
     previous=None,
 ):
     """A Choice for the action weights ``v`` of one state, as the agent makes it."""
-    start, cell = selection.chain_start(selection.START_CODES[start], previous, box.ndim)
-    best = np.zeros(box.ndim, dtype=np.int64)
-    table = coding.table_of(code, box)
-    q, best_q = choose(
-        v, table, settings(method, n_random, sweeps, width_floor, norm), uniforms, temperature, start, cell, best
+    cell, best = np.empty(box.ndim, dtype=np.int64), np.zeros(box.ndim, dtype=np.int64)
+    table, chosen_settings = (
+        coding.action_table(code, box),
+        settings(method, n_random, sweeps, width_floor, norm, start),
     )
+    previous = NONE if previous is None else previous
+    q, best_q = choose(v, table, chosen_settings, uniforms, temperature, previous, cell, best)
     return selection.Choice(box.centre_of(cell), cell, q, best_q)
 
 
@@ -102,7 +109,7 @@ def axis_line(q, cell, n):
 def test_each_conditional_equals_brute_force(make_box, dense_features):
     cells = (5, 4, 6)
     ac, box, v, norm, q = problem(make_box, dense_features, cells)
-    table = coding.table_of(ac, box)
+    table = coding.action_table(ac, box)
     temperature, width, grid = 0.4, q.std(), 4000
     for cell in np.random.default_rng(1).integers(0, cells, size=(20, 3)):
         for n in range(3):
@@ -140,7 +147,7 @@ def total_variation(samples, p):
 @pytest.mark.parametrize("cells", [(4, 4), (3, 3, 3)])
 def test_gibbs_samples_follow_the_flat_distribution(make_box, dense_features, cells):
     ac, box, v, norm, q = problem(make_box, dense_features, cells, seed=2)
-    table = coding.table_of(ac, box)
+    table = coding.action_table(ac, box)
     flat = q.ravel() * norm
     scale = 1.0 / (0.5 * flat.std())  # T = 0.5, width = std of Q
     p = np.exp(scale * (flat - flat.max()))
@@ -165,7 +172,7 @@ def test_greedy_gibbs_ends_at_a_coordinatewise_maximum(make_box, dense_features)
     u = np.random.default_rng(5).random(selection.draws("gibbs", 30, 10, 3))
     cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
     gibbs_30_10 = settings("gibbs", 30, 10, 0.0, norm)
-    chosen, best_q = choose(v, coding.table_of(ac, box), gibbs_30_10, u, 0.0, 0, cell, best)
+    chosen, best_q = choose(v, coding.action_table(ac, box), gibbs_30_10, u, 0.0, NONE, cell, best)
     for n in range(3):
         assert axis_line(q, cell, n).max() == pytest.approx(q[tuple(cell)], abs=1e-12)
     assert chosen == pytest.approx(q[tuple(cell)], abs=1e-12)
@@ -178,7 +185,7 @@ def test_flat_selection_greedy_is_the_argmax(make_box, dense_features):
     u = np.random.default_rng(7).random(selection.draws("flat", 20, 0, 3))
     cell, best = np.zeros(3, np.int64), np.zeros(3, np.int64)
     flat_20 = settings("flat", 20, 0, 0.0, norm)
-    chosen, best_q = choose(v, coding.table_of(ac, box), flat_20, u, 0.0, 0, cell, best)
+    chosen, best_q = choose(v, coding.action_table(ac, box), flat_20, u, 0.0, NONE, cell, best)
     assert tuple(cell) == np.unravel_index(q.argmax(), cells) == tuple(best)
     assert chosen == pytest.approx(q.max(), abs=1e-12) and best_q == pytest.approx(q.max(), abs=1e-12)
 

@@ -181,10 +181,10 @@ class Agent:
         if temperature is None:
             temperature = self.config.temperature_at(self.decisions)
         v = qfunction.action_weights(self.weights, features)
-        start, cell = selection.chain_start(self._kernel.selection.start, self._previous, self._best.size)
-        best = np.zeros(self._best.size, dtype=np.int64)
+        cell, best = np.empty(self._best.size, dtype=np.int64), np.zeros(self._best.size, dtype=np.int64)
         uniforms = self.rng.random(out=self._uniforms)
-        q, best_q = kernel.select(v, uniforms, float(temperature), start, cell, best, self._plain)
+        previous = _NO_CELL if self._previous is None else self._previous
+        q, best_q = kernel.select(v, uniforms, float(temperature), previous, cell, best, self._plain)
         return Choice(self.action_space.centre_of(cell), cell, q, best_q)
 
     def _decide(
@@ -201,15 +201,15 @@ class Agent:
         ``learn_f`` and ``learn_cell`` of the previous decision, its reward and discount,
         then ``learn`` on it with the choice's Q as q_t. Python work here is per
         decision: keep it short."""
-        start, cell = selection.chain_start(self._kernel.selection.start, self._previous, self._best.size)
-        action, f = np.empty(cell.size), np.empty(self._n_state, dtype=np.int64)
+        cell, f = np.empty(self._best.size, dtype=np.int64), np.empty(self._n_state, dtype=np.int64)
+        action = np.empty(cell.size)
         learn, stream = learn_f is not None, self._stream
         count, q, best_q, q_tm1, error = kernel.decide(
             x,
             temperature,
-            start,
             (f, cell, self._best, action),
-            (True, learn_f, learn_cell, r_t, discount_t) if learn else (False, _NO_FEATURES, cell, r_t, discount_t),
+            _NO_CELL if self._previous is None else self._previous,
+            (True, learn_f, learn_cell, r_t, discount_t) if learn else (False, _NO_CELL, cell, r_t, discount_t),
             self.weights,
             stream,
             self._uniforms if stream else self._rng.random(out=self._uniforms),
@@ -440,4 +440,5 @@ def _check_spaces(path, saved: GridBox, env_box: GridBox, side: str) -> None:
         raise ValueError(f"{path}: agent does not fit the environment's {side} space: " + "; ".join(wrong))
 
 
-_NO_FEATURES = np.zeros(0, dtype=np.int64)
+_NO_CELL = np.zeros(0, dtype=np.int64)
+"""No previous cell (and no features: not learning), for the kernels."""

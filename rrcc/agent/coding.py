@@ -12,8 +12,8 @@ Per dimension and cell, a bit mask (uint64 words) holds the features whose
 interval contains the cell; the features active at a point are the AND of one
 mask per dimension. The Gibbs conditionals in rrcc.agent.selection reuse the masks.
 
-Compiled kernels read a coding on its box as one ``Table`` (``table_of``), built once per
-agent.
+Compiled kernels read the state and the action coding on their boxes as a ``StateTable``
+and an ``ActionTable``, built once per agent.
 """
 
 from __future__ import annotations
@@ -132,8 +132,23 @@ class Coding:
         )
 
 
-class Table(NamedTuple):
-    """A coding on its box, as compiled kernels read it (``table_of``)."""
+class StateTable(NamedTuple):
+    """The state coding on its box, as compiled kernels read it (``state_table``): a
+    point's cell and the features active there."""
+
+    masks: np.ndarray
+    """(N, max cells, words) uint64: ``Coding.masks``."""
+    cells: np.ndarray
+    """(N,) int64: cells per dimension."""
+    low: np.ndarray
+    """(N,) float64: the box's lower bounds."""
+    high: np.ndarray
+    """(N,) float64: the box's upper bounds."""
+
+
+class ActionTable(NamedTuple):
+    """The action coding on its box, as compiled kernels read it (``action_table``): the
+    features active at a cell, the intervals the Gibbs conditionals read, the cells' centres."""
 
     masks: np.ndarray
     """(N, max cells, words) uint64: ``Coding.masks``."""
@@ -151,10 +166,17 @@ class Table(NamedTuple):
     """(N,) float64: the box's upper bounds."""
 
 
-def table_of(code: Coding, box: GridBox) -> Table:
-    """``code`` on ``box`` for compiled kernels; the bounds copied, writeable (numba
-    dispatches a GridBox's read-only arrays slowly)."""
-    return Table(
+# The bounds are copied, writeable: numba dispatches a GridBox's read-only arrays slowly.
+
+
+def state_table(code: Coding, box: GridBox) -> StateTable:
+    """``code`` on ``box`` for the kernels that code points."""
+    return StateTable(code.masks, code.cells, box.low.copy(), box.high.copy())
+
+
+def action_table(code: Coding, box: GridBox) -> ActionTable:
+    """``code`` on ``box`` for the kernels that select and learn actions."""
+    return ActionTable(
         code.masks, code.sensitive_masks, code.lo_by_dim, code.hi_by_dim, code.cells, box.low.copy(), box.high.copy()
     )
 

@@ -3,7 +3,7 @@ through which ``rrcc.Agent`` hands its records to the kernels below.
 
 A ``Kernel`` holds what these calls read besides a decision's own arguments, each part
 built once per agent by the module that owns it (``build``): the state and action codings
-on their boxes (``coding.table_of``), the selection's settings (``selection.settings_for``),
+on their boxes (``coding.state_table``, ``coding.action_table``), the selection's settings (``selection.settings_for``),
 the update rule (``rule.update_rule``) and the work buffers (``workspace.work_buffers``).
 
 Python hands the records over as plain tuples (``Kernel.plain``; a Held or Transitions as
@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from rrcc.agent import coding, pcg64, qfunction, replay, selection, traces, workspace
-from rrcc.agent.coding import Coding, Table
+from rrcc.agent.coding import ActionTable, Coding, StateTable
 from rrcc.agent.rule import UpdateRule, td_update, update_rule
 from rrcc.agent.selection import Settings
 from rrcc.agent.workspace import Buffers
@@ -32,9 +32,9 @@ from rrcc.spaces import GridBox
 class Kernel(NamedTuple):
     """What the agent's compiled calls read besides a decision's own arguments."""
 
-    state: Table
+    state: StateTable
     """The state coding on the state box."""
-    action: Table
+    action: ActionTable
     """The action coding on the action box."""
     selection: Settings
     """How a selection searches."""
@@ -51,9 +51,9 @@ class Kernel(NamedTuple):
 def build(config: AgentConfig, state: GridBox, action: GridBox, state_coding: Coding, action_coding: Coding) -> Kernel:
     """The Kernel of an agent with these settings, boxes and codings."""
     rule = update_rule(config, state_coding, action_coding)
-    action_table = coding.table_of(action_coding, action)
+    action_table = coding.action_table(action_coding, action)
     return Kernel(
-        state=coding.table_of(state_coding, state),
+        state=coding.state_table(state_coding, state),
         action=action_table,
         selection=selection.settings_for(config, rule.norm),
         rule=rule,
@@ -65,16 +65,16 @@ def build(config: AgentConfig, state: GridBox, action: GridBox, state_coding: Co
 def named(kernel: tuple) -> Kernel:
     """The Kernel whose ``plain()`` is ``kernel``."""
     state, action, settings, rule, buffers = kernel
-    return Kernel(Table(*state), Table(*action), Settings(*settings), UpdateRule(*rule), Buffers(*buffers))
+    return Kernel(StateTable(*state), ActionTable(*action), Settings(*settings), UpdateRule(*rule), Buffers(*buffers))
 
 
 @numba.njit(cache=True)
 def decide(
     x: np.ndarray,
     temperature: float,
-    start: int,
     out: tuple,
-    previous: tuple,
+    previous: np.ndarray,
+    learn: tuple,
     w: np.ndarray,
     stream: int,
     uniforms: np.ndarray,
@@ -82,9 +82,10 @@ def decide(
 ) -> tuple[int, float, float, float, float]:
     """One decision in state ``x``: the uniforms drawn (``pcg64.fill``) unless ``stream``
     is 0 (drawn already), then into ``out`` = (f, cell, best_cell, action) the state's
-    active features, the selection (``selection.choose`` from ``start``), the best cell
-    met and the chosen cell's centre (as GridBox.centre_of computes it). Then, if
-    ``previous`` = (True, f, cell, r_t, discount_t) of the previous decision, eqs. 9-11 for
+    active features, the selection (``selection.choose``; ``previous`` the last decision's
+    cell, empty if none), the best cell met and the chosen cell's centre (as
+    GridBox.centre_of computes it). Then, if ``learn`` = (True, f, cell, r_t, discount_t)
+    of the previous decision, eqs. 9-11 for
     it with q_t the best Q met (Q-learning) or the chosen Q (SARSA), on the weights
     ``w`` before this update. Returns (number of features, Q chosen, best Q met,
     Q(s, a) before the update, TD error; NaN for both when not learning)."""
@@ -96,19 +97,19 @@ def decide(
     work = workspace.work_views(k.buffers, table, settings.n_random)
     count = _features_into(x, state, f)
     qfunction.action_weights_into(w, f[:count], work.v)
-    q, best_q = selection.choose(work.v, table, settings, uniforms, temperature, start, cell, work.best, work)
+    q, best_q = selection.choose(work.v, table, settings, uniforms, temperature, previous, cell, work.best, work)
     best_cell[:] = work.best
     coding.centre_into(cell, table.low, table.high, table.cells, action)
-    learn, learn_f, learn_cell, r_t, discount_t = previous
+    learning, learn_f, learn_cell, r_t, discount_t = learn
     q_tm1, error = np.nan, np.nan
-    if learn:
+    if learning:
         g = work.g[: coding.active_into(table.masks, learn_cell, work.words, work.g)]
         q_tm1, error = td_update(w, learn_f, g, r_t, discount_t, q if rule.sarsa else best_q, rule)
     return count, q, best_q, q_tm1, error
 
 
 @numba.njit(cache=True)
-def _features_into(x: np.ndarray, state: Table, f: np.ndarray) -> int:
+def _features_into(x: np.ndarray, state: StateTable, f: np.ndarray) -> int:
     """The active features of the point ``x`` written into ``f``; returns their count."""
     cell = coding.cell_of(x, state.low, state.high, state.cells)
     return coding.active_into(state.masks, cell, np.empty(state.masks.shape[2], dtype=np.uint64), f)
@@ -119,7 +120,7 @@ def select(
     v: np.ndarray,
     uniforms: np.ndarray,
     temperature: float,
-    start: int,
+    previous: np.ndarray,
     cell: np.ndarray,
     best_cell: np.ndarray,
     kernel: tuple,
@@ -127,7 +128,7 @@ def select(
     """``selection.choose`` for the action weights ``v``, in the kernel's work arrays."""
     k = named(kernel)
     work = workspace.work_views(k.buffers, k.action, k.selection.n_random)
-    return selection.choose(v, k.action, k.selection, uniforms, temperature, start, cell, best_cell, work)
+    return selection.choose(v, k.action, k.selection, uniforms, temperature, previous, cell, best_cell, work)
 
 
 @numba.njit(cache=True)

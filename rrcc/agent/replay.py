@@ -33,7 +33,7 @@ import numba
 import numpy as np
 
 from rrcc.agent import coding, qfunction
-from rrcc.agent.coding import Table
+from rrcc.agent.coding import ActionTable, StateTable
 from rrcc.agent.rule import UpdateRule, td_update
 
 
@@ -126,7 +126,9 @@ class Buffer:
 
 
 @numba.njit(cache=True)
-def replay(w: np.ndarray, picks: np.ndarray, rows: Transitions, state: Table, action: Table, rule: UpdateRule) -> None:
+def replay(
+    w: np.ndarray, picks: np.ndarray, rows: Transitions, state: StateTable, action: ActionTable, rule: UpdateRule
+) -> None:
     """The TD update of each transition ``rows[picks[i]]`` in turn, on the weights as the
     previous one left them; q_t is Q(s', cell') with those weights (0 if the discount is 0)."""
     # Arrays taken out of the records once: a field read in the loop counts a reference.

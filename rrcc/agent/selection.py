@@ -24,7 +24,7 @@ distribution; the draws agree except when a uniform falls within rounding of a
 CDF entry.
 
 Kernels take pre-drawn uniforms in [0, 1) (numpy's Generator), so the same
-draws give the same actions bit for bit, the action coding as a ``coding.Table``, the
+draws give the same actions bit for bit, the action coding as a ``coding.ActionTable``, the
 search's settings as a ``Settings`` derived once per agent, and work in arrays allocated
 once (``rrcc.agent.workspace``).
 """
@@ -38,12 +38,14 @@ import numba
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from rrcc.agent.coding import Table, active_words
+from rrcc.agent.coding import ActionTable, active_words
 from rrcc.agent.workspace import Work
 from rrcc.config import AgentConfig
 from rrcc.spaces import GridBox
 
-START_CODES = {"best_random": 0, "previous": 1, "random": 2}
+BEST_RANDOM, PREVIOUS, RANDOM = 0, 1, 2
+"""The kernels' codes of the chain starts (agent setting ``chain_start``)."""
+START_CODES = {"best_random": BEST_RANDOM, "previous": PREVIOUS, "random": RANDOM}
 _FLAT_WIDTH = 1e-12
 """A width at or below this fraction of |offset| is float noise on a flat Q."""
 
@@ -81,7 +83,7 @@ class Settings(NamedTuple):
     norm: float
     """‖F‖₁‖G‖₁: norm·Q is the sum of the active weights, Q that over norm."""
     start: int
-    """Where the Gibbs chain starts (``chain_start``, as a START_CODES code)."""
+    """Where the Gibbs chain starts (agent setting ``chain_start``, its START_CODES code)."""
 
 
 def settings_for(config: AgentConfig, norm: float) -> Settings:
@@ -111,19 +113,6 @@ def check_flat(box: GridBox, flat_limit: int) -> None:
             f"flat selection: D^N = {shape} = {box.size:,} action cells exceeds "
             f"agent setting 'flat_limit' = {flat_limit:,}; use selection = 'gibbs'"
         )
-
-
-def chain_start(start: int, previous: np.ndarray | None, ndim: int) -> tuple[int, np.ndarray]:
-    """The kernels' code of this decision's chain start and the cell the chain starts
-    from, for the chain start ``start`` (a START_CODES code): "best_random" the best of
-    the M random actions, "random" the first of them, "previous" a copy of ``previous``
-    (the random start when it is None). Only "previous" reads the cell; ``choose``
-    writes it for the others."""
-    if start != 1:
-        return start, np.empty(ndim, dtype=np.int64)
-    if previous is None:
-        return 2, np.empty(ndim, dtype=np.int64)
-    return 1, previous.copy()
 
 
 @numba.njit(cache=True)
@@ -262,7 +251,7 @@ def _masks_after(masks: np.ndarray, cell: np.ndarray, after: np.ndarray) -> None
 @numba.njit(cache=True)
 def gibbs_in(
     v: np.ndarray,
-    table: Table,
+    table: ActionTable,
     cell: np.ndarray,
     uniforms: np.ndarray,
     sweeps: int,
@@ -370,32 +359,46 @@ def inverse_width(mean: float, std: float, temperature: float, floor: float) -> 
 
 
 @numba.njit(cache=True)
+def chain_start(start: int, previous: np.ndarray, cell: np.ndarray) -> int:
+    """This decision's chain start for the configured ``start`` (START_CODES): PREVIOUS
+    starts at ``previous`` (copied into ``cell``), or at RANDOM when ``previous`` is empty
+    (no decision before); the others as configured."""
+    if start != PREVIOUS:
+        return start
+    if previous.size == 0:
+        return RANDOM
+    cell[:] = previous
+    return PREVIOUS
+
+
+@numba.njit(cache=True)
 def choose(
     v: np.ndarray,
-    table: Table,
+    table: ActionTable,
     settings: Settings,
     uniforms: np.ndarray,
     temperature: float,
-    start: int,
+    previous: np.ndarray,
     cell: np.ndarray,
     best_cell: np.ndarray,
     work: Work,
 ) -> tuple[float, float]:
     """One selection (eqs. 7-8) for the action weights ``v`` of one state, over the
     action ``table``'s cells, in the work arrays ``work``. ``uniforms`` holds ``draws``
-    numbers in [0, 1). Gibbs: the random stage, then K sweeps from ``start``
-    (START_CODES; 1 starts at ``cell`` as given); flat: eq. 7 over every cell, the width
-    from the M random actions. The width is at least ``settings.floor``; T = 0 is
-    greedy. ``cell`` ends as the chosen cell, ``best_cell`` as the best met. Returns
-    (Q of the chosen cell, Q of the best met)."""
+    numbers in [0, 1). Gibbs: the random stage, then K sweeps from the chain start
+    (``chain_start``; ``previous`` is the last decision's cell, empty if none); flat:
+    eq. 7 over every cell, the width from the M random actions. The width is at least
+    ``settings.floor``; T = 0 is greedy. ``cell`` ends as the chosen cell, ``best_cell``
+    as the best met. Returns (Q of the chosen cell, Q of the best met)."""
     if settings.flat:
         return _flat(v, table, settings, uniforms, temperature, cell, best_cell, work)
     masks, cells, n_random = table.masks, table.cells, settings.n_random
     ndim = cells.size
+    start = chain_start(settings.start, previous, cell)
     best, mean, std = random_stage(v, masks, cells, uniforms, n_random, best_cell, work)
-    if start == 0:
+    if start == BEST_RANDOM:
         cell[:] = best_cell
-    elif start == 2:
+    elif start == RANDOM:
         for n in range(ndim):
             cell[n] = uniform_cell(uniforms[n], cells[n])
     chain_best = work.chain_best
@@ -438,7 +441,7 @@ def all_values(v: np.ndarray, masks: np.ndarray, cells: np.ndarray) -> np.ndarra
 @numba.njit(cache=True)
 def _flat(
     v: np.ndarray,
-    table: Table,
+    table: ActionTable,
     settings: Settings,
     uniforms: np.ndarray,
     temperature: float,

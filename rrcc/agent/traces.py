@@ -25,7 +25,7 @@ import numba
 import numpy as np
 
 from rrcc.agent import coding, qfunction
-from rrcc.agent.coding import Table
+from rrcc.agent.coding import ActionTable
 from rrcc.agent.rule import UpdateRule
 
 CUTOFF = 1e-3
@@ -115,7 +115,7 @@ class Trace:
 
 
 @numba.njit(cache=True)
-def apply(w: np.ndarray, error: float, held: Held, size: int, action: Table, rule: UpdateRule) -> None:
+def apply(w: np.ndarray, error: float, held: Held, size: int, action: ActionTable, rule: UpdateRule) -> None:
     """w += α δ c_k φ_k for the first ``size`` decisions k of ``held`` (eq. 11 with its
     step scaled by c_k), δ = ``error``."""
     # Arrays taken out of the records once: a field read in the loop counts a reference.

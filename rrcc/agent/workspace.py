@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from rrcc.agent.coding import Table
+from rrcc.agent.coding import ActionTable
 
 
 class Work(NamedTuple):
@@ -62,7 +62,7 @@ class Buffers(NamedTuple):
 
 
 @numba.njit(cache=True)
-def _dims(table: Table) -> tuple[int, int, int, int]:
+def _dims(table: ActionTable) -> tuple[int, int, int, int]:
     """Words per bit set, N, T_a and D + 1 of selections over ``table``'s cells."""
     return table.masks.shape[2], table.cells.size, table.lo.shape[1], table.cells.max() + 1
 
@@ -73,14 +73,14 @@ def _layout(n_words: int, ndim: int, t_a: int, size: int, n_random: int) -> tupl
     return (t_a + 1) + n_random + 2 * t_a + 4 * size, (ndim + 4) * n_words, 3 * ndim + t_a
 
 
-def work_buffers(table: Table, n_random: int) -> Buffers:
+def work_buffers(table: ActionTable, n_random: int) -> Buffers:
     """The buffers of selections over the action ``table``'s cells with M = ``n_random``."""
     n_floats, n_words, n_ints = _layout(*_dims(table), n_random)
     return Buffers(np.ones(n_floats), np.zeros(n_words, dtype=np.uint64), np.zeros(n_ints, dtype=np.int64))
 
 
 @numba.njit(cache=True)
-def work_views(buffers: Buffers, table: Table, n_random: int) -> Work:
+def work_views(buffers: Buffers, table: ActionTable, n_random: int) -> Work:
     """The Work cut from ``buffers`` (``work_buffers`` of ``table`` and ``n_random``)."""
     n_words, ndim, t_a, size = _dims(table)
     floats, words, ints = buffers.floats, buffers.words, buffers.ints
