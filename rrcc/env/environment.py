@@ -24,8 +24,10 @@ motion was shorter; not if that state is in contact), at rest: stopping right
 at the contact pins an 8-link arm against whatever it touched.
 
 Both motions run compiled where ``rrcc.env.kernels`` can (one call per decision,
-the same MuJoCo calls in the same order, so the very same decisions); the Python
-loops here are the reference they are tested against and the fallback. A
+the same MuJoCo calls in the same order, so the very same decisions; on a real
+scene a kinematic motion scans its states on the task's scan model first,
+``rrcc.env.scan``, which computes only what the task counts); the Python loops
+here are the reference they are tested against and the fallback. A
 dynamic motion that diverges (MuJoCo's bad-state warnings, a non-finite state or
 joints far beyond their limits: ``Physics.divergence``) raises ``UnstablePhysics``.
 """
@@ -42,8 +44,9 @@ import numpy as np
 from dm_env import specs
 
 from rrcc.env import check, kernels, taskfile
+from rrcc.env import scan as scan_model
 from rrcc.env.kernels import Ending
-from rrcc.env.physics import Physics
+from rrcc.env.physics import Physics, point_view
 from rrcc.env.task import OUTCOMES, EpisodeEnd, Outcome, Reach
 from rrcc.env.taskfile import TaskSpec
 from rrcc.spaces import as_slice
@@ -103,9 +106,10 @@ def _decision(outcome: Outcome, steps: int, qpos: np.ndarray, targets: np.ndarra
 class DecisionEnvironment(dm_env.Environment):
     """A dm_env environment whose actions are joint targets and whose steps are decisions."""
 
-    def __init__(self, spec: TaskSpec, *, seed=None, compiled: bool = True):
+    def __init__(self, spec: TaskSpec, *, seed=None, compiled: bool = True, scan: bool = True):
         """``compiled=False`` runs the motions' Python loops (the reference) even where
-        ``rrcc.env.kernels`` is available."""
+        ``rrcc.env.kernels`` is available; ``scan=False`` runs compiled kinematic motions
+        on the task's own model only, without its scan model (to measure what it saves)."""
         self._spec = spec
         self._physics = Physics.for_task(spec)
         self._task = Reach(spec, random=seed)
@@ -121,6 +125,10 @@ class DecisionEnvironment(dm_env.Environment):
         self._servos = as_slice(spec.servos)
         self._qpos = self._data.qpos  # a view: MuJoCo never reallocates MjData's arrays
         self._kinematic = spec.motion.mode == "kinematic"
+        # The scan model of kinematic motions and its MjData (the kernels hold their addresses).
+        scanning = scan and self._kinematic and compiled and kernels.available()
+        self._scan = scan_model.for_task(spec) if scanning else None
+        self._scan_data = scan_model.new_data(self._scan) if self._scan is not None else None
         self._motion = self._compiled_motion() if compiled and kernels.available() else None
         self._decisions = 0
         self._reset_next = True
@@ -129,8 +137,11 @@ class DecisionEnvironment(dm_env.Environment):
 
     def _compiled_motion(self) -> kernels.Motion:
         """What the kernels read and write."""
-        queries = self._physics.compiled_queries()
-        return kernels.motion(self._spec, kernels.handles(self._model, self._data, queries.point), queries)
+        spec, queries, found, data = self._spec, self._physics.compiled_queries(), self._scan, self._scan_data
+        mj = kernels.handles(self._model, self._data, queries.point)
+        if found is None:
+            return kernels.motion(spec, mj, queries)
+        return kernels.motion(spec, mj, queries, found, kernels.handles(found.model, data, point_view(spec, data)))
 
     # --- dm_env interface -------------------------------------------------
     def reset(self) -> dm_env.TimeStep:
@@ -177,6 +188,11 @@ class DecisionEnvironment(dm_env.Environment):
     def compiled(self) -> bool:
         """Whether the motions run as compiled kernels (else the Python reference)."""
         return self._motion is not None
+
+    @property
+    def scans(self) -> bool:
+        """Whether kinematic motions scan their states on a scan model (``rrcc.env.scan``)."""
+        return self._scan is not None
 
     @property
     def episode_end(self) -> EpisodeEnd | None:

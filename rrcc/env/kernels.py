@@ -22,7 +22,9 @@ is also the reference these kernels are tested against, decision for decision.
 A motion kernel takes its targets and one record, ``Motion``: the handles of the
 model and data (an int64 array of named slots), the action joints' table
 (``JOINTS``), the goal box and the collision table of ``rrcc.env.physics.Queries``,
-the settings (``LIMITS``) and the arrays it writes.
+the settings (``LIMITS``) and the arrays it writes. A kinematic motion on a real
+scene first computes its states on the task's scan model (``rrcc.env.scan``) and
+on the task's own model only where the scan finds an end.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from rrcc.env.physics import Queries, in_box
+from rrcc.env.scan import Scan
 from rrcc.env.taskfile import TaskSpec
 
 # Slots of the handle array passed to every kernel (int64 addresses and sizes).
@@ -101,9 +104,11 @@ LIMITS = np.dtype(
         ("backoff", np.float64),
         ("settle_velocity", np.float64),
         ("tolerance", np.float64),
+        ("scanning", np.bool_),
     ]
 )
-"""A motion's settings (``rrcc.config.Motion``; backoff 0 for ``collision = "stop"``)."""
+"""A motion's settings (``rrcc.config.Motion``; backoff 0 for ``collision = "stop"``), and
+whether its kinematic states are scanned on a scan model first (``rrcc.env.scan``)."""
 
 
 class Motion(NamedTuple):
@@ -124,10 +129,23 @@ class Motion(NamedTuple):
     """(max_steps + 2, nq) out: the motion's states."""
     hits: np.ndarray
     """(contacts MjData can hold, 2) int32 out: the geom pairs of the contacts that ended it."""
+    # The scan model (``rrcc.env.scan.Scan``), the task's own model when there is none (one
+    # record, not a record in a record: numba's dispatch of each named tuple costs ~1.5 us).
+    scan_mj: np.ndarray
+    """The handles of the scan model and its data."""
+    scan_pairs: np.ndarray
+    """(ngeom, ngeom) bool: the pairs it tests."""
+    scan_qpos: np.ndarray
+    """The state it assumes at the qpos addresses ``scan_fixed`` (all but the moving joints')."""
+    scan_fixed: np.ndarray
 
 
-def motion(spec: TaskSpec, mj: np.ndarray, queries: Queries) -> Motion:
-    """The Motion of a task's compiled motions on the model and data of handles ``mj``."""
+def motion(
+    spec: TaskSpec, mj: np.ndarray, queries: Queries, scan: Scan | None = None, scan_mj: np.ndarray | None = None
+) -> Motion:
+    """The Motion of a task's compiled motions on the model and data of handles ``mj``,
+    kinematic motions scanning on ``scan``, whose model and data have handles ``scan_mj``
+    (None: no scan)."""
     joints = np.zeros(spec.action.ndim, dtype=JOINTS)
     joints["adr"], joints["dof"], joints["servo"] = spec.action_qpos, spec.action_dof, spec.servos
     joints["low"], joints["high"], joints["step"] = spec.action.low, spec.action.high, spec.joint_step
@@ -138,10 +156,16 @@ def motion(spec: TaskSpec, mj: np.ndarray, queries: Queries) -> Motion:
         settings.backoff if settings.collision == "backoff" else 0.0,
         settings.settle_velocity,
         settings.tolerance,
+        scan is not None,
     )
     traj = np.empty((settings.max_steps + 2, spec.model.nq))
     hits = np.empty((int(mj[MAXCON]), 2), dtype=np.int32)
-    return Motion(mj, joints, queries.goal, queries.pairs, limits, traj, hits)
+    tables = {"mj": mj, "joints": joints, "goal": queries.goal, "pairs": queries.pairs, "limits": limits}
+    tables |= {"traj": traj, "hits": hits}
+    if scan is None:  # never read (limits.scanning is False)
+        none = {"scan_qpos": np.zeros(0), "scan_fixed": np.zeros(0, dtype=np.int64)}
+        return Motion(**tables, scan_mj=mj, scan_pairs=queries.pairs, **none)
+    return Motion(**tables, scan_mj=scan_mj, scan_pairs=scan.pairs, scan_qpos=scan.qpos, scan_fixed=scan.fixed)
 
 
 _PROBE = """<mujoco><worldbody>
@@ -281,6 +305,23 @@ def _ended(mj, pairs, goal, hits):
 
 
 @numba.njit(cache=True)
+def _scan_holds(motion: Motion, start: np.ndarray) -> bool:
+    """Whether a motion from ``start`` may scan: start holds the scan model's state."""
+    for adr in motion.scan_fixed:  # noqa: SIM110 (a plain loop: numba's nopython mode)
+        if start[adr] != motion.scan_qpos[adr]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _scan_ends(scan: np.ndarray, pairs: np.ndarray, goal: np.ndarray, row: np.ndarray) -> bool:
+    """Whether the scan model (handles ``scan``) finds a contact of ``pairs``, or the point
+    in the goal, at ``row``."""
+    _put(scan, row)
+    return _collides(scan, pairs) != 0 or in_box(numba.carray(_doubles(scan[POINT]), 3), goal)
+
+
+@numba.njit(cache=True)
 def _line(qpos: np.ndarray, joints: np.ndarray, targets: np.ndarray):
     """The motion's joint-space line from ``qpos``: (delta, n), n the physics steps it
     takes at the joints' speeds (DecisionEnvironment._steps_for)."""
@@ -299,20 +340,25 @@ def kinematic_motion(motion: Motion, targets: np.ndarray):
     """The kinematic macro-motion: qpos set to start + (k / n) delta on the action joints
     for k = 1, 2, ..., kinematics and contacts at each, until a contact that counts, the
     point in the goal, the targets or ``max_steps``; then the robot at rest where it
-    ended (``put_back`` after a collision). motion.traj gets the start and each row put
-    (after a collision, where it rests in row k + 1). Returns (k, how, hits found): the
-    last row put, and COLLIDED, GOAL, ARRIVED, RAN_OUT or UNREADABLE."""
+    ended (``put_back`` after a collision). When scanning, the scan model computes the
+    states and the task's model those where the scan finds an end, and the last.
+    motion.traj gets the start and each row put (after a collision, where it rests in
+    row k + 1). Returns (k, how, hits found): the last row put, and COLLIDED, GOAL,
+    ARRIVED, RAN_OUT or UNREADABLE."""
     mj, joints, limits, traj = motion.mj, motion.joints, motion.limits[0], motion.traj
     qpos, qvel, ctrl = _views(mj)
     delta, n = _line(qpos, joints, targets)
     steps, divisor = min(n, limits.max_steps), max(n, 1)
     traj[0] = qpos
+    scanning = limits.scanning and _scan_holds(motion, traj[0])
     k, how, found = 0, Ending.GOING, 0
     for k in range(1, steps + 1):  # the same float operations as the numpy of the Python loop
         traj[k] = traj[0]
         for i in range(targets.size):
             adr = joints[i].adr
             traj[k, adr] = traj[0, adr] + (k / divisor) * delta[i]
+        if scanning and k < steps and not _scan_ends(motion.scan_mj, motion.scan_pairs, motion.goal, traj[k]):
+            continue
         _put(mj, traj[k])
         how, found = _ended(mj, motion.pairs, motion.goal, motion.hits)
         if how != Ending.GOING:
