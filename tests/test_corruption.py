@@ -167,13 +167,14 @@ def _gist(err: str, copy: Path) -> str:
     text = line.split(": error: ", 1)[-1].replace(str(copy) + "/", "").replace(str(copy), "RUN")
     text = re.sub(r"/\S*/(arm3[cd]\.toml)", r"\1", text)
     text = re.sub(r"\b[0-9a-f]{40,}\b", "…", text)
-    return text[:150] + ("…" if len(text) > 150 else "")
+    return (text[:150] + ("…" if len(text) > 150 else "")).replace("|", "\\|")  # a dtype's "|b1": not a cell
 
 
 def _table(rows: list[dict]) -> str:
     lines = ["| what was done | `rrcc eval` | `rrcc train --resume` |", "|---|---|---|"]
     for row in rows:
-        lines.append(f"| {row['case']} | {row.get('eval', '')} | {row.get('resume', '')} |".replace("\n", " "))
+        resume = "the same" if row.get("resume") == row.get("eval") else row.get("resume", "")
+        lines.append(f"| {row['case']} | {row.get('eval', '')} | {resume} |".replace("\n", " "))
     return "\n".join(lines) + "\n"
 
 

@@ -150,7 +150,7 @@ class Members:
         bad = ~(np.isfinite(x) & (np.abs(x) <= limit))
         if bad.any():
             at = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise self.error(name, f"finite numbers of at most {limit:g} in size", f"{x[at]!r} at {at}")
+            raise self.error(name, f"finite numbers of at most {limit:g} in size", f"{float(x[at])!r} at {at}")
         return x
 
     def ints(self, name: str, shape: tuple[int | None, ...], low, high) -> np.ndarray:
