@@ -8,7 +8,7 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from rrcc.env.taskfile import TaskSpec
-from rrcc.view.geometry import scene_outlines
+from rrcc.view.geometry import Kinematics, scene_outlines
 
 TRACKS = ("train", "greedy")
 """The robots of one seed: training episodes and greedy evaluations (entity ``seed_<n>/<track>``)."""
@@ -59,11 +59,16 @@ def blueprint(spec: TaskSpec, seeds: Sequence[int]) -> rrb.Blueprint:
 
 
 def _scene(spec: TaskSpec, name: str, contents: list[str]) -> rrb.Container | rrb.Spatial3DView:
-    """One seed's scene: the top view, and for a 3-D task a perspective view beside it."""
-    points = np.vstack(
-        [o for part in scene_outlines(spec).values() for o in part.values()]
-        + [spec.goal_low[None, :2], spec.goal_high[None, :2]]
-    )
+    """One seed's scene: the top view, and for a 3-D task a perspective view below it. Both frame
+    the obstacles and the goal box; a 3-D task's also the robot's reach around its base."""
+    parts = [o for part in scene_outlines(spec).values() for o in part.values()]
+    parts += [spec.goal_low[None, :2], spec.goal_high[None, :2]]
+    reach = 0.0
+    if is_3d(spec):  # an arm in a room: its obstacles and goal may be a small part of where it goes
+        at_rest = Kinematics.of_robot(spec)(spec.initial_qpos).xpos[0]
+        reach = float(np.max(np.linalg.norm(at_rest - at_rest[0], axis=1)))  # about its length, stretched out
+        parts.append(at_rest[:1, :2] + reach * np.array([[-1.0, -1.0], [1.0, 1.0]]))
+    points = np.vstack(parts)
     low, high = points.min(axis=0), points.max(axis=0)
     span = float(np.max(high - low))
     centre = np.r_[(low + high) / 2, 0.0]
@@ -74,12 +79,12 @@ def _scene(spec: TaskSpec, name: str, contents: list[str]) -> rrb.Container | rr
         return view
     target = np.r_[(low + high) / 2, (spec.goal_low[2] + spec.goal_high[2]) / 2]
     oblique = rrb.EyeControls3D(
-        position=target + span * np.array([0.9, -1.1, 0.8]), look_target=target, eye_up=[0.0, 0.0, 1.0]
+        position=target + span * np.array([0.6, -0.75, 0.55]), look_target=target, eye_up=[0.0, 0.0, 1.0]
     )
     perspective = rrb.Spatial3DView(
         name=f"{name}, perspective", origin="/", contents=contents, eye_controls=oblique, line_grid=False
     )
-    return rrb.Horizontal(view, perspective, name=name)
+    return rrb.Vertical(view, perspective, name=name)  # stacked: each view as wide as the scene's column
 
 
 def curves_blueprint(runs: Sequence[str]) -> rrb.Blueprint:
