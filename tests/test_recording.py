@@ -8,6 +8,7 @@ import planar
 import pytest
 
 import rrcc
+from rrcc import cli
 from rrcc.env import taskfile
 from rrcc.env.environment import OUTCOMES
 from rrcc.view import recording
@@ -107,7 +108,8 @@ def test_entities_and_timelines_are_there(arm4_run):
     assert read.seeds == [3, 5]
     assert read.blueprints >= 1
     assert read.properties["task"] == "arm4"
-    assert "task_file" not in read.properties  # a bundled task: found again by its name
+    assert read.properties["task_file"] == "bundled:arm4.toml"  # found again by its name
+    assert read.episode_path(track="train").task_file == ""
     assert read.properties["run_folder"] == "."
     for value in read.properties.values():  # no path of the machine that recorded
         assert not any(str(v).startswith("/") for v in (value if isinstance(value, list) else [value]))
@@ -382,7 +384,7 @@ def test_a_run_folders_recording_names_paths_relative_to_it(tmp_path):
     read = recording.read_recording(path)
     assert read.properties["task_file"] == "../../tasks/mine.toml"
     assert read.properties["run_folder"] == ".."
-    assert "model_file" not in read.properties  # the bundled model
+    assert read.properties["model_file"] == "bundled:arm4.xml"
     assert read.episode_path().task_file == str(own.resolve())
 
 
@@ -397,11 +399,13 @@ def test_a_run_folders_recording_names_paths_relative_to_it(tmp_path):
     ],
     ids=["empty", "truncated", "garbage", "text"],
 )
-def test_an_unreadable_recording_is_a_named_error(tmp_path, arm4_run, damage):
+def test_an_unreadable_recording_is_a_named_error(tmp_path, arm4_run, damage, capsys):
     path = tmp_path / "bad.rrd"
     path.write_bytes(damage(arm4_run["path"].read_bytes()))
     with pytest.raises(recording.RecordingError, match=r"bad\.rrd: not a readable rerun recording"):
         recording.read_recording(path).episode_path()
+    assert cli.main(["plot-path", str(path), "--out", str(tmp_path / "path.png")]) == 2
+    assert f"rrcc plot-path: error: {path}: not a readable rerun recording" in capsys.readouterr().err
     with pytest.raises(recording.RecordingError, match=r"bad\.rrd"):
         recording.read_curves(path)
     with pytest.raises(recording.RecordingError, match=r"nothing\.rrd: no such recording"):

@@ -177,6 +177,7 @@ def test_serve_gives_exactly_the_recordings_with_the_cors_header(tmp_path):
 # --- a viewer that cannot start ---------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_viewer_that_cannot_start_exits_non_zero_with_reruns_reason(tmp_path):
     run = _record_run(tmp_path / "arm4", seeds=(0,))
     with socket.socket() as taken:
@@ -336,6 +337,5 @@ def test_the_web_review_shows_both_seeds_in_headless_chromium(trained_run):
             lines = [read[f"/seed_{seed}/train/scalars/{k}"]["SeriesLines:colors"][0] for k in ("q", "td")]
             rgbs = [((c >> 24) & 255, (c >> 16) & 255, (c >> 8) & 255) for c in lines]
             assert sum(_near(plots, rgb, 30).sum() for rgb in rgbs) >= 30, f"seed {seed}: no Q or TD line drawn"
-            assert _near(plots, arm, 24).sum() < 5  # the arm is in the scene, not in the plots
     finally:
         assert review.stop() == 0

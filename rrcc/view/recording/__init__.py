@@ -61,7 +61,7 @@ Timelines:
   episode after the last training episode seen (the caller's numbers stay in ``decisions``).
 
 The properties (``/__properties/rrcc``) hold no absolute path: the task and model files
-relative to the run folder (empty for bundled ones), the run folder relative to the
+relative to the run folder (``bundled:NAME`` for rrcc's own), the run folder relative to the
 recording's folder.
 """
 

@@ -19,6 +19,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
+BUNDLED = "bundled:"
+"""How a recording's properties name a file that comes with rrcc (``bundled:arm8.toml``)."""
+
 
 class RecordingError(ValueError):
     """A file that is not a readable rerun recording: the message names it and says why."""
@@ -264,9 +267,10 @@ def _named(path: Path) -> Iterator[None]:
 
 def _resolved(path: Path, props: dict) -> str:
     """The recording's task file on this machine: relative paths (rrcc's recordings hold
-    only those) from the recording's folder through its run folder; "" if none is named."""
+    only those) from the recording's folder through its run folder; "" for a bundled task
+    or none named."""
     task_file = str(props.get("task_file", "") or "")
-    if not task_file:
+    if not task_file or task_file.startswith(BUNDLED):
         return ""
     return str((path.parent / str(props.get("run_folder", ".") or ".") / task_file).resolve())
 

@@ -24,6 +24,7 @@ from rrcc.env.environment import OUTCOMES, Decision
 from rrcc.env.taskfile import TaskSpec
 from rrcc.view import geometry
 from rrcc.view.recording.layout import SERIES, TRACKS, blueprint
+from rrcc.view.recording.reader import BUNDLED
 from rrcc.view.recording.shapes import (
     geom_rgba,
     geom_shape,
@@ -152,8 +153,8 @@ class Recorder:
 
     def _send_properties(self, recording_name: str | None, root: Path | None) -> None:
         """The recording's name and what the reader needs to know of the task and the logging.
-        Paths are relative: the task and model files to ``root`` (absent for bundled ones,
-        which the task's name finds), ``root`` to the recording's folder."""
+        Paths are relative: the task and model files to ``root`` (``bundled:NAME`` for rrcc's
+        own, which the task's name finds), ``root`` to the recording's folder."""
         spec = self.spec
         here = self.path.parent if self.path is not None else Path.cwd()
         root = root if root is not None else here
@@ -551,10 +552,10 @@ def _greedy_place(state: _Seed, first: bool) -> tuple[int, int]:
 
 def _relative(path: Path, root: Path) -> str:
     """A task or model file as a recording names it: relative to ``root`` (the run folder), or
-    empty for a bundled one (found again by the task's name; rerun leaves an empty text out)."""
+    ``bundled:NAME`` for one of rrcc's own (found again by the task's name on any machine)."""
     path = path.resolve()
     if any(path.is_relative_to(resources.bundled_dir(kind).resolve()) for kind in ("tasks", "models")):
-        return ""
+        return f"{BUNDLED}{path.name}"
     return os.path.relpath(path, root.resolve())
 
 
