@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 from rrcc import cli, config
-from rrcc.env import taskfile
+from rrcc.env import constraints, taskfile
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = (ROOT / "README.md").read_text()
@@ -30,8 +30,8 @@ def test_every_agent_setting_is_documented():
 
 
 def test_every_key_the_loader_reads_is_documented():
-    source = Path(taskfile.__file__).read_text()
-    read = set(re.findall(r"""\.(?:take|numbers|number)\(\s*"([a-z_]+)\"""", source))
+    source = "".join(Path(module.__file__).read_text() for module in (taskfile, constraints))
+    read = set(re.findall(r"""\.(?:take|numbers|number|joint_names)\(\s*"([a-z_]+)\"""", source))
     documented = set()
     for table in ("task", "state", "goal", "initial", "obstacles", "motion"):
         documented |= _documented(table)

@@ -400,6 +400,7 @@ def _drift_findings(spec: TaskSpec) -> list[Finding]:
     if physics.divergence(data.qpos[None]) is not None or not np.isfinite(data.qpos).all():
         return [Finding("warn", "dynamics", f"at rest at the start the simulation diverges within {seconds:g} s")]
     action = {int(model.dof_jntid[d]) for d in spec.action_dof}
+    servoed = action | {int(model.actuator_trnid[a, 0]) for a in spec.other_servos}
     robots = set(model.body_rootid[_moving_bodies(model, spec)].tolist())  # the trees the robot is part of
     sagging, moved = [], []
     for j in range(model.njnt):
@@ -409,7 +410,7 @@ def _drift_findings(spec: TaskSpec) -> list[Finding]:
         shift = abs(float(data.qpos[adr] - start[adr]))
         if shift > spec.motion.tolerance:
             unit = "rad" if kind == int(mujoco.mjtJoint.mjJNT_HINGE) else "m"
-            (sagging if j in action else moved).append(f"{model.joint(j).name} {shift:.2g} {unit}")
+            (sagging if j in servoed else moved).append(f"{model.joint(j).name} {shift:.2g} {unit}")
     drift = float(np.linalg.norm(physics.point_position() - point))
     rest = f"at rest at the start for {seconds:g} s ({_point(spec)} drifts {drift:.3g} m)"
     found = []
@@ -444,8 +445,7 @@ def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Fin
     outcomes: Counter[str] = Counter()
     hits: Counter[str] = Counter()
     steps = []
-    long = 0  # timeouts whose straight line is longer than the step cap at the motion's speed
-    pressed: Counter[str] = Counter()  # contacts that do not count, where timeouts ended
+    timeouts = _Timeouts()
     env.reset()
     for _ in range(decisions):
         env.step(spec.action.centre_of(rng.integers(0, spec.action.cells)))
@@ -456,9 +456,7 @@ def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Fin
         outcomes[decision.outcome] += 1
         steps.append(decision.steps)
         if decision.outcome == "timeout":
-            planned = np.abs(decision.targets - decision.qpos[0, spec.action_qpos]) / spec.joint_step
-            long += bool(np.max(planned) > spec.motion.max_steps)
-            pressed.update(_uncounted_contacts(spec, env.physics))
+            timeouts.add(spec, decision, env.physics)
         hits.update(contact_labels(spec.model, decision.contacts[:1], spec.robot_geoms))
     counts = ", ".join(f"{k} {outcomes[k]}" for k in ("goal", "collision", "arrived", "timeout") if outcomes[k])
     most = f"; hit most: {', '.join(f'{k} ({v})' for k, v in hits.most_common(2))}" if hits else ""
@@ -473,8 +471,8 @@ def decision_findings(env, decisions: int, rng: np.random.Generator) -> list[Fin
             "reward at all; make the goal larger or easier to reach",
         )
     ]
-    if outcomes["timeout"] and outcomes["timeout"] >= TIMEOUT_SHARE * decisions:
-        found.append(_timeout_finding(spec, outcomes["timeout"], decisions, long, pressed))
+    if timeouts.count and timeouts.count >= TIMEOUT_SHARE * decisions:
+        found.append(timeouts.finding(spec, decisions))
     return found
 
 
@@ -491,30 +489,59 @@ def _uncounted_contacts(spec: TaskSpec, physics: Physics) -> set[str]:
     )
 
 
-def _timeout_finding(spec: TaskSpec, timeouts: int, decisions: int, long: int, pressed: Counter) -> Finding:
-    """A warning for the decisions that hit the step cap: how many were longer than it at the
-    motion's speed, how many stalled short of their targets, pressed against what."""
-    cap = spec.motion.max_steps
-    why = []
-    if long:
-        why.append(f"{long} of them longer than that at [motion] speed (raise max_steps or speed)")
-    if timeouts - long:
-        why.append(
-            f"{timeouts - long} stalled short of their targets (the joints never came within [motion] tolerance "
-            f"{spec.motion.tolerance:g}" + (": see dynamics above)" if spec.motion.mode == "dynamic" else ")")
+@dataclasses.dataclass
+class _Timeouts:
+    """Where the random decisions that hit the step cap were when it came."""
+
+    count: int = 0
+    long: int = 0  # their straight line is longer than the cap at the motion's speed
+    resting: int = 0  # stalled at rest (under settle_velocity) short of their targets
+    gap: float = 0.0  # the farthest a resting one stayed from a target (rad or m)
+    pressed: Counter = dataclasses.field(default_factory=Counter)  # contacts that do not count, at the end
+
+    def add(self, spec: TaskSpec, decision, physics: Physics) -> None:
+        self.count += 1
+        planned = np.abs(decision.targets - decision.qpos[0, spec.action_qpos]) / spec.joint_step
+        if np.max(planned) > spec.motion.max_steps:
+            self.long += 1
+            return
+        if np.max(np.abs(physics.data.qvel[spec.action_dof])) < spec.motion.settle_velocity:
+            self.resting += 1
+            self.gap = max(self.gap, float(np.max(np.abs(decision.final_qpos[spec.action_qpos] - decision.targets))))
+        self.pressed.update(_uncounted_contacts(spec, physics))
+
+    def finding(self, spec: TaskSpec, decisions: int) -> Finding:
+        """A warning: how many were longer than the cap, how many stalled short of their targets,
+        at rest or still moving, and pressed against what."""
+        why = []
+        if self.long:
+            why.append(f"{self.long} of them longer than that at [motion] speed (raise max_steps or speed)")
+        stalled = self.count - self.long
+        if stalled:
+            rest = (
+                f"{self.resting} at rest, up to {self.gap:.2g} rad or m from a target: sag under gravity "
+                "([motion] gravcomp = true) "
+                "or a push against something"
+                if self.resting
+                else ""
+            )
+            moving = f"{stalled - self.resting} still moving" if stalled > self.resting else ""
+            why.append(
+                f"{stalled} stalled short of their targets, never within [motion] tolerance "
+                f"{spec.motion.tolerance:g} ({'; '.join(part for part in (rest, moving) if part)})"
+            )
+        if self.pressed:
+            why.append(
+                "they ended touching geoms that are not obstacles, which hold a motion up without ending it: "
+                + ", ".join(f"{pair} ({n})" for pair, n in self.pressed.most_common(3))
+                + " (name those in [obstacles] to make such contacts collisions)"
+            )
+        return Finding(
+            "warn",
+            "decisions",
+            f"{self.count} of {decisions} decisions ({100 * self.count / decisions:.0f}%) hit the step cap "
+            f"([motion] max_steps {spec.motion.max_steps:,}): {'; '.join(why)}",
         )
-    if pressed:
-        why.append(
-            "they ended touching geoms that are not obstacles, which hold a motion up without ending it: "
-            + ", ".join(f"{pair} ({n})" for pair, n in pressed.most_common(3))
-            + " (name those in [obstacles] to make such contacts collisions)"
-        )
-    return Finding(
-        "warn",
-        "decisions",
-        f"{timeouts} of {decisions} decisions ({100 * timeouts / decisions:.0f}%) hit the step cap "
-        f"([motion] max_steps {cap:,}): {'; '.join(why)}",
-    )
 
 
 def run(spec: TaskSpec, env, *, samples: int = 2000, decisions: int = 200, seed: int = 0) -> list[Finding]:

@@ -162,16 +162,24 @@ _PRISTINE_FIELDS = (
 )  # fmt: skip
 
 
-def servo_of(model: mujoco.MjModel, jid: int) -> int:
-    """The position actuator driving joint ``jid`` (one exists after ``add_servos``)."""
+def position_servos(model: mujoco.MjModel) -> dict[int, int]:
+    """Joint id -> the first position actuator driving it (joint transmission, bias -kp·length)."""
+    found: dict[int, int] = {}
     for a in range(model.nu):
         if (
             int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
-            and model.actuator_trnid[a, 0] == jid
             and int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_AFFINE)
             and model.actuator_biasprm[a, 1] < 0
         ):
-            return a
+            found.setdefault(int(model.actuator_trnid[a, 0]), a)
+    return found
+
+
+def servo_of(model: mujoco.MjModel, jid: int) -> int:
+    """The position actuator driving joint ``jid`` (one exists after ``add_servos``)."""
+    servo = position_servos(model).get(int(jid))
+    if servo is not None:
+        return servo
     raise AssertionError(f"no position servo on joint {jid}")
 
 

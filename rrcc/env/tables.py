@@ -5,6 +5,7 @@ refused with the nearest valid one."""
 from __future__ import annotations
 
 import difflib
+import fnmatch
 import math
 from pathlib import Path
 from typing import Any
@@ -75,6 +76,25 @@ class Table:
         if not finite(value) or (check is not None and not check(value)):
             raise self.error(key, expected, value)
         return float(value)
+
+    def joint_names(self, key: str, known: list[str], *, required: bool = True) -> list[str]:
+        """Joint names from names or fnmatch patterns over ``known``, each pattern's matches in
+        model order; left out and not ``required``: none."""
+        raw = self.take(key, (str, list), ... if required else [])
+        patterns = [raw] if isinstance(raw, str) else raw
+        if not patterns and not required:
+            return []
+        if not patterns:
+            raise self.error(key, "at least one joint name or name pattern", raw)
+        names: list[str] = []
+        for pattern in patterns:
+            if not isinstance(pattern, str):
+                raise self.error(key, "joint names or name patterns (strings)", raw)
+            matched = [n for n in known if fnmatch.fnmatchcase(n, pattern)]
+            if not matched:
+                raise self.error(key, f"joints of the model (it has {', '.join(known) or 'none'})", pattern)
+            names.extend(n for n in matched if n not in names)
+        return names
 
     def finish(self) -> None:
         """Refuse the keys no one asked for, naming the nearest valid key."""

@@ -56,6 +56,9 @@ class Reach(base.Task):
             physics.data.qvel[:] = 0.0
             physics.data.ctrl[:] = 0.0
             physics.data.ctrl[spec.servos] = physics.data.qpos[spec.action_qpos]
+            # The model's own servos on other joints hold them where they start (a length of gear·q).
+            gear = physics.model.actuator_gear[spec.other_servos, 0]
+            physics.data.ctrl[spec.other_servos] = gear * physics.data.qpos[spec.other_servo_qpos]
         super().initialize_episode(physics)
 
     def initial_qpos(self, physics: Physics) -> np.ndarray:

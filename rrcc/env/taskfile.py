@@ -12,7 +12,6 @@ The README documents the format field by field.
 from __future__ import annotations
 
 import dataclasses
-import fnmatch
 import math
 import sys
 import tomllib
@@ -25,16 +24,16 @@ import numpy as np
 
 from rrcc import config as config_lib
 from rrcc import resources, schema
+from rrcc.env import constraints
 from rrcc.env import servos as servo_lib
-from rrcc.env.names import body_label, equality_label, geom_labels, listing, matching
+from rrcc.env.names import body_label, geom_labels, listing, matching
 from rrcc.env.tables import Table, TaskFileError, finite, nearest
 from rrcc.spaces import GridBox
 
 POINT_KINDS = ("site", "body", "geom")
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 MAX_CELLS = config_lib.MAX_CELLS
-HOLD_PREFIX = "rrcc_hold_"
-"""The names of the equality constraints that ``[motion] hold`` adds, before the joint's name."""
+HOLD_PREFIX = constraints.HOLD_PREFIX
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -52,6 +51,8 @@ class TaskSpec:
     action_qpos: np.ndarray
     action_dof: np.ndarray
     servos: np.ndarray  # actuator id driving each action joint
+    other_servos: np.ndarray  # the model's position servos on other joints: they hold them where the task starts
+    other_servo_qpos: np.ndarray  # the qpos address of each one's joint
     point_kind: str
     point_name: str
     point_id: int
@@ -110,15 +111,15 @@ def load(name_or_path: str | Path) -> TaskSpec:
     state_t = Table(path, "state", data.get("state"))
     action_t = Table(path, "action", data.get("action"))
     motion_t = Table(path, "motion", data.get("motion"))
-    state_names = _joint_names(state_t, "joints", spec_joints)
-    action_names = _joint_names(action_t, "joints", spec_joints)
+    state_names = state_t.joint_names("joints", spec_joints)
+    action_names = action_t.joint_names("joints", spec_joints)
 
     added = servo_lib.add_servos(mj_spec, action_names, servo_kp or 1.0, servo_kv or 0.0)
-    held = _add_holds(motion_t, mj_spec, spec_joints, action_names)
-    gravcomp = _compensate_gravity(motion_t, mj_spec, action_names)
+    held = constraints.add_holds(motion_t, mj_spec, spec_joints, action_names)
+    gravcomp = constraints.compensate_gravity(motion_t, mj_spec, action_names)
     model = _compile(mj_spec, model_path, path)
     _check_timestep(model, model_path, path)
-    disabled = _disable_equality(motion_t, model)
+    disabled = constraints.disable_equality(motion_t, model)
     state = _grid_box(state_t, state_names, model, "grid")
     action = _grid_box(action_t, action_names, model, "cells")
     state_t.finish()
@@ -126,25 +127,24 @@ def load(name_or_path: str | Path) -> TaskSpec:
 
     point_kind, point_name, point_id, goal_low, goal_high = _goal(Table(path, "goal", data.get("goal")), model)
     initial_qpos, jitter = _initial(Table(path, "initial", data.get("initial"), required=False), model, state)
-    _set_holds(model, held, initial_qpos)
+    constraints.set_holds(model, held, initial_qpos)
     robot, obstacles, pairs = _collisions(Table(path, "obstacles", data.get("obstacles")), model, action_names)
     motion = _motion(motion_t, len(action_names))
     _check_span(motion, action, model, path)
     agent = _agent(Table(path, "agent", data.get("agent"), required=False))
 
-    servos = np.array([servo_lib.servo_of(model, _joint_id(model, n)) for n in action_names], dtype=np.int64)
+    servos, other_servos, other_servo_qpos = _servo_ids(model, action_names)
     state_qpos, state_dof = _addresses(model, state_names)
     action_qpos, action_dof = _addresses(model, action_names)
-    note = ""
-    if added:
-        joints = [action_names[i] for i in added]
-        note = _servo_gains(model, servos[added], action_dof[added], initial_qpos, (servo_kp, servo_kv), joints, path)
+    joints = [action_names[i] for i in added]
+    note = _servo_gains(model, servos[added], action_dof[added], initial_qpos, (servo_kp, servo_kv), joints, path)
     # The fields of a TaskSpec in its order: a table reads better than a column.
     # fmt: off
     spec = TaskSpec(
         name=path.stem, path=path, model_path=model_path, model=model, state=state, action=action,
         state_qpos=state_qpos, state_dof=state_dof, action_qpos=action_qpos, action_dof=action_dof,
-        servos=servos, point_kind=point_kind, point_name=point_name, point_id=point_id,
+        servos=servos, other_servos=other_servos, other_servo_qpos=other_servo_qpos,
+        point_kind=point_kind, point_name=point_name, point_id=point_id,
         goal_low=goal_low, goal_high=goal_high, initial_qpos=initial_qpos, jitter=jitter,
         robot_geoms=robot, obstacle_geoms=obstacles, collision_pairs=pairs, motion=motion,
         max_decisions=max_decisions, agent=agent,
@@ -317,25 +317,6 @@ def _check_span(motion: config_lib.Motion, action: GridBox, model: mujoco.MjMode
             f"range takes at most {config_lib.MAX_STEPS:,} physics steps of {model.opt.timestep:g} s "
             f"(at least {least[i]:.6g} for {action.names[i]!r}), found {list(motion.speed)}"
         )
-
-
-def _joint_names(table: Table, key: str, known: list[str], *, required: bool = True) -> list[str]:
-    """Joint names from names or fnmatch patterns, each pattern in model order."""
-    raw = table.take(key, (str, list), ... if required else [])
-    patterns = [raw] if isinstance(raw, str) else raw
-    if not patterns and not required:
-        return []
-    if not patterns:
-        raise table.error(key, "at least one joint name or name pattern", raw)
-    names: list[str] = []
-    for pattern in patterns:
-        if not isinstance(pattern, str):
-            raise table.error(key, "joint names or name patterns (strings)", raw)
-        matched = [n for n in known if fnmatch.fnmatchcase(n, pattern)]
-        if not matched:
-            raise table.error(key, f"joints of the model (it has {', '.join(known) or 'none'})", pattern)
-        names.extend(n for n in matched if n not in names)
-    return names
 
 
 def _grid_box(table: Table, names: list[str], model: mujoco.MjModel, cells_key: str) -> GridBox:
@@ -518,61 +499,6 @@ def _moving_bodies(model: mujoco.MjModel, joint_names: list[str]) -> np.ndarray:
     return moving
 
 
-def _add_holds(table: Table, mj_spec: mujoco.MjSpec, known: list[str], action_names: list[str]) -> list[str]:
-    """[motion] hold: for each joint named, an equality constraint (``HOLD_PREFIX`` + its name) that
-    keeps it where the task starts it (``_set_holds`` sets the value once the start is known)."""
-    held = _joint_names(table, "hold", known, required=False)
-    for joint in held:
-        if joint in action_names:
-            raise table.error("hold", "joints that are not action joints (a servo drives those)", joint)
-        kind = mj_spec.joint(joint).type
-        if kind not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
-            raise table.error("hold", "hinge or slide joints (one number each)", joint)
-        # One joint alone: qpos - qpos0 = data[0]. Twice the timestep: MuJoCo's stiffest stable constraint.
-        timestep = mj_spec.option.timestep
-        mj_spec.add_equality(
-            name=HOLD_PREFIX + joint, type=mujoco.mjtEq.mjEQ_JOINT, name1=joint, solref=[2 * timestep, 1.0]
-        )
-    return held
-
-
-def _compensate_gravity(table: Table, mj_spec: mujoco.MjSpec, action_names: list[str]) -> bool:
-    """[motion] gravcomp: whether MuJoCo cancels the weight of every body the action joints move
-    (``gravcomp="1"`` on them, set before compiling: MuJoCo counts such bodies then)."""
-    gravcomp = table.take("gravcomp", bool, False)
-    if gravcomp:
-        for joint in action_names:
-            body = mj_spec.joint(joint).parent
-            for moved in [body, *body.find_all(mujoco.mjtObj.mjOBJ_BODY)]:
-                moved.gravcomp = 1.0
-    return gravcomp
-
-
-def _set_holds(model: mujoco.MjModel, held: list[str], qpos: np.ndarray) -> None:
-    """Hold each joint of ``held`` at its value in ``qpos``."""
-    for joint in held:
-        eq = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, HOLD_PREFIX + joint)
-        adr = model.jnt_qposadr[_joint_id(model, joint)]
-        model.eq_data[eq, :5] = [qpos[adr] - model.qpos0[adr], 0.0, 0.0, 0.0, 0.0]
-
-
-def _disable_equality(table: Table, model: mujoco.MjModel) -> tuple[str, ...]:
-    """[motion] disable_equality: switch the named equality constraints off (names, ``equality#k``
-    labels or patterns); their labels."""
-    value = table.take("disable_equality", (str, list), [])
-    labels = [equality_label(model, e) for e in range(model.neq)]
-    off: list[int] = []
-    for pattern in [value] if isinstance(value, str) else value:
-        hits = matching(labels, pattern) if isinstance(pattern, str) else np.array([], dtype=np.int64)
-        if not hits.size:
-            known = f"it has {listing(labels)}" if labels else "it has none"
-            expected = f"names or equality#k labels of equality constraints ({known})"
-            raise table.error("disable_equality", expected, pattern)
-        off += [int(e) for e in hits if e not in off]
-    model.eq_active0[off] = 0
-    return tuple(labels[e] for e in off)
-
-
 def _motion(table: Table, n: int) -> config_lib.Motion:
     """The [motion] table; the defaults are ``rrcc.config.Motion``'s."""
     default = {f.name: f.default for f in dataclasses.fields(config_lib.Motion)}
@@ -603,8 +529,20 @@ def _motion(table: Table, n: int) -> config_lib.Motion:
     )
 
 
+def _servo_ids(model: mujoco.MjModel, action_names: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The servo of each action joint; the model's position servos on other joints, and their
+    joints' qpos addresses."""
+    servos = np.array([servo_lib.servo_of(model, _joint_id(model, n)) for n in action_names], dtype=np.int64)
+    others = {j: a for j, a in servo_lib.position_servos(model).items() if a not in servos}
+    qpos = np.array([model.jnt_qposadr[j] for j in others], dtype=np.int64)
+    return servos, np.array(list(others.values()), dtype=np.int64), qpos
+
+
 def _servo_gains(model, actuators, dofs, qpos, given, joints, path: Path) -> str:
-    """``rrcc.env.servos.set_added_gains``, its refusal of unstable gains named as this file's error."""
+    """``rrcc.env.servos.set_added_gains``, its refusal of unstable gains named as this file's error
+    ("" when rrcc added no servo)."""
+    if not joints:
+        return ""
     try:
         return servo_lib.set_added_gains(model, actuators, dofs, qpos, given, joints)
     except servo_lib.UnstableGains as err:
