@@ -497,7 +497,7 @@ def test_weld_findings_are_for_dynamic_mode_only(tmp_path):
 # A planar arm in the vertical x-z plane: shoulder and elbow are action joints (servos added),
 # the wrist has no actuator and falls under gravity.
 HANGING = """
-<mujoco><option timestep="0.002"/>
+<mujoco><compiler angle="radian"/><option timestep="0.002"/>
   <default><joint type="hinge" axis="0 1 0" damping="0.05" armature="0.01"/>
     <geom type="capsule" size="0.02" mass="0.3"/></default>
   <worldbody>
@@ -621,3 +621,19 @@ def test_the_added_servos_are_noted_when_a_command_switches_to_dynamic_motion(tm
     assert "added position servos" not in capsys.readouterr().err
     assert cli.main(["demo", str(path), "--decisions", "1", "--motion", "dynamic"]) == 0
     assert "rrcc: note: " in capsys.readouterr().err
+
+
+def test_the_models_own_servo_on_another_joint_holds_it_where_the_task_starts_it(tmp_path):
+    servo = '<actuator><position name="wrist_servo" joint="wrist" kp="50" kv="1"/></actuator>'
+    (tmp_path / "hanging.xml").write_text(HANGING.replace("</worldbody>", "</worldbody>" + servo))
+    (tmp_path / "hanging.toml").write_text(
+        HANGING_TASK.replace("[obstacles]", "[initial]\nqpos = { wrist = 0.5 }\n[obstacles]")
+    )
+    spec = load(tmp_path / "hanging.toml")
+    assert spec.other_servos.tolist() == [spec.model.actuator("wrist_servo").id]
+    env = DecisionEnvironment(spec, seed=0)
+    env.reset()
+    assert env.physics.data.ctrl[spec.other_servos].tolist() == [0.5]  # not 0: it would swing the wrist there
+    env.step([0.2, -0.2])
+    # 50 N m/rad against the hand's 0.15 N m of weight: it sags by some 0.003 rad, not 0.5
+    assert abs(env.physics.data.qpos[spec.model.joint("wrist").qposadr[0]] - 0.5) < 0.01
