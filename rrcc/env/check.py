@@ -1,21 +1,27 @@
 """What can be known about a task before training it: ``rrcc check TASK``.
 
-Each check returns ``Finding``s (``ok``, ``warn`` or ``error``), one line each:
+Each check returns ``Finding``s (``ok``, ``warn`` or ``error``), one line for each
+kind of finding (the geoms, bodies or joints listed in it):
 
 - ``start``: the initial state is contact-free (else: the contact pair and its
   depth) and its reaching point outside the goal box. Cheap: ``refuse_bad_start``
   runs it whenever a task is loaded for use (``rrcc.load``, ``rrcc train``).
 - ``contacts``: which robot geoms can touch which obstacles at all, by MuJoCo's own
   filter (same body, explicit pairs, exclusions, parent-child, contype/conaffinity):
-  a robot geom that can touch nothing passes through every obstacle, an obstacle
-  that nothing can touch is not one.
+  a robot body no geom of which can touch anything passes through every obstacle,
+  an obstacle that nothing can touch is not one; a visual-only geom beside a
+  colliding one on its body is a visual copy, only counted.
 - ``servos``: whether the action joints' position servos are stable at the
   model's timestep (``rrcc.env.servos``).
-- ``reach``: random poses in the action box: how many put the reaching point in
-  the goal, how many of those are contact-free.
-- ``decisions``: random decisions from the start, and what they ended in.
+- ``dynamics`` (dynamic mode): equality constraints that hold what the action
+  joints move, joints that move while the robot rests at its start; what the
+  task file's ``[motion]`` switched off, held or compensated (``rrcc.env.constraints``).
+- ``reach``: whether a contact-free pose puts the reaching point in the goal
+  (``rrcc.env.reach``): an error only when geometry proves there is none.
+- ``decisions``: random decisions from the start, what they ended in, and why
+  those that hit the step cap did.
 
-Geoms are named by name, or ``body/geom#k`` (the body's k-th geom) when unnamed.
+Geoms are named as ``rrcc.env.names`` names them: by name, or ``body/geom#k``.
 """
 
 from __future__ import annotations
