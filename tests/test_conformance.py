@@ -18,11 +18,22 @@ from rrcc.env import kernels, taskfile
 from rrcc.env.environment import OUTCOMES, DecisionEnvironment
 from rrcc.env.task import control_environment
 
-TASKS = ["arm3", "arm4", "arm8", "arm16", "arm32", "rod_maze"]  # the planar tasks; jaco has tests/test_own_robot.py
+TASKS = ["arm3", "arm4", "arm8", "arm16", "arm32", "rod_maze"]  # the planar tasks; jaco has tests/test_own_robot.py,
+# jaco_table and manipulator tests/test_real_arms.py
 
 
 def test_the_bundled_tasks():
-    assert resources.bundled_tasks() == ["arm16", "arm3", "arm32", "arm4", "arm8", "jaco", "rod_maze"]
+    assert resources.bundled_tasks() == [
+        "arm16",
+        "arm3",
+        "arm32",
+        "arm4",
+        "arm8",
+        "jaco",
+        "jaco_table",
+        "manipulator",
+        "rod_maze",
+    ]
 
 
 def _joint_limits(spec: taskfile.TaskSpec) -> tuple[np.ndarray, np.ndarray]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import warnings
 
 import matplotlib.image as mpimg
-import mujoco
 import numpy as np
 import pytest
 
