@@ -17,7 +17,7 @@ any budget, which their defaults do not depend on. The row gives the
 interquartile mean (IQM) of that figure over the seeds with its 95% stratified bootstrap
 confidence interval (rliable.library.get_interval_estimates, percentile method), and the
 seeds within H. --plot draws one performance profile per task (rliable): the fraction of runs
-whose score 1 - decisions/H (0: not within H) exceeds tau, with its bootstrap band.
+whose score 1 - decisions/H is at least tau (a run not within H: none), with its bootstrap band.
 """
 
 from __future__ import annotations
@@ -162,8 +162,23 @@ def interval_table(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, i
     return head + out
 
 
+COLORS = {"rrcc": "tab:blue", "SAC": "tab:orange", "PPO": "tab:green"}
+"""Each algorithm's colour in every panel (a second rrcc setting of a task: grey)."""
+
+
+def score(run: dict, horizon: int) -> float:
+    """The performance profile's score: 1 - decisions/H for a run with a greedy path <= 4 within H, else -1."""
+    first = run["first_path_within_threshold"]
+    return -1.0 if first is None or first > horizon else 1.0 - first / horizon
+
+
+def _at_least(scores: np.ndarray, taus: np.ndarray) -> np.ndarray:
+    """The fraction of runs whose score is at least each tau (so tau = 0 counts every run within H)."""
+    return np.array([np.mean(scores >= t) for t in taus])
+
+
 def profile_plot(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int], path: str, reps: int) -> None:
-    """One performance profile per task: the fraction of runs whose score 1 - decisions/H exceeds tau."""
+    """One performance profile per task: the fraction of runs whose score 1 - decisions/H is at least tau."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -176,9 +191,13 @@ def profile_plot(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int
     fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
     for ax, (task, by) in zip(axes[0], tasks.items()):
         h = horizon[task]
-        scores = {label: np.array([[1.0 - censored(r, h) / h] for r in runs]) for label, runs in by.items()}
-        profiles, cis = rly.create_performance_profile(scores, taus, reps=reps)
-        colors = dict(zip(scores, plt.get_cmap("tab10").colors))
+        scores = {label: np.array([[score(r, h)] for r in runs]) for label, runs in by.items()}
+        profiles, cis = rly.create_performance_profile(scores, taus, custom_profile_func=_at_least, reps=reps)
+        colors, used = {}, set()
+        for label, runs in by.items():
+            algo = "rrcc" if runs[0]["algo"] == "rrcc" else label
+            colors[label] = COLORS.get(algo) if algo not in used else "tab:grey"
+            used.add(algo)
         plot_utils.plot_performance_profiles(
             profiles,
             taus,
@@ -186,7 +205,7 @@ def profile_plot(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int
             colors=colors,
             ax=ax,
             xlabel=r"score $\tau$ (1 - decisions / H)",
-            ylabel="fraction of runs > $\\tau$" if ax is axes[0][0] else "",
+            ylabel="fraction of runs $\\geq \\tau$" if ax is axes[0][0] else "",
         )
         ax.set_title(f"{task}, H = {h:,}", fontsize="medium")
         handles = [Line2D([0], [0], color=colors[label]) for label in by]
