@@ -193,7 +193,7 @@ def _support(kind: str, size: np.ndarray, rotation: np.ndarray, u: np.ndarray) -
 def test_outlines_lie_on_the_geoms_surface_and_span_its_projection(axes):
     model, data = _posed(SHAPES)
     for g in range(model.ngeom):
-        kind = geometry.geom_name(model, g)
+        kind = geom_label(model, g)
         size = model.geom_size[g]
         rotation = data.geom_xmat[g].reshape(3, 3)
         world = data.geom_xpos[g] + geometry.surface_points(model, g) @ rotation.T

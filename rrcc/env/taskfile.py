@@ -96,9 +96,8 @@ class TaskSpec:
 
 
 def load(name_or_path: str | Path, *, content: bytes | None = None) -> TaskSpec:
-    """Read, check and resolve a task file (a bundled task name or a path). With ``content``,
-    those bytes are read as the file at the path (a run's own copy of a task file that has
-    since gone): its model is still looked up beside that path."""
+    """Read, check and resolve a task file (a bundled task name or a path); with ``content``, those
+    bytes as the file at the path (a run's copy of a task file since gone; models found beside it)."""
     path = resources.task_path(name_or_path) if content is None else Path(name_or_path)
     data = _read_toml(path, content)
     task = Table(path, "task", data.get("task"))
