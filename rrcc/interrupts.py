@@ -31,8 +31,9 @@ def caused_by_interrupt(err: BaseException | None) -> bool:
 
 @contextlib.contextmanager
 def quiet_while_loading() -> Iterator[None]:
-    """Imports inside this block that an interrupt (SIGINT or SIGTERM) stops end the
-    process at once with exit 130; any other failure is re-raised."""
+    """Inside this block SIGTERM is a KeyboardInterrupt, as Ctrl-C is; an interrupt that
+    escapes the block (one that stopped an import) ends the process at once with exit 130
+    and one line; any other failure is re-raised."""
     previous = signal.signal(signal.SIGTERM, _interrupted)
     try:
         yield
