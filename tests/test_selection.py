@@ -92,12 +92,9 @@ def select(
 ):
     """A Choice for the action weights ``v`` of one state, as the agent makes it."""
     cell, best = np.empty(box.ndim, dtype=np.int64), np.zeros(box.ndim, dtype=np.int64)
-    table, chosen_settings = (
-        coding.action_table(code, box),
-        settings(method, n_random, sweeps, width_floor, norm, start),
-    )
-    previous = NONE if previous is None else previous
-    q, best_q = choose(v, table, chosen_settings, uniforms, temperature, previous, cell, best)
+    table = coding.action_table(code, box)
+    chosen = settings(method, n_random, sweeps, width_floor, norm, start)
+    q, best_q = choose(v, table, chosen, uniforms, temperature, NONE if previous is None else previous, cell, best)
     return selection.Choice(box.centre_of(cell), cell, q, best_q)
 
 

@@ -98,6 +98,9 @@ class Agent:
         self.last_q = math.nan
         self._kernel = kernel.build(config, parts.state_space, action, parts.state_coding, parts.action_coding)
         self._plain = self._kernel.plain()  # what the compiled calls are handed
+        # The state table's arrays, read out once: features() is called per decision.
+        state = self._kernel.state
+        self._masks, self._low, self._high, self._cells = state.masks, state.low, state.high, state.cells
         self._uniforms = np.empty(selection.draws(config.selection, config.width_samples, config.sweeps, action.ndim))
         self._pending = None  # (state features, Choice) awaiting its outcome
         self._next = None  # (observation, state features, Choice) chosen in s'
@@ -153,12 +156,11 @@ class Agent:
 
     def features(self, state: np.ndarray) -> np.ndarray:
         """Indices (int64) of the state's active base features."""
-        table = self._kernel.state
-        return coding.active_at_point(table.masks, self._state_array(state), table.low, table.high, table.cells)
+        return coding.active_at_point(self._masks, self._state_array(state), self._low, self._high, self._cells)
 
     def _state_array(self, state: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(state, dtype=np.float64)
-        if x.shape != self._kernel.state.low.shape:
+        if x.shape != self._low.shape:
             box = self.state_space
             raise ValueError(f"agent state: expected shape ({box.ndim},) for {list(box.names)}, found {x.shape}")
         return x
