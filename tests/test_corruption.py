@@ -398,6 +398,42 @@ def test_every_mutation_of_every_member_is_named_or_harmless(runs, name, kind, f
     _member_case(runs, name, kind, forge)
 
 
+def _member(name: str, change):
+    """The members with member ``name`` replaced by ``change(its array)``."""
+    return lambda raw: {**raw, name: members.npy_bytes(change(_array(raw[name])))}
+
+
+def _corner(x: np.ndarray) -> np.ndarray:
+    y = x.copy()
+    y[0, 0] = 10**9
+    return y
+
+
+def _json_member(name: str, change):
+    return _member(name, lambda x: np.array(json.dumps(change(json.loads(str(x))))))
+
+
+ISSUE_CASES = {  # issue 21's own examples, each forged (its SHA-256 updated)
+    "NaN joint positions": _member("loop_env_qpos", lambda x: np.full_like(x, np.nan)),
+    "float32 weights": _member("weights", lambda x: x.astype(np.float32)),
+    "weights of 1e300": _member("weights", lambda x: np.full_like(x, 1e300)),
+    "a coding rectangle's low corner at 1e9": _member("state_lo", _corner),
+    "a NaN observation": _member("loop_obs_position", lambda x: np.full_like(x, np.nan)),
+    "a garbage RNG state": _member("rng", lambda x: np.array('{"bit_generator": "PCG64", "state": 7}')),
+    "loop_state with an unknown field": _json_member("loop_state", lambda f: {**f, "speed": 1}),
+    "loop_meta without done": _json_member("loop_meta", lambda m: {k: v for k, v in m.items() if k != "done"}),
+}
+
+
+@pytest.mark.parametrize("case", ISSUE_CASES)
+def test_the_issue_s_examples_are_named(runs, case):
+    copy = _copy(runs, re.sub(r"\W+", "_", f"issue-{case}"))
+    path = copy / "seed_0" / "checkpoint.npz"
+    _write(path, ISSUE_CASES[case](_read(path)), forge=True)
+    _judge(runs, copy, [path], f"issue 21: {case}, forged")
+    assert not TABLE[-1]["eval"].startswith("same") and not TABLE[-1]["resume"].startswith("same")
+
+
 # --- the checkpoint file, and the record files -------------------------------------
 
 

@@ -357,8 +357,8 @@ def open_checkpoint(source: str | Path) -> tuple[taskfile.TaskSpec, Agent, RunOp
     run = run_of_checkpoint(path)
     if not (run / SETTINGS).is_file():
         raise FileNotFoundError(
-            f"{path}: {run / SETTINGS} does not exist: expected a checkpoint inside a run folder "
-            f"(RUN/seed_N/{CHECKPOINT}), whose settings say how it was trained"
+            f"{path}: no {SETTINGS} in {run}: expected a checkpoint inside a run folder "
+            f"(RUN/seed_N/{CHECKPOINT}), whose settings say how it was trained ({run / SETTINGS} does not exist)"
         )
     options = saved_options(run)
     seed = seed_of(path.parent)
