@@ -217,7 +217,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 def _outside_rrcc() -> int:
     """The warnings stack level of the first caller outside the rrcc package."""
-    package = str(Path(__file__).resolve().parent)
+    package = str(Path(__file__).resolve().parents[1])  # rrcc/, not rrcc/env/: runs/ and cli/ are rrcc too
     frame, level = sys._getframe(1), 1
     while frame is not None and frame.f_code.co_filename.startswith(package):
         frame, level = frame.f_back, level + 1
