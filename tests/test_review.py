@@ -79,9 +79,10 @@ class _Review:
         found = (re.match(r"\s+(\S+) alone: (\S+)$", line) for line in self.lines)
         return {m.group(1): m.group(2) for m in found if m}
 
-    def stop(self) -> int:
-        """Ctrl-C; the exit status, once every process it started has ended and been reaped."""
-        self.process.send_signal(signal.SIGINT)
+    def stop(self, signum: int = signal.SIGINT) -> int:
+        """Ctrl-C (or ``signum``); the exit status, once every process it started has ended and
+        been reaped."""
+        self.process.send_signal(signum)
         code = self.process.wait(timeout=30)
         for pid in self.children:  # reaped by the review itself, so gone, not defunct
             assert not psutil.pid_exists(pid) or psutil.Process(pid).status() != psutil.STATUS_ZOMBIE, pid
@@ -241,7 +242,8 @@ def test_a_listener_on_reruns_default_port_hears_nothing(tmp_path, default_port_
         if how == ["--web"]:
             with urllib.request.urlopen(review.links()["seed_0/path.rrd"]) as page:
                 assert b"re_viewer" in page.read()
-        assert review.stop() == 0
+        # SIGTERM (a kill, a closed terminal's SIGHUP alike) stops it as Ctrl-C does: rerun too
+        assert review.stop(signal.SIGTERM if how == ["--web"] else signal.SIGINT) == 0
     # A display that is set but cannot be reached: the native viewer starts and fails. (Before
     # issue 20, rerun's spawn found the listener here and streamed to it.)
     unreachable = {**_headless(), "DISPLAY": ":97"}

@@ -17,11 +17,12 @@ reaped before this returns.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import signal
 import tempfile
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import rerun as rr
@@ -67,7 +68,7 @@ def review(
     viewer's page. ViewerError with rerun's reason when a viewer cannot start."""
     if mode not in MODES:
         raise ValueError(f"review: expected a mode in {MODES}, found {mode!r}")
-    with tempfile.TemporaryDirectory(prefix="rrcc-review-") as folder:
+    with _stopped_by_signals(), tempfile.TemporaryDirectory(prefix="rrcc-review-") as folder:
         curves = _curves(runs, Path(folder) / CURVES)
         if mode == "native":
             files = [f for run in runs for f in run.files]
@@ -88,6 +89,25 @@ def review(
                 return _screenshot(runs, server, viewer, screenshot, say)
             finally:
                 viewer.stop()
+
+
+@contextlib.contextmanager
+def _stopped_by_signals() -> Iterator[None]:
+    """SIGTERM and SIGHUP (a closed terminal, a dropped ssh) end the review as Ctrl-C does, so
+    that the viewer it started is stopped and reaped rather than left running without it."""
+    previous = {}
+    with contextlib.suppress(ValueError):  # not the main thread: signals stay as they are
+        for signum in (signal.SIGTERM, signal.SIGHUP):
+            previous[signum] = signal.signal(signum, _interrupt)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def _curves(runs: Sequence[Run], path: Path) -> Path | None:
