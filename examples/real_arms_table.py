@@ -1,8 +1,9 @@
 """docs/results.md's "Real arms" rows from run folders RUNS/TASK-MODE (the seeds finished so far).
 
-    python examples/real_arms_table.py RUNS
+    python examples/real_arms_table.py RUNS [RATES]
 
-A run folder is ``rrcc train TASK --seeds 10 --motion MODE --out RUNS/TASK-MODE``.
+A run folder is ``rrcc train TASK --seeds 10 --motion MODE --out RUNS/TASK-MODE``;
+RATES is what ``python examples/rates.py TASK ...`` printed, one line a task.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import sys
 from pathlib import Path
 
 RUNS = Path(sys.argv[1] if len(sys.argv) > 1 else "runs")
+RATES = Path(sys.argv[2]) if len(sys.argv) > 2 else None
 ARMS = [  # name, task, package, check verdict, picture
     (
         "Kinova Jaco under a table (bundled)",
@@ -75,8 +77,20 @@ def mode(task: str, motion: str) -> tuple[str, str, str]:
     )
 
 
+def per_cpu_second() -> dict[str, str]:
+    """Task -> random decisions per CPU second, from RATES ("TASK: N decisions/s wall, M per CPU second")."""
+    if RATES is None:
+        return {}
+    found = {}
+    for line in RATES.read_text().splitlines():
+        task, _, rest = line.partition(": ")
+        found[task.removesuffix("/task.toml")] = f"{int(rest.split(', ')[1].split()[0]):,}"
+    return found
+
+
 if __name__ == "__main__":
+    rates = per_cpu_second()
     for name, task, package, verdict, picture in ARMS:
         k, d = mode(task, "kinematic"), mode(task, "dynamic")
         cells = [name, package, f"`{task}`", verdict, f"[picture](img/{picture})", k[0], d[0]]
-        print("| " + " | ".join([*cells, f"{k[1]} / {d[1]}", f"{k[2]} / {d[2]}"]) + " |")
+        print("| " + " | ".join([*cells, f"{k[1]} / {d[1]}", f"{k[2]} / {d[2]}", rates.get(task, "-")]) + " |")
