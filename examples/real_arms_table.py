@@ -20,7 +20,7 @@ ARMS = [  # name, task, package, check verdict, picture
         "Kinova Jaco under a table (bundled)",
         "jaco_table",
         "dm_control",
-        "0 errors, 0 warnings: ready to train",
+        "0 errors, 1 warning (no random decision reached the goal)",
         "real_jaco_table.png",
     ),
     (
