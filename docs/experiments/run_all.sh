@@ -61,6 +61,7 @@ train defaults-arm8-15k-held arm8 --decisions 15000 --seeds $held --workers 2
 train defaults-rod_maze-10k-held rod_maze --decisions 10000 --seeds $held --workers 2
 train defaults-arm3-15k-held arm3 --decisions 15000 --seeds $held --workers 2
 train defaults-arm4-15k-held arm4 --decisions 15000 --seeds $held --workers 2
+train defaults-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2
 python docs/experiments/table.py "$runs"/defaults-*-held
 
 # Short schedules (docs/results.md, "One short schedule for the small tasks?"): the defaults with
@@ -165,10 +166,11 @@ if python -c "import stable_baselines3" 2>/dev/null; then
     --rrcc-set anneal_decisions=15000 trace_decay=0.9 temperature_end=0.05
   # 18 December, over seeds (docs/results.md, "Over seeds, with rliable"): rrcc with the defaults and only
   # --decisions on seeds 10-29, SAC and PPO (their defaults) on seeds 10 and up, one JSON per run in
-  # $runs/peers; then rliable's IQM table and the performance profiles, with the SAC and PPO seeds of the
-  # rows above. Under load SAC takes 30-45 minutes a seed on the rod.
-  mkdir -p "$runs/peers"
-  one() { name=$1; shift; [ -f "$runs/peers/$name.json" ] || python benchmarks/peers.py "$@" --threads 1 --json "$runs/peers/$name.json"; }
+  # benchmarks/results/peers_seeds; then rliable's IQM table and the performance profiles, with the SAC and
+  # PPO seeds of the rows above. Under load SAC took 45 minutes a seed on the rod.
+  seeded=benchmarks/results/peers_seeds
+  mkdir -p $seeded
+  one() { name=$1; shift; [ -f "$seeded/$name.json" ] || python benchmarks/peers.py "$@" --threads 1 --json "$seeded/$name.json"; }
   seeds=$(seq 10 29)
   one rrcc_arm8 --tasks arm8 --algos rrcc --decisions 15000 --seeds $seeds
   one rrcc_rod_maze --tasks rod_maze --algos rrcc --decisions 10000 --seeds $seeds
@@ -177,9 +179,10 @@ if python -c "import stable_baselines3" 2>/dev/null; then
   one ppo_arm8_s10 --tasks arm8 --algos ppo --decisions 25000 --seeds 10
   one sac_rod_maze_s10 --tasks rod_maze --algos sac --decisions 10000 --seeds 10
   for s in 10 11 12 13 14; do one ppo_rod_maze_s$s --tasks rod_maze --algos ppo --decisions 10000 --seeds $s; done
-  for s in 11 12 13 14; do one sac_rod_maze_s$s --tasks rod_maze --algos sac --decisions 10000 --seeds $s; done
-  python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png "$runs"/peers/*.json \
-    benchmarks/results/peers_deep_{rod_maze,arm3,arm4,arm8}.json benchmarks/results/peers_sac_arm8_seed1.json
+  one sac_rod_maze_s11 --tasks rod_maze --algos sac --decisions 10000 --seeds 11
+  python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png $seeded/*.json \
+    benchmarks/results/peers_rod_maze.json benchmarks/results/peers_deep_{arm3,arm4,arm8}.json \
+    benchmarks/results/peers_sac_arm8_seed1.json
 fi
 
 # Plots for docs/results.md.
