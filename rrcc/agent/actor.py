@@ -98,9 +98,11 @@ class Agent:
         self.last_q = math.nan
         self._kernel = kernel.build(config, parts.state_space, action, parts.state_coding, parts.action_coding)
         self._plain = self._kernel.plain()  # what the compiled calls are handed
-        # The state table's arrays, read out once: features() is called per decision.
+        # Read out once for the calls around a decision (features, learn, the trace): the
+        # state table's arrays, the action masks, the update rule as handed over.
         state = self._kernel.state
         self._masks, self._low, self._high, self._cells = state.masks, state.low, state.high, state.cells
+        self._action_masks, self._rule = self._kernel.action.masks, tuple(self._kernel.rule)
         self._uniforms = np.empty(selection.draws(config.selection, config.width_samples, config.sweeps, action.ndim))
         self._pending = None  # (state features, Choice) awaiting its outcome
         self._next = None  # (observation, state features, Choice) chosen in s'
@@ -293,7 +295,7 @@ class Agent:
         """The last TD error applied to the trace's decisions; then the decision just
         learnt from joins the trace (``keep``) or the trace is cleared."""
         t = self.trace
-        kernel.trace(self.weights, self.last_td, tuple(t.rows()), t.size, self._plain)
+        kernel.trace(self.weights, self.last_td, tuple(t.rows()), t.size, self._action_masks, self._rule)
         if keep:
             t.push(f, cell)
         else:
@@ -312,7 +314,7 @@ class Agent:
         in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
         cell = np.asarray(cell, dtype=np.int64)
         q_tm1, error = kernel.learn(
-            self.weights, features, cell, float(r_t), float(discount_t), float(q_t), self._plain
+            self.weights, features, cell, float(r_t), float(discount_t), float(q_t), self._action_masks, self._rule
         )
         self.decisions += 1
         self.last_td, self.last_q = error, q_tm1

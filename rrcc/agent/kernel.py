@@ -10,7 +10,8 @@ Python hands the records over as plain tuples (``Kernel.plain``; a Held or Trans
 ``tuple(...)``): numba finds the type of a plain tuple of arrays and numbers in C, that of
 a NamedTuple in Python on every call, some ten times slower (several µs per decision).
 The entries name them again (``named``; free in compiled code), and every kernel below
-them takes the records.
+them takes the records. Each array handed over costs its unboxing, so ``learn`` and
+``trace``, a few µs of work each, are handed only the action masks and the rule.
 """
 
 from __future__ import annotations
@@ -133,18 +134,25 @@ def select(
 
 @numba.njit(cache=True)
 def learn(
-    w: np.ndarray, f: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float, q_t: float, kernel: tuple
+    w: np.ndarray,
+    f: np.ndarray,
+    cell: np.ndarray,
+    r_t: float,
+    discount_t: float,
+    q_t: float,
+    masks: np.ndarray,
+    rule: tuple,
 ) -> tuple[float, float]:
-    """``rule.td_update`` for the active state features ``f`` and the action ``cell``."""
-    k = named(kernel)
-    return td_update(w, f, coding.active_at_cell(k.action.masks, cell), r_t, discount_t, q_t, k.rule)
+    """``rule.td_update`` for the active state features ``f`` and the action ``cell``
+    (``masks``: the action coding's; ``rule``: the kernel's UpdateRule, plain)."""
+    return td_update(w, f, coding.active_at_cell(masks, cell), r_t, discount_t, q_t, UpdateRule(*rule))
 
 
 @numba.njit(cache=True)
-def trace(w: np.ndarray, error: float, held: tuple, size: int, kernel: tuple) -> None:
-    """``traces.apply`` of the TD ``error`` to the first ``size`` rows of ``held`` (a Held)."""
-    k = named(kernel)
-    traces.apply(w, error, traces.Held(*held), size, k.action, k.rule)
+def trace(w: np.ndarray, error: float, held: tuple, size: int, masks: np.ndarray, rule: tuple) -> None:
+    """``traces.apply`` of the TD ``error`` to the first ``size`` rows of ``held`` (a Held)
+    (``masks``: the action coding's; ``rule``: the kernel's UpdateRule, plain)."""
+    traces.apply(w, error, traces.Held(*held), size, masks, UpdateRule(*rule))
 
 
 @numba.njit(cache=True)

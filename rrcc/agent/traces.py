@@ -25,7 +25,6 @@ import numba
 import numpy as np
 
 from rrcc.agent import coding, qfunction
-from rrcc.agent.coding import ActionTable
 from rrcc.agent.rule import UpdateRule
 
 CUTOFF = 1e-3
@@ -115,12 +114,11 @@ class Trace:
 
 
 @numba.njit(cache=True)
-def apply(w: np.ndarray, error: float, held: Held, size: int, action: ActionTable, rule: UpdateRule) -> None:
+def apply(w: np.ndarray, error: float, held: Held, size: int, masks: np.ndarray, rule: UpdateRule) -> None:
     """w += α δ c_k φ_k for the first ``size`` decisions k of ``held`` (eq. 11 with its
-    step scaled by c_k), δ = ``error``."""
+    step scaled by c_k), δ = ``error``; ``masks`` are the action coding's."""
     # Arrays taken out of the records once: a field read in the loop counts a reference.
     features, counts, cells, coefficients = held.features, held.counts, held.cells, held.coefficients
-    masks = action.masks
     g = np.empty(64 * masks.shape[2], dtype=np.int64)
     words = np.empty(masks.shape[2], dtype=np.uint64)
     for i in range(size):
