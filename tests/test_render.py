@@ -113,6 +113,7 @@ def test_without_a_headless_opengl_the_outlines_are_drawn_with_a_note(arm, tmp_p
         render.render(arm, tmp_path / "x.png", view="below")
 
 
+@pytest.mark.slow  # two child processes, each with an OpenGL context
 def test_the_3d_picture_shows_the_goal_box_where_mujoco_can_render(arm, tmp_path):
     low, high = np.array([-0.5, -0.3, 0.0]), np.array([0.5, 0.3, 1.0])
     image, note = offscreen.picture(arm, (low, high), "front", size=(320, 240))
