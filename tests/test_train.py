@@ -353,7 +353,7 @@ def test_eval_of_a_checkpoint_outside_a_run_folder_says_so(tmp_path, capsys):
     loose.write_bytes((out / "seed_0" / "checkpoint.npz").read_bytes())
     assert cli.main(["eval", str(loose)]) == 2
     err = capsys.readouterr().err
-    assert f"{loose}: {tmp_path / 'settings.json'} does not exist: expected a checkpoint inside a run folder" in err
+    assert f"{loose}: no settings.json in {tmp_path}: expected a checkpoint inside a run folder" in err
     assert "--resume" not in err
 
 
