@@ -532,7 +532,11 @@ def serve() -> None:
 
 
 def against(other: Path, args) -> dict:
-    """Table 5, printed; returns its figures."""
+    """Table 5, printed; returns its figures. Both processes run on one core (where the
+    system can pin them): two cores of a shared machine can run at different speeds."""
+    cores = os.sched_getaffinity(0) if hasattr(os, "sched_setaffinity") else None
+    if cores:
+        os.sched_setaffinity(0, {min(cores)})  # the worker inherits it
     env = {**os.environ, "PYTHONPATH": str(other.resolve())}
     worker = subprocess.Popen(
         [sys.executable, __file__, "--serve"], env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
@@ -560,6 +564,8 @@ def against(other: Path, args) -> dict:
     finally:
         worker.stdin.close()
         worker.wait()
+        if cores:
+            os.sched_setaffinity(0, cores)
     report = {name: statistics.median(r[name] for r in runs) for name in runs[0]}
     print(
         f"select+update ({args.joints} joints, {args.selection}, {decisions} decisions x {args.repeats} runs, "
