@@ -8,6 +8,7 @@ import dm_env
 import numpy as np
 import pytest
 
+from rrcc.agent import actor
 from rrcc.agent.actor import Agent
 from rrcc.config import AgentConfig
 
@@ -59,6 +60,17 @@ def test_env_constructor_takes_task_defaults_and_overrides(make_box):
     np.testing.assert_array_equal(agent.action_coding.hi, twin.action_coding.hi)
     with pytest.raises(ValueError, match="unknown agent setting 'sweep'"):
         Agent(env, sweep=3)
+
+
+def test_an_agent_is_made_from_an_env_or_from_its_parts(make_box):
+    env = fake_env(make_box)
+    spec = env.task_spec
+    made = Agent(parts=actor.drawn(spec.state, spec.action, spec.agent, 7))
+    np.testing.assert_array_equal(run(made, 30), run(Agent(env, seed=7), 30))
+    with pytest.raises(TypeError, match="found neither"):
+        Agent()
+    with pytest.raises(TypeError, match="found both"):
+        Agent(env, parts=actor.drawn(spec.state, spec.action, spec.agent, 7))
 
 
 def test_same_seed_same_actions_and_weights(make_box):

@@ -3,8 +3,9 @@ through which ``rrcc.Agent`` hands its records to the kernels below.
 
 A ``Kernel`` holds what these calls read besides a decision's own arguments, each part
 built once per agent by the module that owns it (``build``): the state and action codings
-on their boxes (``coding.state_table``, ``coding.action_table``), the selection's settings (``selection.settings_for``),
-the update rule (``rule.update_rule``) and the work buffers (``workspace.work_buffers``).
+on their boxes (``coding.state_table``, ``coding.action_table``), the selection's
+settings (``selection.settings_for``), the update rule (``rule.update_rule``) and the
+work buffers (``workspace.work_buffers``).
 
 Python hands the records over as plain tuples (``Kernel.plain``; a Held or Transitions as
 ``tuple(...)``): numba finds the type of a plain tuple of arrays and numbers in C, that of
@@ -86,12 +87,11 @@ def decide(
     active features, the selection (``selection.choose``; ``previous`` the last decision's
     cell, empty if none), the best cell met and the chosen cell's centre (as
     GridBox.centre_of computes it). Then, if ``learn`` = (True, f, cell, r_t, discount_t)
-    of the previous decision, eqs. 9-11 for
-    it with q_t the best Q met (Q-learning) or the chosen Q (SARSA), on the weights
-    ``w`` before this update. Returns (number of features, Q chosen, best Q met,
+    of the previous decision, eqs. 9-11 for it with q_t the best Q met (Q-learning) or
+    the chosen Q (SARSA), on the weights ``w`` before this update. Returns (number of features, Q chosen, best Q met,
     Q(s, a) before the update, TD error; NaN for both when not learning)."""
     k = named(kernel)
-    state, table, settings, rule = k.state, k.action, k.selection, k.rule  # read once: see module docstring
+    state, table, settings, rule = k.state, k.action, k.selection, k.rule
     f, cell, best_cell, action = out
     if stream != 0:
         pcg64.fill(stream, uniforms)
