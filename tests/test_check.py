@@ -490,6 +490,36 @@ def test_a_named_weld_is_named_and_switched_off_by_its_name_or_a_pattern(tmp_pat
         _welded(tmp_path, name='name="grip"', motion='disable_equality = ["equality#3"]\n')
 
 
+# Two finger joints on the forearm, coupled to each other by a joint equality and a fixed
+# tendon, as dm_control's manipulator couples its hand: they move with the arm and resist
+# no action joint. A coupling of the elbow j2 to a finger does.
+FINGERS = (
+    '<body name="finger" pos="0.3 0 0"><joint name="f1" type="hinge" axis="0 0 1" range="-1 1"/>'
+    '<geom type="sphere" size="0.005" mass="0.01" contype="0" conaffinity="0"/>'
+    '<body name="tip2" pos="0.02 0 0"><joint name="f2" type="hinge" axis="0 0 1" range="-1 1"/>'
+    '<geom type="sphere" size="0.005" mass="0.01" contype="0" conaffinity="0"/></body></body>'
+)
+COUPLED = """<tendon><fixed name="{tendon}"><joint joint="{a}" coef="1"/><joint joint="f2" coef="-1"/></fixed></tendon>
+<equality><joint joint1="{a}" joint2="f2"/><tendon name="couple" tendon1="{tendon}"/></equality>"""
+
+
+def _coupled(tmp_path: Path, joint: str) -> taskfile.TaskSpec:
+    path = write(tmp_path, mode="dynamic", actuators=COUPLED.format(tendon="pair", a=joint))
+    model = tmp_path / "robot.xml"
+    model.write_text(model.read_text().replace('<site name="tip"', FINGERS + '<site name="tip"'))
+    return load(path)
+
+
+def test_a_coupling_of_the_hands_own_joints_is_not_named_one_of_an_action_joint_is(tmp_path):
+    hand = check.dynamics_findings(_coupled(tmp_path, "f1"))
+    assert [f.level for f in hand] == ["ok"], hand
+    elbow = check.dynamics_findings(_coupled(tmp_path, "j2"))
+    assert [f.message.split(" holds")[0] for f in elbow if f.level == "warn"] == [
+        "equality#0 (joint coupling of 'j2' to 'f2')",
+        "couple (a tendon constraint)",
+    ]
+
+
 def test_weld_findings_are_for_dynamic_mode_only(tmp_path):
     assert check.dynamics_findings(_welded(tmp_path).with_motion(mode="kinematic")) == []
 

@@ -33,7 +33,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from rrcc.env import reach, servos
+from rrcc.env import constraints, reach, servos
 from rrcc.env.names import body_label, equality_label, geom_label, listing
 from rrcc.env.physics import Physics
 from rrcc.env.task import Reach as ReachTask
@@ -324,10 +324,11 @@ def dynamics_findings(spec: TaskSpec) -> list[Finding]:
     if spec.motion.mode != "dynamic":
         return []
     model = spec.model
-    moving = _moving_bodies(model, spec)
+    action = _action_joints(model, spec)
+    moved = constraints.moved_by(model, action)
     found = []
     for eq in range(model.neq):
-        what = _holds_robot(model, eq, moving)
+        what = _holds_robot(model, eq, moved, action)
         label = equality_label(model, eq)
         if what and model.eq_active0[eq] and not label.startswith(HOLD_PREFIX):
             found.append(
@@ -355,33 +356,51 @@ def dynamics_findings(spec: TaskSpec) -> list[Finding]:
     return found
 
 
-def _moving_bodies(model: mujoco.MjModel, spec: TaskSpec) -> np.ndarray:
-    """A bool per body: moved by the action joints (their bodies and all below them)."""
-    moving = np.zeros(model.nbody, dtype=bool)
-    moving[[int(model.jnt_bodyid[model.dof_jntid[d]]) for d in spec.action_dof]] = True
-    for b in range(1, model.nbody):
-        moving[b] |= moving[model.body_parentid[b]]
-    return moving
+def _action_joints(model: mujoco.MjModel, spec: TaskSpec) -> list[int]:
+    return sorted({int(model.dof_jntid[d]) for d in spec.action_dof})
 
 
-def _holds_robot(model: mujoco.MjModel, eq: int, moving: np.ndarray) -> str:
-    """What equality constraint ``eq`` does, in words, when it touches a moving body; else ""."""
+def _holds_robot(model: mujoco.MjModel, eq: int, moved: np.ndarray, action: list[int]) -> str:
+    """What equality constraint ``eq`` does, in words, when it resists the action joints (``moved``:
+    which of them move each body); else "". A weld or connect resists them when its two bodies are
+    not moved by the same action joints; a joint coupling or a fixed tendon when it includes one;
+    a spatial tendon when it passes a moving body. What couples the hand's own joints moves with
+    the arm and resists nothing."""
     kind = int(model.eq_type[eq])
     one, two = int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])
     if kind in (int(mujoco.mjtEq.mjEQ_CONNECT), int(mujoco.mjtEq.mjEQ_WELD)):
         if int(model.eq_objtype[eq]) == int(mujoco.mjtObj.mjOBJ_SITE):
             one, two = int(model.site_bodyid[one]), int(model.site_bodyid[two])
-        if not (moving[one] or moving[two]):
+        if (moved[one] == moved[two]).all():
             return ""
         verb = "weld" if kind == int(mujoco.mjtEq.mjEQ_WELD) else "connect"
         return f"{verb} of {_body(model, one)} to {_body(model, two)}"
     if kind == int(mujoco.mjtEq.mjEQ_JOINT):
         joints = [j for j in (one, two) if j >= 0]
-        if not any(moving[model.jnt_bodyid[j]] for j in joints):
+        if not set(joints) & set(action):
             return ""
         names = " to ".join(repr(model.joint(j).name) for j in joints)
         return f"joint coupling of {names}" if len(joints) == 2 else f"joint {names} held at a value"
+    tendons = [t for t in (one, two) if t >= 0]
+    if kind == int(mujoco.mjtEq.mjEQ_TENDON) and not any(_tendon_resists(model, t, moved, action) for t in tendons):
+        return ""
     return f"a {mujoco.mjtEq(kind).name[5:].lower()} constraint"
+
+
+def _tendon_resists(model: mujoco.MjModel, tendon: int, moved: np.ndarray, action: list[int]) -> bool:
+    """Whether tendon ``tendon``'s length changes with an action joint: a fixed tendon's joints
+    include one, or a spatial tendon passes a body one moves."""
+    wraps = range(model.tendon_adr[tendon], model.tendon_adr[tendon] + model.tendon_num[tendon])
+    for w in wraps:
+        kind, obj = int(model.wrap_type[w]), int(model.wrap_objid[w])
+        if kind == int(mujoco.mjtWrap.mjWRAP_JOINT) and obj in action:
+            return True
+        if kind == int(mujoco.mjtWrap.mjWRAP_SITE) and moved[model.site_bodyid[obj]].any():
+            return True
+        wrapped = kind in (int(mujoco.mjtWrap.mjWRAP_SPHERE), int(mujoco.mjtWrap.mjWRAP_CYLINDER))
+        if wrapped and moved[model.geom_bodyid[obj]].any():
+            return True
+    return False
 
 
 def _body(model: mujoco.MjModel, body: int) -> str:
@@ -407,7 +426,8 @@ def _drift_findings(spec: TaskSpec) -> list[Finding]:
         return [Finding("warn", "dynamics", f"at rest at the start the simulation diverges within {seconds:g} s")]
     action = {int(model.dof_jntid[d]) for d in spec.action_dof}
     servoed = action | {int(model.actuator_trnid[a, 0]) for a in spec.other_servos}
-    robots = set(model.body_rootid[_moving_bodies(model, spec)].tolist())  # the trees the robot is part of
+    moving = constraints.moved_by(model, sorted(action)).any(axis=1)
+    robots = set(model.body_rootid[moving].tolist())  # the trees the robot is part of
     sagging, moved = [], []
     for j in range(model.njnt):
         kind, adr = int(model.jnt_type[j]), int(model.jnt_qposadr[j])

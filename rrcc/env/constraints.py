@@ -18,6 +18,17 @@ HOLD_PREFIX = "rrcc_hold_"
 """The names of the equality constraints that ``[motion] hold`` adds, before the joint's name."""
 
 
+def moved_by(model: mujoco.MjModel, joints: list[int]) -> np.ndarray:
+    """nbody x len(joints) bools: which of ``joints`` (ids) move each body (the joint's own body and
+    everything below it)."""
+    moved = np.zeros((model.nbody, len(joints)), dtype=bool)
+    for k, joint in enumerate(joints):
+        moved[model.jnt_bodyid[joint], k] = True
+    for b in range(1, model.nbody):  # parents precede children in MuJoCo's body order
+        moved[b] |= moved[model.body_parentid[b]]
+    return moved
+
+
 def add_holds(table: Table, mj_spec: mujoco.MjSpec, known: list[str], action_names: list[str]) -> list[str]:
     """[motion] hold: for each joint named, an equality constraint (``HOLD_PREFIX`` + its name) that
     keeps it where the task starts it (``_set_holds`` sets the value once the start is known)."""

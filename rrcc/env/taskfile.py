@@ -433,7 +433,7 @@ def _collisions(table: Table, model: mujoco.MjModel, action_names: list[str]):
     obstacle = _obstacles(table, model)
     self_collision = table.take("self_collision", bool, True)
     table.finish()
-    moving = _moving_bodies(model, action_names)
+    moving = constraints.moved_by(model, [model.joint(name).id for name in action_names]).any(axis=1)
     robot = moving[model.geom_bodyid]
     obstacle &= ~robot
     if not obstacle.any() and not self_collision:
@@ -491,17 +491,6 @@ def _patterns(table: Table, key: str, what: str) -> list[str]:
         if not isinstance(pattern, str):
             raise table.error(key, f"{what} (strings)", pattern)
     return patterns
-
-
-def _moving_bodies(model: mujoco.MjModel, joint_names: list[str]) -> np.ndarray:
-    """Bodies moved by the named joints: their bodies and everything below them."""
-    moving = np.zeros(model.nbody, dtype=bool)
-    for name in joint_names:
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        moving[model.jnt_bodyid[jid]] = True
-    for b in range(1, model.nbody):  # parents precede children in MuJoCo's body order
-        moving[b] |= moving[model.body_parentid[b]]
-    return moving
 
 
 def _motion(table: Table, n: int) -> config_lib.Motion:
