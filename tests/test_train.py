@@ -249,6 +249,20 @@ def test_q_grid_matches_q_value(tmp_path):
         assert values[a, b] == agent.q_value(state, action)
 
 
+def test_what_loading_the_task_says_is_said_once_whatever_the_workers(tmp_path):
+    # The Jaco has no position actuators: dynamic motion adds servos and loading says so.
+    for workers in ("1", "2"):
+        out = tmp_path / workers
+        args = ["jaco", "--motion", "dynamic", "--decisions", "20", "--window", "10", "--seeds", "2"]
+        ran = subprocess.run(
+            [sys.executable, "-m", "rrcc", "train", *args, "--workers", workers, "--eval-episodes", "1", "--out", out],
+            capture_output=True,
+            text=True,
+        )
+        assert ran.returncode == 0, ran.stderr
+        assert ran.stderr.count("added position servos") == 1, ran.stderr
+
+
 def test_run_options_validate():
     with pytest.raises(ValueError, match="--window"):
         RunOptions(task="arm3", out="x", window=0)

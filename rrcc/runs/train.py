@@ -20,6 +20,7 @@ import gc
 import math
 import shutil
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -65,7 +66,9 @@ def train_seed(
     Ctrl-C and SIGTERM itself."""
     folder = seed_dir(options.folder, seed)
     folder.mkdir(parents=True, exist_ok=True)
-    spec = run_spec(options)
+    with warnings.catch_warnings():  # what loading the task has to say, the run said once (``_check``)
+        warnings.simplefilter("ignore")
+        spec = run_spec(options)
     env = DecisionEnvironment(spec, seed=seed)
     checkpoints = Checkpoints(folder, seed=seed, spec=spec, options=options)
     if resume and checkpoints.exists():
