@@ -137,6 +137,29 @@ def test_resume_equals_uninterrupted(tmp_path):
         assert resumed[key] == whole[key], key
 
 
+def test_resume_adds_and_leaves_out_seeds(tmp_path, capsys):
+    """--resume --seeds: a new seed trains as it would alone; a seed left out keeps its folder,
+    stays the run's and continues when named again."""
+    alone = json.loads((_train(tmp_path, "alone", "--seeds", "1,") / "seed_1" / "result.json").read_text())
+    run = _train(tmp_path, "run", "--seeds", "0,")
+    first = (run / "seed_0" / "result.json").read_bytes()
+    assert cli.main(["train", "arm3", "--out", str(run), *TINY, "--seeds", "0,1", "--resume"]) == 0
+    assert "seeds [1] are new to the run" in capsys.readouterr().err
+    added = json.loads((run / "seed_1" / "result.json").read_text())
+    for key in ("curve", "first_goal", "goals", "episodes", "greedy_path"):
+        assert added[key] == alone[key], key
+    assert (run / "seed_0" / "result.json").read_bytes() == first
+    assert [s["seed"] for s in json.loads((run / "summary.json").read_text())["seeds"]] == [0, 1]
+
+    assert cli.main(["train", "arm3", "--out", str(run), *TINY, "--seeds", "1,", "--resume"]) == 0
+    assert "seeds [0] of the run" in capsys.readouterr().err
+    assert [s["seed"] for s in json.loads((run / "summary.json").read_text())["seeds"]] == [1]
+    assert (run / "seed_0" / "result.json").read_bytes() == first
+    assert cli.main(["train", "arm3", "--out", str(run), *TINY, "--resume"]) == 0  # the last seeds named: [1]
+    assert cli.main(["train", "arm3", "--out", str(run), *TINY, "--seeds", "0,1", "--resume"]) == 0
+    assert [s["seed"] for s in json.loads((run / "summary.json").read_text())["seeds"]] == [0, 1]
+
+
 @pytest.mark.slow
 def test_ctrl_c_checkpoints_and_resume_matches(tmp_path):
     """A real SIGINT to a real `rrcc train` process, then --resume."""

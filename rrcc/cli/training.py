@@ -16,7 +16,7 @@ from rrcc.cli.common import check_args, xy
 from rrcc.runs import executors, train
 from rrcc.runs import sweep as sweeps
 from rrcc.runs.checkpoint import open_checkpoint
-from rrcc.runs.folder import saved_options
+from rrcc.runs.folder import saved_options, started_seeds
 from rrcc.runs.loop import evaluate
 from rrcc.runs.names import CURVE_PNG, SUMMARY
 from rrcc.runs.options import RunOptions, task_argument
@@ -38,6 +38,7 @@ def train_command(args: argparse.Namespace) -> int:
                 f"({options.folder / 'settings.json'}), found {task!r}"
             )
         options = dataclasses.replace(saved, **given)
+        _say_seeds(options)
     if options.rerun_viewer is not None:
         address = grpc_url(options.rerun_viewer, what="option --rerun-viewer")
         options = dataclasses.replace(options, rerun_viewer=address)
@@ -54,6 +55,22 @@ def train_command(args: argparse.Namespace) -> int:
         return 130
     _print_summary(summary, out)
     return 0
+
+
+def _say_seeds(options: RunOptions) -> None:
+    """On ``--resume --seeds``: which seeds start, and which stay as they are, out of this summary."""
+    started = started_seeds(options.folder)
+    added = [s for s in options.seeds if s not in started]
+    left = [s for s in started if s not in options.seeds]
+    if added:
+        note = f"rrcc: note: seeds {added} are new to the run in {options.folder}: they start from decision 0"
+        print(note, file=sys.stderr)
+    if left:
+        print(
+            f"rrcc: note: seeds {left} of the run in {options.folder} are not in --seeds: their folders stay "
+            "as they are, out of this summary (name them again to continue them)",
+            file=sys.stderr,
+        )
 
 
 class _Progress:

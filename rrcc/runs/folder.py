@@ -27,6 +27,10 @@ CHECKSUM = "checksum"
 """The key of a record's own checksum: ``sha256:`` and the SHA-256 of the rest (``checksum``)."""
 
 
+STARTED = "seeds_started"
+"""The key of settings.json listing every seed the run has trained (``started_seeds``)."""
+
+
 class RunFolderError(ValueError):
     """A file of a run folder that cannot be used: missing, unreadable, altered since rrcc
     wrote it, or not this run's; the message names the file and what was wrong."""
@@ -97,18 +101,28 @@ def read_settings(out: str | Path) -> dict[str, Any]:
     return verified(path, record)
 
 
+def started_seeds(out: str | Path) -> list[int]:
+    """Every seed the run in ``out`` has trained (``--resume --seeds`` adds to them; a seed left
+    out of a resumed run keeps its folder and stays the run's)."""
+    record = read_settings(out)
+    started = record.get(STARTED, record["options"].get("seeds"))
+    if not isinstance(started, list) or not all(type(s) is int and s >= 0 for s in started):
+        raise RunFolderError(f"{Path(out) / SETTINGS}: {STARTED}: expected a list of seeds, found {started!r:.80}")
+    return started
+
+
 def saved_options(out: str | Path) -> RunOptions:
     """The options a run in ``out`` was started with."""
     return RunOptions.from_dict(read_settings(out)["options"], source=str(Path(out) / SETTINGS))
 
 
 def check_resume(options: RunOptions, spec: taskfile.TaskSpec) -> None:
-    """Refuse to resume a run with other options (but a larger ``decisions``), a changed
-    task file, or seed folders that are not the run's."""
+    """Refuse to resume a run with other options (but a larger ``decisions`` and other
+    ``seeds``), a changed task file, or seed folders that are not the run's."""
     out = options.folder
     saved = saved_options(out)
     for key, value in options.to_dict().items():
-        if key not in ("decisions", "out") and saved.to_dict()[key] != value:
+        if key not in ("decisions", "out", "seeds") and saved.to_dict()[key] != value:
             raise ValueError(
                 f"--resume: option {schema.flag(key)} was {saved.to_dict()[key]!r} in {out / SETTINGS}, found {value!r}"
             )
@@ -117,11 +131,12 @@ def check_resume(options: RunOptions, spec: taskfile.TaskSpec) -> None:
             f"--resume: option --decisions {options.decisions} is less than the run's "
             f"{saved.decisions} ({out / SETTINGS}): a run is extended, never cut short"
         )
-    strangers = [folder for seed, folder in seed_folders(out) if seed not in saved.seeds]
+    started = started_seeds(out)
+    strangers = [folder for seed, folder in seed_folders(out) if seed not in started]
     if strangers:
         raise RunFolderError(
             f"--resume: {strangers[0]} is not a seed of the run in {out} ({out / SETTINGS} names seeds "
-            f"{list(saved.seeds)}): the settings are not this folder's, or the seed folder was moved in"
+            f"{started}): the settings are not this folder's, or the seed folder was moved in"
         )
     copy = out / TASK_COPY
     if not copy.is_file():
@@ -165,6 +180,7 @@ def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
         "motion": spec.motion.mode,
         "agent": agent_config(spec, options).to_dict(),
         "run_id": previous.get("run_id") or str(uuid.uuid4()),
+        STARTED: sorted({*(started_seeds(out) if previous else ()), *options.seeds}),
     }
     try:
         if not previous:
