@@ -284,6 +284,9 @@ def test_what_loading_the_task_says_is_said_once_whatever_the_workers(tmp_path):
         )
         assert ran.returncode == 0, ran.stderr
         assert ran.stderr.count("added position servos") == 1, ran.stderr
+        for seed in (0, 1):  # the end-of-training evaluation says how far it is
+            assert f"seed {seed}: evaluated 1/2 rollouts" in ran.stderr
+            assert f"seed {seed}: evaluated 2/2 rollouts" in ran.stderr
 
 
 def test_run_options_validate():

@@ -85,14 +85,14 @@ class _Progress:
         seed = report["seed"]
         self._latest[seed] = report
         if self._tty:
-            line = "  ".join(
-                f"s{r['seed']} {100 * r['done'] // r['total']:3d}% goals {r['goals']} "
-                f"r100 {r['reward_100']:.0f} {r['decisions_per_second']:.0f}/s"
-                for r in sorted(self._latest.values(), key=lambda r: r["seed"])
-            )
+            line = "  ".join(_short(r) for r in sorted(self._latest.values(), key=lambda r: r["seed"]))
             print("\r" + line[:200].ljust(120), end="", file=sys.stderr, flush=True)
-            if all(r["done"] == r["total"] for r in self._latest.values()):
+            if all(r.get("evaluated", 0) == r.get("rollouts", -1) for r in self._latest.values()):
                 print(file=sys.stderr)
+            return
+        if "rollouts" in report:  # the end-of-training evaluation: its start, half-way and its end
+            if report["evaluated"] in (1, report["rollouts"] // 2, report["rollouts"]):
+                print(f"seed {seed}: evaluated {report['evaluated']}/{report['rollouts']} rollouts", file=sys.stderr)
             return
         quarter = 4 * report["done"] // report["total"]
         if quarter > self._quarters.get(seed, 0):
@@ -103,6 +103,15 @@ class _Progress:
                 file=sys.stderr,
                 flush=True,
             )
+
+
+def _short(r: dict) -> str:
+    if "rollouts" in r:
+        return f"s{r['seed']} eval {r['evaluated']}/{r['rollouts']}"
+    return (
+        f"s{r['seed']} {100 * r['done'] // r['total']:3d}% goals {r['goals']} "
+        f"r100 {r['reward_100']:.0f} {r['decisions_per_second']:.0f}/s"
+    )
 
 
 def _print_summary(summary: dict, out: Path) -> None:

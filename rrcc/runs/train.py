@@ -93,7 +93,7 @@ def train_seed(
         if loop.state.done < options.decisions:
             result = interrupted(seed, loop.state.done)
         else:
-            result = _finish(options, spec, seed, agent, loop.state, folder, recorder)
+            result = _finish(options, spec, seed, (agent, loop.state), folder, (recorder, progress))
     except BaseException:
         if recorder is not None:  # the error that stopped the seed is the one to report
             with contextlib.suppress(Exception):
@@ -221,19 +221,35 @@ def _close(recorder: Recorder) -> None:
 
 
 def _finish(
-    options: RunOptions, spec: TaskSpec, seed: int, agent: Agent, state: LoopState, folder: Path, logger: Logger | None
+    options: RunOptions,
+    spec: TaskSpec,
+    seed: int,
+    trained: tuple[Agent, LoopState],
+    folder: Path,
+    said: tuple[Logger | None, Progress | None],
 ) -> dict:
-    """Evaluate the trained agent, write the seed's curve and result (episodes.csv is
-    complete: the last checkpoint appended the rest); the result record."""
+    """Evaluate the trained agent (``said``: the recording of its first greedy rollout, and
+    progress after each rollout), write the seed's curve and result (episodes.csv is complete:
+    the last checkpoint appended the rest); the result record."""
+    agent, state = trained
+    logger, progress = said
     evaluation = Evaluation(agent, spec, seed=seed)
-    greedy = [
-        evaluation.rollout(temperature=0.0, cap=options.eval_cap, logger=logger if i == 0 else None)
-        for i in range(max(options.eval_episodes, 1))
-    ]
-    sampled = [
-        evaluation.rollout(temperature=options.eval_temperature, cap=options.eval_cap)
-        for _ in range(options.eval_episodes)
-    ]
+    n_greedy = max(options.eval_episodes, 1)
+    rollouts = n_greedy + options.eval_episodes
+
+    def rollout(i: int) -> dict:
+        greedy = i < n_greedy
+        path = evaluation.rollout(
+            temperature=0.0 if greedy else options.eval_temperature,
+            cap=options.eval_cap,
+            logger=logger if i == 0 else None,
+        )
+        if progress is not None:
+            progress({**_progress(seed, state, options), "evaluated": i + 1, "rollouts": rollouts})
+        return path
+
+    paths = [rollout(i) for i in range(rollouts)]
+    greedy, sampled = paths[:n_greedy], paths[n_greedy:]
     result = {
         "seed": seed,
         "decisions": state.done,
