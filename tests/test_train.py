@@ -8,6 +8,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,8 @@ def test_tiny_run_writes_consistent_outputs(tmp_path, capsys):
     assert np.allclose(summary["std_curve"], np.std(curves, axis=0))
     printed = capsys.readouterr().out
     assert "seed 0:" in printed and "seed 1:" in printed
+    description = tomllib.loads(Path(settings["task_path"]).read_text())["task"]["description"]
+    assert summary["description"] == description and printed.startswith(f"{description} (random coding)")
 
 
 def test_same_seed_same_result(tmp_path):

@@ -19,7 +19,7 @@ train() {  # TASK MODE SEEDS
     local resume=()
     [ -f "$RUNS/$name-$2/settings.json" ] && resume=(--resume)
     rrcc train "$1" --motion "$2" --seeds "$3" --workers 2 --out "$RUNS/$name-$2" "${resume[@]}" \
-        > "$RUNS/$name-$2.log" 2>&1
+        > "$RUNS/$name-$2.log" 2>&1 || echo "$name $2: failed, see $RUNS/$name-$2.log"
 }
 mkdir -p "$RUNS"
 for mode in kinematic dynamic; do

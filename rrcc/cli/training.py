@@ -115,7 +115,8 @@ def _short(r: dict) -> str:
 
 
 def _print_summary(summary: dict, out: Path) -> None:
-    print(f"{summary['task']} ({summary['coding']} coding), {summary['decisions']} decisions per seed:")
+    title = summary.get("description") or summary["task"]
+    print(f"{title} ({summary['coding']} coding), {summary['decisions']} decisions per seed:")
     for r in summary["seeds"]:
         length, rate = r["greedy_path_length"], r["greedy_reach_rate"]
         goals = "no goal" if r["first_goal"] is None else f"{r['goals']} goals, the first at decision {r['first_goal']}"

@@ -175,9 +175,11 @@ def _check_path(f: Fields, spec: TaskSpec, cap: int) -> None:
 def read_summary(path: Path) -> dict[str, Any]:
     """A run's summary record (what ``rrcc compare`` draws), every value checked."""
     record = read_json(path)
-    f = Fields(path, record, SUMMARY_KEYS, "a run's summary")
+    f = Fields(path, record, SUMMARY_KEYS, "a run's summary", extra=("description",))  # (none before 18 December)
     for key in ("task", "coding", "selection", "rule"):
         f.text(key)
+    if "description" in record and not isinstance(record["description"], str):
+        raise f.error("description", "the task's description (a string)", record["description"])
     done = f.integer("decisions", 1, math.inf)
     window = f.integer("window", 1, done)
     seeds = record["seeds"]

@@ -335,6 +335,7 @@ def summarise(options: RunOptions, spec: TaskSpec, results: list[dict]) -> dict:
     settings = agent_config(spec, options)
     return {
         "task": spec.name,
+        "description": spec.description,
         "coding": settings.coding,
         "selection": settings.selection,
         "rule": settings.rule,
