@@ -52,7 +52,8 @@ import numpy as np
 import rrcc
 from rrcc import config
 from rrcc.agent.actor import Agent
-from rrcc.env import taskfile
+from rrcc.env import check, taskfile
+from rrcc.env.environment import DecisionEnvironment
 from rrcc.runs import loop, train
 
 ALGOS = ("rrcc", "sac", "ppo")
@@ -80,6 +81,8 @@ class Settings:
     """The path length that counts as solved for the table's first column."""
     threads: int = 1
     """torch threads for SAC and PPO (rrcc runs on one core)."""
+    motion: str | None = None
+    """``kinematic`` or ``dynamic``: the motion mode for every algorithm (none: the task file's)."""
     json: str | None = None
     """Write every run's record here (rewritten after each run)."""
 
@@ -146,10 +149,18 @@ class _Clock:
 # --- the three trainers --------------------------------------------------------
 
 
+def task_spec(task: str, settings: Settings) -> taskfile.TaskSpec:
+    """The task, in ``--motion`` if given, its start checked as ``rrcc.load`` checks it."""
+    spec = taskfile.load(task)
+    spec = spec if settings.motion is None else spec.with_motion(mode=settings.motion)
+    check.refuse_bad_start(spec)
+    return spec
+
+
 def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str, Any]:
     """rrcc's agent through its Python API; the run's record."""
-    env = rrcc.load(task, seed=seed)
-    spec = env.task_spec
+    spec = task_spec(task, settings)
+    env = DecisionEnvironment(spec, seed=seed)
     # The task file's settings with --rrcc-set over them, for this budget: as `rrcc train --decisions` resolves them.
     agent = Agent.from_spaces(
         spec.state, spec.action, spec.agent.replace(**_overrides(settings)).for_budget(settings.decisions), seed
@@ -161,7 +172,7 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
         agent.rng.bit_generator.state = state
         return path
 
-    _warm_up(task, seed)
+    _warm_up(spec, seed)
     clock = _Clock(settings, evaluate, label)
     goals = episodes = 0
     timestep = env.reset()
@@ -197,10 +208,10 @@ def _overrides(settings: Settings) -> dict[str, Any]:
     return out
 
 
-def _warm_up(task: str, seed: int, decisions: int = 50) -> None:
+def _warm_up(spec: taskfile.TaskSpec, seed: int, decisions: int = 50) -> None:
     """A few decisions of a throwaway agent on its own environment, so that numba's
     first compile (once per installation) is not timed as training."""
-    env = rrcc.load(task, seed=seed)
+    env = DecisionEnvironment(spec, seed=seed)
     agent = rrcc.Agent(env, seed=seed)
     timestep = env.reset()
     agent.observe_first(timestep)
@@ -223,7 +234,7 @@ def train_sb3(algo: str, task: str, seed: int, settings: Settings, label: str) -
     import rrcc.env.gym
 
     torch.set_num_threads(settings.threads)
-    gym_env = rrcc.env.gym.make(task, seed=seed)
+    gym_env = rrcc.env.gym.make(task_spec(task, settings), seed=seed)
     spec = gym_env.decision_env.task_spec
     model = {"sac": SAC, "ppo": PPO}[algo](
         "MlpPolicy", gym_env, gamma=spec.agent.gamma, seed=seed, device="cpu", verbose=0
@@ -273,7 +284,8 @@ def run(settings: Settings) -> list[dict[str, Any]]:
     """Every task x algorithm x seed, one at a time; their records (also to ``settings.json``)."""
     records = []
     for task in settings.tasks:
-        name = taskfile.load(task).name
+        spec = task_spec(task, settings)
+        name = spec.name if spec.motion.mode == "kinematic" else f"{spec.name}, {spec.motion.mode}"
         for algo in settings.algos:
             for seed in settings.seeds:
                 label = f"{name} {algo} seed {seed}"
@@ -285,7 +297,8 @@ def run(settings: Settings) -> list[dict[str, Any]]:
                     record = train_sb3(algo, task, seed, settings, label)
                 # The machine is shared: the 1-minute load average says how much it was.
                 record["load_average"] = [load_before, os.getloadavg()[0]]
-                records.append({"task": name, "task_argument": task, "algo": algo, "seed": seed, **record})
+                run = {"task": name, "task_argument": task, "motion": spec.motion.mode, "algo": algo, "seed": seed}
+                records.append({**run, **record})
                 if settings.json:
                     _write(settings, records)
     return records
@@ -340,6 +353,7 @@ def _settings(argv=None) -> Settings:
     parser.add_argument("--rrcc-set", nargs="+", default=[], metavar="KEY=VALUE", help="rrcc agent settings")
     parser.add_argument("--threshold", type=int, default=defaults.threshold)
     parser.add_argument("--threads", type=int, default=defaults.threads)
+    parser.add_argument("--motion", choices=("kinematic", "dynamic"), default=None, help="override the task's mode")
     parser.add_argument("--json", default=None, help="write the records here")
     args = parser.parse_args(argv)
     for name in ("decisions", "eval_every", "eval_cap", "rrcc_rollouts", "threads"):

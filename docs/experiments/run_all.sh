@@ -180,6 +180,14 @@ if python -c "import stable_baselines3" 2>/dev/null; then
   one sac_rod_maze_s10 --tasks rod_maze --algos sac --decisions 10000 --seeds 10
   for s in 10 11 12 13 14; do one ppo_rod_maze_s$s --tasks rod_maze --algos ppo --decisions 10000 --seeds $s; done
   one sac_rod_maze_s11 --tasks rod_maze --algos sac --decisions 10000 --seeds 11
+  # The same day, later: dynamic motion on arm8 (rrcc 10 seeds, SAC as many as the session allowed), then SAC
+  # to 5 seeds a task on arm3, arm4, arm8 and the rod (docs/results.md, "Dynamic motion" and the table above).
+  one rrcc_arm8_dynamic --tasks arm8 --motion dynamic --algos rrcc --decisions 15000 --seeds $(seq 10 19)
+  for s in 10 11 12; do one sac_arm8_dynamic_s$s --tasks arm8 --motion dynamic --algos sac --decisions 15000 --seeds $s; done
+  for s in 10 11 12 13; do one sac_arm3_s$s --tasks arm3 --algos sac --decisions 15000 --seeds $s; done
+  for s in 10 11 12 13; do one sac_arm4_s$s --tasks arm4 --algos sac --decisions 15000 --seeds $s; done
+  for s in 10 11 12; do one sac_arm8_s$s --tasks arm8 --algos sac --decisions 15000 --seeds $s; done
+  for s in 12 13; do one sac_rod_maze_s$s --tasks rod_maze --algos sac --decisions 10000 --seeds $s; done
   python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png $seeded/*.json \
     benchmarks/results/peers_rod_maze.json benchmarks/results/peers_deep_{arm3,arm4,arm8}.json \
     benchmarks/results/peers_sac_arm8_seed1.json
