@@ -442,8 +442,10 @@ def test_training_on_an_unstable_model_stops_with_an_error_naming_it(tmp_path, c
 def _divergence_by_numpy(physics, rows: np.ndarray) -> tuple[int, int] | str | None:
     """Physics.divergence's limit and finiteness tests, as plain numpy: the first
     (row, limited joint) beyond half its range's width past a limit, row-major."""
-    model = physics.model.ptr
-    limited = np.flatnonzero(model.jnt_limited.astype(bool) & (model.jnt_type >= 2))
+    model, spec = physics.model.ptr, physics._spec
+    names = {*spec.state.names, *spec.action.names}
+    task = np.array([model.joint(j).name in names for j in range(model.njnt)])
+    limited = np.flatnonzero(model.jnt_limited.astype(bool) & (model.jnt_type >= 2) & task)
     ranges = model.jnt_range[limited]
     if not (np.isfinite(rows).all() and np.isfinite(physics.data.qvel).all()):
         return "not finite"
@@ -478,6 +480,24 @@ def test_divergence_finds_the_first_state_beyond_a_limit_as_numpy_does():
             row, joint = expected
             value = rows[row, model.jnt_qposadr[joint]]
             assert found.startswith(f"joint {model.joint(joint).name!r} at {value:.6g}, outside its range"), found
+
+
+def test_a_passive_joint_past_its_limit_is_not_divergence_a_task_joint_is():
+    # dm_control's manipulator: its fingertips (1 g, soft limits) swing past their range and come back
+    # while the arm moves; the arm's joints are the task's.
+    env = DecisionEnvironment(taskfile.load("manipulator"), seed=0)
+    env.reset()
+    physics, model = env.physics, env.physics.model.ptr
+    for joint, counts in (("fingertip", False), ("thumbtip", False), ("arm_shoulder", True), ("arm_wrist", True)):
+        rows = np.repeat(physics.data.qpos[None], 3, axis=0)
+        low, high = model.joint(joint).range
+        rows[1, model.joint(joint).qposadr[0]] = high + 0.6 * (high - low)
+        assert (_divergence_by_numpy(physics, rows) is not None) == counts, joint
+        found = physics.divergence(rows)
+        assert (found is not None and found.startswith(f"joint {joint!r}")) if counts else found is None, found
+    rows = np.repeat(physics.data.qpos[None], 3, axis=0)
+    rows[2, model.joint("fingertip").qposadr[0]] = np.nan
+    assert physics.divergence(rows) == "qpos or qvel is not finite"  # a passive joint still diverges as NaN
 
 
 @pytest.mark.parametrize("compiled", [True, False])

@@ -29,7 +29,7 @@ _NO_CONTACTS.setflags(write=False)
 # MuJoCo resets the state to qpos0 and goes on, so the warning is the only trace).
 _BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 _LIMIT_SLACK = 0.5
-"""A limited joint this far beyond a limit, in widths of its range, has diverged: a
+"""A limited joint of the task this far beyond a limit, in widths of its range, has diverged: a
 stable simulation's limit constraint lets it in by a fraction of a degree."""
 
 
@@ -80,7 +80,13 @@ class Physics(dm_mujoco.Physics):
         qpos, dof = as_slice(spec.state_qpos), as_slice(spec.state_dof)
         self._state = (data.qpos[qpos], data.qvel[dof]) if isinstance(qpos, slice) and isinstance(dof, slice) else None
         model = self.model.ptr
-        limited = np.flatnonzero(model.jnt_limited.astype(bool) & (model.jnt_type >= int(mujoco.mjtJoint.mjJNT_SLIDE)))
+        # The joints the task observes or moves: a passive joint outside them (a light fingertip against
+        # dm_control's soft limits) may swing past its range and come back; it diverges only as NaN or in
+        # MuJoCo's warnings.
+        task = np.zeros(model.njnt, dtype=bool)
+        task[model.dof_jntid[np.concatenate([spec.state_dof, spec.action_dof])]] = True
+        scalar = model.jnt_type >= int(mujoco.mjtJoint.mjJNT_SLIDE)
+        limited = np.flatnonzero(model.jnt_limited.astype(bool) & scalar & task)
         ranges = model.jnt_range[limited]
         slack = _LIMIT_SLACK * (ranges[:, 1] - ranges[:, 0])
         self._limited = (model.jnt_qposadr[limited], ranges, limited)
@@ -123,7 +129,8 @@ class Physics(dm_mujoco.Physics):
         """Why the simulation has diverged, or None if it has not: MuJoCo warned of a
         bad qpos, qvel or qacc since the last reset, or a row of ``qpos_rows`` (full
         qpos) or the current qvel is not finite, or a row puts a limited hinge or
-        slide joint more than half its range's width beyond a limit."""
+        slide joint of the task (a state or action joint) more than half its range's width
+        beyond a limit."""
         what, a, b = _diverged(qpos_rows, *self._divergence_args)  # once per dynamic decision: compiled
         if what == _FINE:
             return None
