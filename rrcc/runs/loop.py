@@ -136,7 +136,7 @@ class EnvironmentLoop:
         decision = self.decision = env.last_decision
         if logger is not None:
             self._log_decision(decision)
-        state.record(float(timestep.reward), self.window, goal=decision.outcome == "goal")
+        state.record(float(timestep.reward), self.window, goal=decision.reached)
         if logger is not None and not self.evaluation and state.done % self.window == 0:
             logger.log_curve(
                 seed=self.seed,
@@ -145,8 +145,9 @@ class EnvironmentLoop:
                 episode_length=state.episodes[-1][1] if state.episodes else None,
             )
         self.timestep = timestep
-        if timestep.last():  # terminated (discount 0) by its outcome, or truncated
-            state.end_episode(decision.outcome if timestep.discount == 0 else "truncated")
+        end = env.episode_end  # the task's word on how the episode ended, if it did
+        if end is not None:
+            state.end_episode(end)
             self.timestep = env.reset()
             actor.observe_first(self.timestep)
         state.seconds += clock() - t0
