@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import arm_xz as arm_xz_model
 import mujoco
 import numpy as np
 import pytest
@@ -221,56 +222,9 @@ def test_planes_height_fields_have_no_outline():
     assert geometry.outline(model, data, 0) is None and geometry.surface_points(model, 0) is None
 
 
-ARM_XZ = """
-<mujoco>
-  <option gravity="0 0 0"/>
-  <worldbody>
-    <geom name="floor" type="plane" size="10 10 0.1"/>
-    <geom name="far_table" type="box" pos="6 0 0.5" size="0.5 0.5 0.5"/>
-    <geom name="shelf" type="box" pos="0.25 0 0.6" size="0.1 0.05 0.02"/>
-    <body name="upper" pos="0 0 0.5">
-      <joint name="shoulder" type="hinge" axis="0 1 0" range="-115 115"/>
-      <geom name="upper" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
-      <body name="lower" pos="0.2 0 0">
-        <joint name="elbow" type="hinge" axis="0 1 0" range="-115 115"/>
-        <geom name="lower" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
-        <site name="tip" pos="0.2 0 0"/>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <position joint="shoulder" kp="10"/>
-    <position joint="elbow" kp="10"/>
-  </actuator>
-</mujoco>"""
-
-ARM_XZ_TASK = """
-[task]
-model = "arm.xml"
-[state]
-joints = ["shoulder", "elbow"]
-grid = 4
-[action]
-joints = ["shoulder", "elbow"]
-cells = 4
-[goal]
-site = "tip"
-low = [0.3, -0.05, 0.2]
-high = [0.4, 0.05, 0.3]
-[obstacles]
-geoms = ["floor", "far_table", "shelf"]
-[motion]
-mode = "kinematic"
-speed = 1.0
-"""
-
-
 @pytest.fixture(scope="module")
 def arm_xz(tmp_path_factory) -> taskfile.TaskSpec:
-    folder = tmp_path_factory.mktemp("arm_xz")
-    (folder / "arm.xml").write_text(ARM_XZ)
-    (folder / "task.toml").write_text(ARM_XZ_TASK)
-    return taskfile.load(folder / "task.toml")
+    return arm_xz_model.load(tmp_path_factory.mktemp("arm_xz"), far_table=True)
 
 
 def test_an_arm_that_moves_in_x_z_is_seen_from_the_front(arm_xz, spec):

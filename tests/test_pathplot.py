@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import arm_xz
 import numpy as np
 import planar
 import pytest
@@ -148,53 +149,8 @@ def _drawn_by_cli(argv: list[str]) -> pathplot.PathDrawing:
     return out
 
 
-ARM_XZ = """
-<mujoco>
-  <option gravity="0 0 0"/>
-  <worldbody>
-    <geom name="floor" type="plane" size="10 10 0.1"/>
-    <geom name="shelf" type="box" pos="0.25 0 0.6" size="0.1 0.05 0.02"/>
-    <body name="upper" pos="0 0 0.5">
-      <joint name="shoulder" type="hinge" axis="0 1 0" range="-115 115"/>
-      <geom name="upper" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
-      <body name="lower" pos="0.2 0 0">
-        <joint name="elbow" type="hinge" axis="0 1 0" range="-115 115"/>
-        <geom name="lower" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
-        <site name="tip" pos="0.2 0 0"/>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <position joint="shoulder" kp="10"/>
-    <position joint="elbow" kp="10"/>
-  </actuator>
-</mujoco>"""
-
-ARM_XZ_TASK = """
-[task]
-model = "arm.xml"
-[state]
-joints = ["shoulder", "elbow"]
-grid = 4
-[action]
-joints = ["shoulder", "elbow"]
-cells = 4
-[goal]
-site = "tip"
-low = [0.3, -0.05, 0.2]
-high = [0.4, 0.05, 0.3]
-[obstacles]
-geoms = ["floor", "shelf"]
-[motion]
-mode = "kinematic"
-speed = 1.0
-"""
-
-
 def test_an_arm_that_moves_in_x_z_is_drawn_in_its_plane(tmp_path):
-    (tmp_path / "arm.xml").write_text(ARM_XZ)
-    (tmp_path / "task.toml").write_text(ARM_XZ_TASK)
-    spec = taskfile.load(tmp_path / "task.toml")
+    spec = arm_xz.load(tmp_path)
     qpos = np.linspace([0.0, 0.0], [1.0, -1.5], 25)
     drawn = pathplot.plot_path(spec, qpos, tmp_path / "front.png", decision_rows=[0, 24])
     assert drawn.view == "front"
