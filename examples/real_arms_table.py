@@ -1,4 +1,4 @@
-"""docs/results.md's "Real arms" rows from run folders RUNS/TASK-MODE (the seeds finished so far).
+"""docs/results.md's "Real arms" rows from the finished run folders RUNS/TASK-MODE.
 
     python examples/real_arms_table.py RUNS [RATES]
 
@@ -8,10 +8,12 @@ RATES is what ``python examples/rates.py TASK ...`` printed, one line a task.
 
 from __future__ import annotations
 
-import json
 import statistics
 import sys
 from pathlib import Path
+
+from rrcc.runs.names import SUMMARY
+from rrcc.runs.records import read_summary
 
 RUNS = Path(sys.argv[1] if len(sys.argv) > 1 else "runs")
 RATES = Path(sys.argv[2]) if len(sys.argv) > 2 else None
@@ -63,15 +65,15 @@ ARMS = [  # name, task, package, check verdict, picture
 
 
 def mode(task: str, motion: str) -> tuple[str, str, str]:
-    """Seeds whose greedy policy reaches the goal / seeds finished, their median path, decisions/s."""
-    folder = RUNS / f"{Path(task).name}-{motion}"
-    rs = [json.loads(p.read_text()) for p in sorted(folder.glob("seed_*/result.json"))]
-    if not rs:
+    """Seeds whose greedy policy reaches the goal / seeds, their median path, decisions/s: from the
+    run's summary.json, every value checked (``rrcc.runs.records.read_summary``)."""
+    path = RUNS / f"{Path(task).name}-{motion}" / SUMMARY
+    if not path.is_file():
         return "not run", "-", "-"
-    ok = [r for r in rs if r["greedy_path_length"] is not None]
-    lengths = [r["greedy_path_length"] for r in ok]
+    rs = read_summary(path)["seeds"]
+    lengths = [r["greedy_path_length"] for r in rs if r["greedy_path_length"] is not None]
     return (
-        f"{len(ok)}/{len(rs)}",
+        f"{len(lengths)}/{len(rs)}",
         f"{statistics.median(lengths):g}" if lengths else "-",
         f"{statistics.median(r['decisions_per_second'] for r in rs):.0f}",
     )
