@@ -51,9 +51,10 @@ class GridBox:
         return out
 
     def cell_of(self, x: np.ndarray) -> np.ndarray:
-        """Cell index per dimension of the point(s) ``x`` (clipped into the box)."""
+        """Cell index per dimension of the point(s) ``x`` (clipped into the box; clipped
+        before the cast, so that a point far outside is the edge cell, not int64's wrap)."""
         frac = (np.asarray(x, dtype=np.float64) - self.low) / (self.high - self.low)
-        return np.clip(np.floor(frac * self.cells).astype(np.int64), 0, self.cells - 1)
+        return np.clip(np.floor(frac * self.cells), 0, self.cells - 1).astype(np.int64)
 
     def centre_of(self, cell: np.ndarray) -> np.ndarray:
         """Centre of the given cell(s), in the box's units."""

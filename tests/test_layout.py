@@ -77,6 +77,7 @@ SIDES = {
 }
 BASE = {"rrcc.config", "rrcc.schema", "rrcc.spaces", "rrcc.storage", "rrcc.resources", "rrcc.interrupts"}
 BASE |= {"rrcc.versions"}  # what MuJoCo rrcc needs, and the line to say when it cannot load
+BASE |= {"rrcc.inputs"}  # values handed in checked before a compiled kernel or MuJoCo sees them
 
 
 def _side(module: str) -> str | None:

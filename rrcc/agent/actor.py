@@ -34,9 +34,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rrcc import inputs
 from rrcc.agent import coding, kernel, pcg64, qfunction, replay, selection, traces
 from rrcc.agent.selection import Choice
 from rrcc.config import AgentConfig, from_mapping
+from rrcc.inputs import InputError
 from rrcc.spaces import GridBox
 
 FORMAT = "rrcc-agent-1"
@@ -109,6 +111,7 @@ class Agent:
         self._previous = None  # cell of the last decision, for chain_start "previous"
         self._best = np.zeros(action.ndim, dtype=np.int64)  # best cell met by the last selection
         self._n_state = parts.state_coding.n_features  # the most state features active at once
+        self._state_name = f"agent state ({', '.join(parts.state_space.names)})"
         self.buffer = (
             replay.Buffer(config.replay_capacity, parts.state_space.ndim, action.ndim)
             if config.replay or config.replay_backward
@@ -161,34 +164,44 @@ class Agent:
         return coding.active_at_point(self._masks, self._state_array(state), self._low, self._high, self._cells)
 
     def _state_array(self, state: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(state, dtype=np.float64)
-        if x.shape != self._low.shape:
-            box = self.state_space
-            raise ValueError(f"agent state: expected shape ({box.ndim},) for {list(box.names)}, found {x.shape}")
-        return x
+        """The state as the kernels take it: finite float64 of the state box's size (InputError otherwise)."""
+        return inputs.numbers(self._state_name, state, self._low.shape)
+
+    def _action_cell(self, action: np.ndarray, name: str) -> np.ndarray:
+        """The cell holding the joint targets ``action`` (finite; clipped into the box)."""
+        return self.action_space.cell_of(inputs.numbers(name, action, (self.action_space.ndim,)))
+
+    def _features_in(self, features: np.ndarray, name: str) -> np.ndarray:
+        """Active state features handed in: int64 indices of the state coding's features."""
+        return inputs.indices(name, features, self._n_state, (np.size(features),))
+
+    def _temperature(self, temperature: float | None, name: str) -> float:
+        if temperature is None:
+            return float(self.config.temperature_at(self.decisions))
+        t = inputs.number(name, temperature)
+        if t < 0:
+            raise InputError(f"{name}: expected a temperature >= 0, found {t!r}")
+        return t
 
     def q_value(self, state: np.ndarray, action: np.ndarray) -> float:
         """Q(s, a) of eq. 6; ``action`` is joint targets, read as the cell holding them."""
-        g = self.action_coding.active(self.action_space.cell_of(action))
+        g = self.action_coding.active(self._action_cell(action, "Agent.q_value: action"))
         return qfunction.value(self.weights, self.features(state), g, self.norm)
 
     def act(self, state: np.ndarray, *, temperature: float | None = None) -> Choice:
         """Select an action in ``state`` without learning (consumes the action stream).
         ``temperature`` defaults to the schedule's; 0 gives the greedy sweeps."""
-        if temperature is None:
-            temperature = self.config.temperature_at(self.decisions)
-        return self._decide(self._state_array(state), float(temperature))[1]
+        return self._decide(self._state_array(state), self._temperature(temperature, "Agent.act: temperature"))[1]
 
     def select(self, features: np.ndarray, *, temperature: float | None = None) -> Choice:
         """Select an action for a state given by its active ``features`` (``act`` without
         the coding of the state)."""
-        if temperature is None:
-            temperature = self.config.temperature_at(self.decisions)
-        v = qfunction.action_weights(self.weights, features)
+        temperature = self._temperature(temperature, "Agent.select: temperature")
+        v = qfunction.action_weights(self.weights, self._features_in(features, "Agent.select: features"))
         cell, best = np.empty(self._best.size, dtype=np.int64), np.zeros(self._best.size, dtype=np.int64)
         uniforms = self.rng.random(out=self._uniforms)
         previous = _NO_CELL if self._previous is None else self._previous
-        q, best_q = kernel.select(v, uniforms, float(temperature), previous, cell, best, self._plain)
+        q, best_q = kernel.select(v, uniforms, temperature, previous, cell, best, self._plain)
         return Choice(self.action_space.centre_of(cell), cell, q, best_q)
 
     def _decide(
@@ -237,10 +250,11 @@ class Agent:
     def select_action(self, timestep) -> np.ndarray:
         """Joint targets (cell centres, float64, shape (N_action,)) for the timestep's
         state: the choice ``observe`` already made there, else a fresh selection."""
-        obs = self._state_array(timestep.observation["position"])
-        if self._next is not None and _same(self._next[0], obs):
-            _, f, chosen = self._next
+        position = timestep.observation["position"]
+        if self._next is not None and _same_state(self._next[0], position):  # checked when observed
+            obs, f, chosen = self._next
         else:
+            obs = self._state_array(position)
             f, chosen = self._decide(obs, float(self.config.temperature_at(self.decisions)))
         self._next = None
         self._pending = (f, chosen)
@@ -257,12 +271,12 @@ class Agent:
             raise RuntimeError("Agent.observe: no action awaits an outcome; call select_action first")
         cfg = self.config
         f, chosen = self._pending
-        if action is chosen.action or _same(np.asarray(action, dtype=np.float64), chosen.action):
+        if action is chosen.action or _same(np.asarray(action), chosen.action):
             cell = chosen.cell
         else:
-            cell = self.action_space.cell_of(action)
-        discount_t = cfg.gamma * float(next_timestep.discount)
-        r_t = float(next_timestep.reward)
+            cell = self._action_cell(action, "Agent.observe: action")
+        discount_t = cfg.gamma * inputs.number("Agent.observe: discount", next_timestep.discount)
+        r_t = inputs.number("Agent.observe: reward", next_timestep.reward)
         last = next_timestep.last()
         self._next = None
         if not last or discount_t != 0.0:
@@ -275,7 +289,7 @@ class Agent:
                 self._next = (obs.copy(), f_t, chosen_t)
             next_cell = chosen_t.cell if self._kernel.rule.sarsa else self._best
         else:
-            self.learn(f, cell, r_t, discount_t, 0.0)
+            self._learn(f, cell, r_t, discount_t, 0.0)
             next_cell = None
         self._pending = None
         if self.trace is not None:
@@ -287,9 +301,9 @@ class Agent:
             self.buffer.add(self._pending_state, cell, r_t, discount_t, _position(next_timestep), next_cell)
             if cfg.replay:
                 # Drawn uniformly with replacement from the action stream.
-                self.replay(self.rng.integers(0, self.buffer.size, cfg.replay))
+                self._replay(self.rng.integers(0, self.buffer.size, cfg.replay))
             if cfg.replay_backward and last and discount_t == 0.0:
-                self.replay(np.tile(self.buffer.episode_rows(self._episode_start), cfg.replay_backward))
+                self._replay(np.tile(self.buffer.episode_rows(self._episode_start), cfg.replay_backward))
 
     def _trace_step(self, f: np.ndarray, cell: np.ndarray, keep: bool) -> None:
         """The last TD error applied to the trace's decisions; then the decision just
@@ -305,14 +319,23 @@ class Agent:
         """The TD updates of the replay buffer's transitions ``picks`` (row indices), in
         order, q_t read at the stored cell of s' (rrcc.agent.replay); the decision count and
         ``last_td`` stay as they are."""
-        picks = np.asarray(picks, dtype=np.int64)
+        if self.buffer is None:
+            raise InputError("Agent.replay: this agent keeps no replay buffer (its replay and replay_backward are 0)")
+        self._replay(inputs.indices("Agent.replay: picks", picks, self.buffer.size, (np.size(picks),)))
+
+    def _replay(self, picks: np.ndarray) -> None:
         kernel.replay_rows(self.weights, picks, tuple(self.buffer.rows()), self._plain)
 
     def learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float, q_t: float) -> float:
         """One TD update of Q(s, a) (eqs. 9-11) for the active state ``features`` and
         the action ``cell``; ``q_t`` is the max (Q-learning) or the chosen Q (SARSA)
         in s'. Sets ``last_q``, ``last_td``, counts the decision; returns the TD error."""
-        cell = np.asarray(cell, dtype=np.int64)
+        features = self._features_in(features, "Agent.learn: features")
+        cell = inputs.indices("Agent.learn: cell", cell, self.action_space.cells, (self.action_space.ndim,))
+        r_t, discount_t, q_t = (inputs.number(f"Agent.learn: {n}", v) for n, v in zip(_LEARNT, (r_t, discount_t, q_t)))
+        return self._learn(features, cell, r_t, discount_t, q_t)
+
+    def _learn(self, features: np.ndarray, cell: np.ndarray, r_t: float, discount_t: float, q_t: float) -> float:
         q_tm1, error = kernel.learn(
             self.weights, features, cell, float(r_t), float(discount_t), float(q_t), self._action_masks, self._rule
         )
@@ -357,37 +380,22 @@ class Agent:
     def load(cls, path: str | os.PathLike, env=None) -> Agent:
         """The agent saved at ``path``, bit for bit. With ``env``, its state and action
         spaces must match the saved ones (ValueError naming the fields otherwise);
-        the saved settings are used, not the env's task defaults."""
+        the saved settings are used, not the env's task defaults. Whatever the compiled
+        calls index with or sum is checked first (``InputError`` naming the member)."""
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}
         if str(arrays.get("format", "")) != FORMAT:
             raise ValueError(
                 f"{path}: expected an rrcc agent file ({FORMAT}), found format {str(arrays.get('format', 'none'))!r}"
             )
-        spaces = {side: _box(json.loads(str(arrays[f"{side}_space"]))) for side in ("state", "action")}
-        if env is not None:
-            _check_spaces(path, spaces["state"], env.task_spec.state, "state")
-            _check_spaces(path, spaces["action"], env.task_spec.action, "action")
-        config = from_mapping(json.loads(str(arrays["config"])), source=f"{path}: config")
-        state = json.loads(str(arrays["rng"]))
-        bit_generator = getattr(np.random, state["bit_generator"])()
-        bit_generator.state = state
-        codings = [coding.Coding.from_arrays(arrays, side) for side in ("state_", "action_")]
-        shape = tuple(c.n_features + 2 for c in codings)
-        if arrays["weights"].shape != shape:
-            raise ValueError(
-                f"{path}: weights: expected shape {shape} for the saved features, found {arrays['weights'].shape}"
-            )
-        parts = Parts(
-            config,
-            spaces["state"],
-            spaces["action"],
-            *codings,
-            np.array(arrays["weights"]),
-            np.random.Generator(bit_generator),
-            int(arrays["decisions"]),
-        )
+        try:
+            parts = _parts(path, arrays, env)
+        except KeyError as err:
+            raise InputError(f"{path}: expected an rrcc agent file, found no member {err.args[0]!r}") from None
+        except json.JSONDecodeError as err:
+            raise InputError(f"{path}: a member is not valid JSON ({err})") from None
         agent = cls(parts=parts)
+        _check_file(path, arrays, agent)
         agent._resume(arrays)
         return agent
 
@@ -407,9 +415,87 @@ class Agent:
             self._next = (arrays["next_observation"], *_choice_from(arrays, "next_", self.action_space))
 
 
+def _parts(path, arrays: dict[str, np.ndarray], env) -> Parts:
+    """The Parts an agent file holds (its coding's cells those of its boxes, its weights finite)."""
+    spaces = {side: _box(json.loads(str(arrays[f"{side}_space"]))) for side in ("state", "action")}
+    if env is not None:
+        _check_spaces(path, spaces["state"], env.task_spec.state, "state")
+        _check_spaces(path, spaces["action"], env.task_spec.action, "action")
+    config = from_mapping(json.loads(str(arrays["config"])), source=f"{path}: config")
+    codings = [coding.Coding.from_arrays(arrays, side) for side in ("state_", "action_")]
+    for side, code in zip(("state", "action"), codings):
+        found, grid = code.cells.tolist(), spaces[side].cells.tolist()
+        if found != grid:
+            raise InputError(f"{path}: {side}_cells: expected the {side} grid's {grid}, found {found}")
+    shape = tuple(c.n_features + 2 for c in codings)
+    weights = inputs.numbers(f"{path}: weights", arrays["weights"])
+    if weights.shape != shape:
+        raise ValueError(f"{path}: weights: expected shape {shape} for the saved features, found {weights.shape}")
+    decisions = inputs.indices(f"{path}: decisions", arrays["decisions"], np.iinfo(np.int64).max, ())
+    rng = _generator(path, str(arrays["rng"]))
+    return Parts(config, *spaces.values(), *codings, np.array(weights), rng, int(decisions))
+
+
+def _generator(path, text: str) -> np.random.Generator:
+    """The action stream of an agent file: a PCG64 Generator (what ``drawn`` makes)."""
+    bits = np.random.PCG64()
+    try:
+        state = json.loads(text)
+        if not isinstance(state, dict) or state.get("bit_generator") != "PCG64":
+            raise ValueError("not a PCG64 state")
+        bits.state = state
+    except (ValueError, TypeError, KeyError) as err:
+        raise InputError(f"{path}: rng: expected a PCG64 state, found {text[:100]!r} ({err})") from None
+    return np.random.Generator(bits)
+
+
+def _check_file(path, arrays: dict[str, np.ndarray], agent: Agent) -> None:
+    """What ``Agent._resume`` hands the compiled calls, in range and finite: the cells and
+    features of the pending and next choices, the replay buffer's rows, the trace's."""
+    cells, n_f, ns = agent.action_space.cells, agent._n_state, agent.state_space.ndim
+
+    def ints(name: str, below, shape: tuple[int, ...]) -> None:
+        inputs.indices(f"{path}: {name}", arrays[name], below, shape)
+
+    def floats(name: str, shape: tuple[int, ...]) -> None:
+        inputs.numbers(f"{path}: {name}", arrays[name], shape)
+
+    if "previous_cell" in arrays:
+        ints("previous_cell", cells, (cells.size,))
+    for prefix in ("pending_", "next_"):
+        if prefix + "cell" in arrays:
+            ints(prefix + "features", n_f, (np.size(arrays[prefix + "features"]),))
+            ints(prefix + "cell", cells, (cells.size,))
+            floats(prefix + "q", (2,))
+    for name in ("next_observation", "pending_state"):
+        if name in arrays:
+            floats(name, (ns,))
+    if agent.buffer is not None and "replay_added" in arrays:
+        n = np.size(arrays["replay_rewards"])
+        for name in ("replay_rewards", "replay_discounts"):
+            floats(name, (n,))
+        for name in ("replay_states", "replay_next_states"):
+            floats(name, (n, ns))
+        for name in ("replay_cells", "replay_next_cells"):
+            ints(name, cells, (n, cells.size))
+        ints("replay_added", np.iinfo(np.int64).max, ())
+        ints("replay_episode_start", int(arrays["replay_added"]) + 1, ())
+    if agent.trace is not None and "trace_counts" in arrays:
+        n = np.size(arrays["trace_counts"])
+        ints("trace_counts", n_f + 1, (n,))
+        ints("trace_features", n_f, (n, n_f))
+        ints("trace_cells", cells, (n, cells.size))
+        floats("trace_coefficients", (n,))
+
+
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     """Whether two float64 arrays hold the same numbers (bytes: quicker than array_equal)."""
     return a is b or (a.shape == b.shape and a.tobytes() == b.tobytes())
+
+
+def _same_state(a: np.ndarray, b) -> bool:
+    """Whether ``b`` is the float64 array of the (checked) state ``a``."""
+    return type(b) is np.ndarray and b.dtype == a.dtype and _same(a, b)
 
 
 def _position(timestep) -> np.ndarray:
@@ -444,5 +530,6 @@ def _check_spaces(path, saved: GridBox, env_box: GridBox, side: str) -> None:
         raise ValueError(f"{path}: agent does not fit the environment's {side} space: " + "; ".join(wrong))
 
 
+_LEARNT = ("r_t", "discount_t", "q_t")
 _NO_CELL = np.zeros(0, dtype=np.int64)
 """No previous cell (and no features: not learning), for the kernels."""

@@ -317,8 +317,8 @@ def cell_of(x: np.ndarray, low: np.ndarray, high: np.ndarray, cells: np.ndarray)
     """GridBox.cell_of for one point, the same float operations in the same order."""
     cell = np.empty(x.size, dtype=np.int64)
     for n in range(x.size):
-        c = np.int64(np.floor((x[n] - low[n]) / (high[n] - low[n]) * cells[n]))
-        cell[n] = min(max(c, 0), cells[n] - 1)
+        c = np.floor((x[n] - low[n]) / (high[n] - low[n]) * cells[n])
+        cell[n] = np.int64(min(max(c, 0.0), cells[n] - 1.0))
     return cell
 
 

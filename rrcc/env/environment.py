@@ -43,6 +43,7 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
+from rrcc import inputs
 from rrcc.env import check, kernels, taskfile
 from rrcc.env import scan as scan_model
 from rrcc.env.kernels import Ending
@@ -218,7 +219,9 @@ class DecisionEnvironment(dm_env.Environment):
         return state
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
-        """Continue from a ``snapshot``."""
+        """Continue from a ``snapshot`` (each of its arrays checked first: ``InputError``
+        naming the one that is missing, of another shape, not finite or out of range)."""
+        state = self._checked_snapshot(state)
         data = self._data
         for name in _STATE_FIELDS[:-1]:
             getattr(data, name)[...] = state[name]
@@ -232,14 +235,34 @@ class DecisionEnvironment(dm_env.Environment):
         )
         mujoco.mj_forward(self._model, data)
 
+    def _checked_snapshot(self, state: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``state`` with every array as ``snapshot`` lays it out: the physics finite within
+        MuJoCo's bound, the decision count and the random state's position in range."""
+        layout = self.snapshot()
+        missing = sorted(set(layout) - set(state))
+        if missing:
+            raise inputs.InputError(f"DecisionEnvironment.restore: expected a snapshot, found no {missing[0]!r}")
+        out = {}
+        for name, like in layout.items():
+            what = f"DecisionEnvironment.restore: {name}"
+            if like.dtype == np.float64:
+                out[name] = inputs.numbers(what, state[name], like.shape, mujoco.mjMAXVAL)
+            else:  # counters and the Mersenne Twister's keys: integers, bounded per array
+                top = {"decisions": [np.iinfo(np.int64).max, 2], "task_random_meta": [625, 2]}
+                out[name] = inputs.indices(what, state[name], top.get(name, 2**32), like.shape).astype(like.dtype)
+        return out
+
     # --- the macro-motion ------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
         """The targets as a new float array, clipped into the action box; an error for
         any target outside it (beyond a rounding slack) or not finite."""
-        targets = np.array(action, dtype=np.float64)
+        try:
+            targets = np.array(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise inputs.InputError(f"{self._spec.name}: expected joint targets (numbers), found {action!r}") from None
         if targets.shape != (len(self._low),):
             box = self._spec.action
-            raise ValueError(
+            raise inputs.InputError(
                 f"{self._spec.name}: expected joint targets of shape ({box.ndim},) for "
                 f"{', '.join(box.names)}, found shape {targets.shape}"
             )
@@ -254,13 +277,13 @@ class DecisionEnvironment(dm_env.Environment):
                 clip = True
         return np.clip(targets, self._spec.action.low, self._spec.action.high) if clip else targets
 
-    def _action_error(self, targets: np.ndarray) -> ValueError:
+    def _action_error(self, targets: np.ndarray) -> inputs.InputError:
         box, name = self._spec.action, self._spec.name
         if not np.all(np.isfinite(targets)):
             bad = box.names[int(np.flatnonzero(~np.isfinite(targets))[0])]
-            return ValueError(f"{name}: joint target for {bad!r} is not finite: {targets.tolist()}")
+            return inputs.InputError(f"{name}: joint target for {bad!r} is not finite: {targets.tolist()}")
         i = int(np.flatnonzero((targets < box.low) | (targets > box.high))[0])
-        return ValueError(
+        return inputs.InputError(
             f"{name}: joint target {float(targets[i])!r} for {box.names[i]!r} is outside its "
             f"range [{float(box.low[i])!r}, {float(box.high[i])!r}]"
         )

@@ -20,6 +20,7 @@ import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 
+from rrcc import inputs
 from rrcc.env.taskfile import TaskSpec
 from rrcc.spaces import as_slice
 
@@ -124,6 +125,12 @@ class Physics(dm_mujoco.Physics):
         bad qpos, qvel or qacc since the last reset, or a row of ``qpos_rows`` (full
         qpos) or the current qvel is not finite, or a row puts a limited hinge or
         slide joint more than half its range's width beyond a limit."""
+        nq = self.model.ptr.nq
+        if qpos_rows.dtype != np.float64 or qpos_rows.ndim != 2 or qpos_rows.shape[1] != nq:
+            raise inputs.InputError(
+                f"Physics.divergence: expected float64 qpos rows of shape (k, {nq}), "
+                f"found {qpos_rows.dtype} of shape {qpos_rows.shape}"
+            )
         what, a, b = _diverged(qpos_rows, *self._divergence_args)  # once per dynamic decision: compiled
         if what == _FINE:
             return None
@@ -145,9 +152,10 @@ class Physics(dm_mujoco.Physics):
 
     def contact_free(self, qpos: np.ndarray) -> bool:
         """Put the robot at ``qpos`` (kinematics and contacts only); whether no contact
-        there ends a motion."""
+        there ends a motion. ``qpos`` must be finite within MuJoCo's bound (its collision
+        code crashes on NaN)."""
         model, data = self.model.ptr, self.data.ptr
-        data.qpos[:] = qpos
+        data.qpos[:] = inputs.numbers("Physics.contact_free: qpos", qpos, (model.nq,), mujoco.mjMAXVAL)
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
         return len(self.collisions()) == 0
