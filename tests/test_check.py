@@ -17,6 +17,7 @@ from rrcc.env import check, names, reach, servos, taskfile
 from rrcc.env.environment import DecisionEnvironment
 from rrcc.env.physics import Physics
 from rrcc.env.task import Reach as ReachTask
+from rrcc.runs.train import REACH_SAMPLES, REACH_STARTS
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reacher3d" / "task.toml"
 
@@ -637,3 +638,33 @@ def test_the_models_own_servo_on_another_joint_holds_it_where_the_task_starts_it
     env.step([0.2, -0.2])
     # 50 N m/rad against the hand's 0.15 N m of weight: it sags by some 0.003 rad, not 0.5
     assert abs(env.physics.data.qpos[spec.model.joint("wrist").qposadr[0]] - 0.5) < 0.01
+
+
+@pytest.mark.parametrize(
+    "changes, level, said",
+    [
+        ({}, None, None),  # the default goal: reachable, no word
+        # the goal box inside the wall: the search finds no contact-free pose, and cannot prove it
+        (
+            dict(wall="0 0.55 0", goal_low="[-0.02, 0.53]", goal_high="[0.02, 0.57]"),
+            "WARNING",
+            "0 of 200 random poses|none of them contact-free.*found none from 16 starts either. Not proof",
+        ),
+        # beyond the links' reach: proven, an error line (train still trains)
+        (dict(goal_low="[1.0, 1.0]", goal_high="[1.2, 1.2]"), "ERROR", "cannot be reached: the goal box is"),
+    ],
+)
+def test_train_warns_of_a_goal_the_reach_test_finds_no_way_to_and_trains_anyway(tmp_path, capfd, changes, level, said):
+    path = write(tmp_path, **changes)
+    out = tmp_path / "run"
+    assert cli.main(["train", str(path), "--seeds", "1", "--decisions", "20", "--window", "10", "--out", str(out)]) == 0
+    assert (out / "summary.json").is_file()  # trained
+    err = capfd.readouterr().err
+    loud = [line for line in err.splitlines() if line.startswith(("rrcc: WARNING", "rrcc: ERROR"))]
+    if level is None:
+        assert loud == []
+        return
+    # one line, check's own verdict (check.reach_findings on train's budget), naming the task file
+    expected = check.reach_findings(load(path), REACH_SAMPLES, np.random.default_rng(0), starts=REACH_STARTS)
+    assert len(loud) == 1 and loud[0].startswith(f"rrcc: {level}: {path}: {expected[0].message}. Training anyway")
+    assert re.search(said, loud[0])

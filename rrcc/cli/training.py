@@ -44,7 +44,7 @@ def train_command(args: argparse.Namespace) -> int:
     own = options.rerun_spawn and options.rerun_viewer is None  # one viewer of rrcc's own for every seed
     with own_viewer() if own else contextlib.nullcontext(options.rerun_viewer) as address:
         options = dataclasses.replace(options, rerun_viewer=address)
-        summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress())
+        summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress(), warn=_loud)
     out = options.folder
     if "interrupted" in summary:
         print(
@@ -54,6 +54,10 @@ def train_command(args: argparse.Namespace) -> int:
         return 130
     _print_summary(summary, out)
     return 0
+
+
+def _loud(line: str) -> None:
+    print(f"rrcc: {line}", file=sys.stderr, flush=True)
 
 
 class _Progress:

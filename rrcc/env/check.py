@@ -283,16 +283,23 @@ def _range(values: np.ndarray) -> str:
 
 
 def reach_findings(
-    spec: TaskSpec, samples: int, rng: np.random.Generator, physics: Physics | None = None
+    spec: TaskSpec,
+    samples: int,
+    rng: np.random.Generator,
+    physics: Physics | None = None,
+    *,
+    starts: int | None = None,
 ) -> list[Finding]:
     """Whether a contact-free pose puts the reaching point in the goal (``rrcc.env.reach``): an error
-    only when geometry proves it cannot, a warning when the search found none, else ok."""
+    only when geometry proves it cannot, a warning when the search found none, else ok. The
+    search tries up to ``starts`` starts (default: a quarter of ``samples``, at least one round)."""
     physics = physics or Physics.for_task(spec)
     point = _point(spec)
     why = reach.proof(spec, reach.bound(spec, physics), point)
     if why is not None:
         return [Finding("error", "reach", f"the goal box {_box(spec)} cannot be reached: {why}")]
-    found = reach.search(spec, physics, rng, samples=samples, starts=max(reach.FIRST_ROUND, samples // 4))
+    starts = max(reach.FIRST_ROUND, samples // 4) if starts is None else starts
+    found = reach.search(spec, physics, rng, samples=samples, starts=starts)
     head = f"{found.in_goal} of {samples} random poses in the action box put {point} in the goal box"
     if found.found_by == "random":
         return [Finding("ok", "reach", f"{head}, {found.free} of those contact-free")]
@@ -312,7 +319,7 @@ def reach_findings(
             "warn",
             "reach",
             f"{head}; {how} found none from {found.starts} starts either. Not proof that none exists "
-            "(a narrow passage can hide one): the random decisions below say more",
+            "(a narrow passage can hide one)",
         )
     ]
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from rrcc import storage
 from rrcc.agent.actor import Agent
+from rrcc.env import check
 from rrcc.env.environment import DecisionEnvironment
 from rrcc.env.taskfile import TaskSpec
 from rrcc.runs.checkpoint import Checkpoints
@@ -50,6 +51,10 @@ from rrcc.view import plots
 from rrcc.view.recording import Recorder
 
 Progress = Callable[[dict], None]
+REACH_SAMPLES, REACH_STARTS = 200, 16
+"""The budget of the reach test a fresh run makes (``rrcc check``'s is 2000 random poses and
+500 starts): 0.02-0.04 s on arm8 and the manipulator (random poses find one), 5-6 s on arm32,
+whose goal only the search finds (measured on 2 loaded cores)."""
 _RECORDING_KEPT = "the recording stops there, and holds what was written before"
 _FULL_BELOW = 1 << 20  # bytes free under which a failed write is taken for a full disk
 
@@ -266,13 +271,22 @@ def median_length(paths: list[dict]) -> float | None:
 
 
 def run(
-    options: RunOptions, *, workers: int | None = None, resume: bool = False, progress: Progress | None = None
+    options: RunOptions,
+    *,
+    workers: int | None = None,
+    resume: bool = False,
+    progress: Progress | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> dict:
     """Train every seed (in ``workers`` processes), then write the summary and plot; or,
     stopped, ``{"interrupted": seeds, "out": folder}``. The run folder is locked meanwhile;
-    RunError if another live process writes it."""
+    RunError if another live process writes it. A fresh run first hands ``warn`` a line
+    for each doubt of ``reach_doubts`` (it trains anyway)."""
     pool = Pool(workers)  # --workers refused before anything is written
     spec = _check(options, resume)
+    if warn is not None and not resume:
+        for line in reach_doubts(spec):
+            warn(line)
 
     def report(message: dict) -> None:
         if progress is not None and message["event"] == "progress":
@@ -307,6 +321,19 @@ def _check(options: RunOptions, resume: bool) -> TaskSpec:
     Agent.from_spaces(spec.state, spec.action, agent_config(spec, options), options.seeds[0])
     DecisionEnvironment(spec, seed=options.seeds[0]).reset()  # a jittered start finds a contact-free draw
     return spec
+
+
+def reach_doubts(spec: TaskSpec) -> list[str]:
+    """``rrcc check``'s reach test on a small budget (``REACH_SAMPLES``): a line naming the
+    task file for each finding that is not ok, ERROR where geometry proves the goal out of
+    reach, WARNING where the search found no contact-free pose in it."""
+    found = check.reach_findings(spec, REACH_SAMPLES, np.random.default_rng(0), starts=REACH_STARTS)
+    return [
+        f"{f.level.upper().replace('WARN', 'WARNING')}: {spec.path}: {f.message}. Training anyway; "
+        f"rrcc check {spec.path} tries harder"
+        for f in found
+        if f.level != "ok"
+    ]
 
 
 def summarise(options: RunOptions, spec: TaskSpec, results: list[dict]) -> dict:
