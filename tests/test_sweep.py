@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -162,6 +163,7 @@ def test_a_task_file_is_found_beside_the_sweep_file(tmp_path):
         ("[sweep]\ntask = 'arm3'\ndecisions = 0\n", "cell 'base': option --decisions: expected an integer >= 1"),
         ("[sweep]\ntask = 'arm3'\nout = 'x'\n", "unknown key 'out'"),
         ("[sweep\n", "not valid TOML"),
+        ("[sweep]\ntask = 'arm3'\ndecisions = " + "9" * 5000 + "\n", "a number beyond what Python reads"),
     ],
 )
 def test_bad_sweep_files_are_named_errors(tmp_path, text, message):
@@ -169,6 +171,15 @@ def test_bad_sweep_files_are_named_errors(tmp_path, text, message):
     with pytest.raises(sweeps.SweepFileError) as err:
         sweeps.load(path)
     assert str(err.value).startswith(str(path)) and message in str(err.value)
+
+
+def test_a_sweep_file_not_in_utf8_is_named_as_a_task_file_is(tmp_path, capsys):
+    path = tmp_path / "sweep.toml"
+    path.write_bytes(b"[sweep]\ntask = '\xff\xfe'\n")
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: not UTF-8 text, as a TOML file must be ('utf-8' codec can't decode byte 0xff" in err
+    assert "Traceback" not in err and not (tmp_path / "out").exists()
 
 
 def test_cli_reports_a_bad_sweep_file_without_a_traceback(tmp_path, capsys):
@@ -251,6 +262,20 @@ def test_sweep_plot_draws_a_metric_over_an_axis(local_sweep, tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert cli.main(["sweep-plot", str(out), "--x", "alpha"]) == 2
     assert "--x: expected one of the sweep's varied settings ['coding'], found 'alpha'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content", [b"{}", b"[1]", b"\xff", b'{"decisions": 1e300}'])
+def test_a_units_broken_result_is_named_by_sweep_and_sweep_plot(local_sweep, tmp_path, capsys, content):
+    out, _, _ = local_sweep
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    result = copy / "coding=grid" / "seed_1" / "seed_1" / "result.json"
+    result.write_bytes(content)
+    assert cli.main(["sweep", str(out.parent / "sweep.toml"), "--out", str(copy)]) == 2
+    err = capsys.readouterr().err
+    assert f"rrcc sweep: error: {result}: " in err and "Traceback" not in err
+    assert cli.main(["sweep-plot", str(copy), "--x", "coding", "--out", str(tmp_path / "plot.png")]) == 2
+    assert f"{result}: " in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ from __future__ import annotations
 import difflib
 import fnmatch
 import math
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,22 @@ import numpy as np
 
 class TaskFileError(ValueError):
     """A task file that cannot be used; the message names file, key and value."""
+
+
+def read_toml(path: Path, content: bytes | None = None, error: type[ValueError] = TaskFileError) -> dict[str, Any]:
+    """The TOML file at ``path`` (or ``content``, its bytes) as a dict; ``error`` naming the
+    file when it is not UTF-8, not TOML, or holds an integer beyond what Python reads."""
+    try:
+        if content is None:
+            with open(path, "rb") as fh:
+                content = fh.read()
+        return tomllib.loads(content.decode())
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{path}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise error(f"{path}: not UTF-8 text, as a TOML file must be ({err})") from None
+    except ValueError as err:  # Python's own limit: an integer of more than 4300 digits
+        raise error(f"{path}: a number beyond what Python reads ({err})") from None
 
 
 class Table:

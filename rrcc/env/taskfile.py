@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
-import tomllib
 import warnings
 from pathlib import Path
 from typing import Any
@@ -27,7 +26,7 @@ from rrcc import resources, schema
 from rrcc.env import constraints
 from rrcc.env import servos as servo_lib
 from rrcc.env.names import body_label, geom_labels, listing, matching
-from rrcc.env.tables import Table, TaskFileError, finite, nearest
+from rrcc.env.tables import Table, TaskFileError, finite, nearest, read_toml
 from rrcc.spaces import GridBox
 
 POINT_KINDS = ("site", "body", "geom")
@@ -197,17 +196,7 @@ def _given_gains(task: Table) -> tuple[float | None, float | None]:
 
 def _read_toml(path: Path, content: bytes | None = None) -> dict[str, Any]:
     """The task file's tables (of ``content`` if given), every one of them known."""
-    try:
-        if content is None:
-            with open(path, "rb") as fh:
-                content = fh.read()
-        data = tomllib.loads(content.decode())
-    except tomllib.TOMLDecodeError as err:
-        raise TaskFileError(f"{path}: not valid TOML: {err}") from None
-    except UnicodeDecodeError as err:
-        raise TaskFileError(f"{path}: not UTF-8 text, as a TOML file must be ({err})") from None
-    except ValueError as err:  # Python's own limit: an integer of more than 4300 digits
-        raise TaskFileError(f"{path}: a number beyond what Python reads ({err})") from None
+    data = read_toml(path, content)
     known = {"task", "state", "action", "goal", "initial", "obstacles", "motion", "agent"}
     for key in data:
         if key not in known:

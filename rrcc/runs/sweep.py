@@ -19,17 +19,28 @@ import json
 import math
 import statistics
 import time
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from rrcc import config, resources, schema
 from rrcc.env import taskfile
+from rrcc.env.tables import read_toml
 from rrcc.runs import train
-from rrcc.runs.folder import agent_config, check_resume, load_spec, read_json, write_csv, write_json, write_settings
+from rrcc.runs.folder import (
+    RunFolderError,
+    agent_config,
+    check_resume,
+    load_spec,
+    read_json,
+    saved_options,
+    write_csv,
+    write_json,
+    write_settings,
+)
 from rrcc.runs.names import CURVE_PNG, METRICS, RESULT, SETTINGS, SUMMARY, seed_dir
 from rrcc.runs.options import SESSION_ONLY, RunOptions
+from rrcc.runs.records import read_result
 from rrcc.view import plots
 
 AGENT_KEYS = config.FIELD_NAMES
@@ -110,10 +121,7 @@ def load(path: str | Path) -> Sweep:
     path = Path(path)
     if not path.is_file():
         raise SweepFileError(f"sweep file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise SweepFileError(f"{path}: not valid TOML: {err}") from None
+    data = read_toml(path, error=SweepFileError)
     for key in data:
         if key not in ("sweep", "axes", "cells"):
             raise SweepFileError(
@@ -270,17 +278,28 @@ def _check_cells(sweep: Sweep) -> None:
 
 
 @functools.lru_cache(maxsize=64)
+@functools.cache
 def _spec(task: str, motion: str | None) -> taskfile.TaskSpec:
+    """A cell's task (read once a process: every unit of a cell has the same)."""
     return load_spec(RunOptions(task=task, motion=motion))
 
 
 # --- running ----------------------------------------------------------------------
 
 
+def unit_record(options: RunOptions) -> dict | None:
+    """A unit's result record, every value checked (``rrcc.runs.records.read_result``: a
+    named error for a changed or broken one), or None while it has none."""
+    path = unit_result(options)
+    if not path.is_file():
+        return None
+    return read_result(path, seed=options.seeds[0], options=options, spec=_spec(options.task, options.motion))
+
+
 def finished(options: RunOptions) -> bool:
     """Whether a unit has its result for its full budget (as ``train_seed`` judges it)."""
-    path = unit_result(options)
-    return path.is_file() and read_json(path)["decisions"] >= options.decisions
+    record = unit_record(options)
+    return record is not None and record["decisions"] >= options.decisions
 
 
 def prepare(sweep: Sweep, out: Path) -> list[RunOptions]:
@@ -444,10 +463,10 @@ COLUMNS = (
 
 def cell_results(cell: Cell, out: Path) -> list[dict] | None:
     """The result records of a cell's seeds, or None unless every one has finished."""
-    units = cell.units(out)
-    if not all(finished(u) for u in units):
+    records = [unit_record(u) for u in cell.units(out)]
+    if not all(r is not None and r["decisions"] >= u.decisions for r, u in zip(records, cell.units(out))):
         return None
-    return [read_json(unit_result(u)) for u in units]
+    return records
 
 
 def row(results: list[dict], decisions: int) -> dict[str, Any]:
@@ -568,6 +587,8 @@ def plot(out: str | Path, x: str, y: str, png: str | Path) -> Path:
     if not (out / LAYOUT).exists():
         raise FileNotFoundError(f"{out}: no {LAYOUT}: not a sweep folder (run `rrcc sweep FILE --out {out}`)")
     layout = read_json(out / LAYOUT)
+    if not isinstance(layout, dict) or not {"sweep", "varied", "cells"} <= layout.keys():
+        raise RunFolderError(f"{out / LAYOUT}: expected a sweep's layout (sweep, varied, cells), found {layout!r:.200}")
     varied = layout["varied"]
     if x not in varied:
         raise ValueError(f"option --x: expected one of the sweep's varied settings {varied}, found {x!r}")
@@ -578,9 +599,9 @@ def plot(out: str | Path, x: str, y: str, png: str | Path) -> Path:
         others = ", ".join(f"{k}={_label(v)}" for k, v in cell["values"].items() if k != x and k in varied)
         points = lines.setdefault(others, {})
         for seed in cell["seeds"]:
-            path = seed_dir(unit_folder(out, cell["name"], seed), seed) / RESULT
-            if path.is_file():
-                value = METRICS[y](read_json(path))
+            unit = unit_folder(out, cell["name"], seed)
+            if (seed_dir(unit, seed) / RESULT).is_file():
+                value = METRICS[y](unit_record(dataclasses.replace(saved_options(unit), out=str(unit))))
                 if value is not None and math.isfinite(value):
                     points.setdefault(_key(cell["values"][x]), []).append(float(value))
     series = [
