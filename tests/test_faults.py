@@ -354,7 +354,7 @@ def test_an_episode_list_cut_short_is_refused(tmp_path, interrupted, capsys):
     _refused(out, capsys, str(episodes), "committed")
 
 
-def test_a_settings_file_without_options_or_not_json_is_named(tmp_path, interrupted, capsys):
+def test_a_settings_file_without_options_not_json_or_without_checksum_is_named(tmp_path, interrupted, capsys):
     out = _copy(interrupted, tmp_path)
     settings = out / SETTINGS
     settings.write_text(json.dumps({"task": "arm3"}))
@@ -363,6 +363,16 @@ def test_a_settings_file_without_options_or_not_json_is_named(tmp_path, interrup
     settings.write_text("{not json")
     assert cli.main(["eval", str(out)]) == 2
     assert f"{settings}: not valid JSON" in capsys.readouterr().err
+    # a run folder of an rrcc from before checksums: its settings as they were, no checksum
+    record = json.loads((interrupted / SETTINGS).read_text())
+    del record["checksum"]
+    settings.write_text(json.dumps(record))
+    for argv in (_argv(out, "--resume"), ["eval", str(out / "seed_0")]):
+        assert cli.main(argv) == 2
+        assert (
+            f"{settings}: it has no checksum: it was written by an rrcc from before checksums (or changed by hand), "
+            "and this version cannot resume or read such a run: start it again, in a new folder"
+        ) in capsys.readouterr().err
 
 
 # --- processes --------------------------------------------------------------------

@@ -238,10 +238,14 @@ def write_record(path: Path, record: dict[str, Any], skip: Iterable[str] = ()) -
 def verified(path: Path, record: dict[str, Any], skip: Iterable[str] = ()) -> dict[str, Any]:
     """``record`` without its checksum, if the checksum matches; RunFolderError otherwise."""
     found = record.get(CHECKSUM)
-    if found != checksum(record, skip):
-        problem = "has none" if found is None else "does not match its content"
+    if found is None:
         raise RunFolderError(
-            f"{path}: its {CHECKSUM} {problem}: the file was changed after rrcc wrote it "
+            f"{path}: it has no {CHECKSUM}: it was written by an rrcc from before checksums (or changed by "
+            "hand), and this version cannot resume or read such a run: start it again, in a new folder"
+        )
+    if found != checksum(record, skip):
+        raise RunFolderError(
+            f"{path}: its {CHECKSUM} does not match its content: the file was changed after rrcc wrote it "
             "(by hand, by another program or by a fault of the disk)"
         )
     return {k: v for k, v in record.items() if k != CHECKSUM}
