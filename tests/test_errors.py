@@ -289,14 +289,16 @@ def test_a_number_beyond_what_python_reads_is_named(tmp_path):
         taskfile.load(path)
 
 
-def test_a_full_disk_before_a_run_exists_says_to_run_the_command_again(tmp_path, monkeypatch, capsys):
-    """ENOSPC at settings.json's write (the 5th file operation: the task's copy takes 4):
+@pytest.mark.parametrize("operation", [5, 8])
+def test_a_full_disk_before_a_run_exists_says_to_run_the_command_again(tmp_path, monkeypatch, capsys, operation):
+    """ENOSPC at settings.json's write (the 5th file operation: the task's copy takes 4) or
+    at the flush of its folder after the replace (the 8th, settings.json then in place):
     the run never started, so the advice is the same command, not --resume; it works."""
     from rrcc import storage
 
     argv = ["train", "arm3", "--out", str(tmp_path / "run"), "--decisions", "20", "--window", "10"]
     argv += ["--sweeps", "2", "--width-samples", "5", "--eval-episodes", "0", "--workers", "1"]
-    monkeypatch.setenv(storage.FAULT_ENV, "enospc-at:5")
+    monkeypatch.setenv(storage.FAULT_ENV, f"enospc-at:{operation}")
     monkeypatch.setattr(storage, "_operations", 0)
     assert cli.main(argv) == 1
     err = capsys.readouterr().err

@@ -173,7 +173,9 @@ def write_settings(options: RunOptions, spec: taskfile.TaskSpec) -> None:
     except storage.DiskFull as err:
         if previous:
             raise
-        # Nothing to resume: the run never started (settings.json is what says it did).
+        # Nothing to resume: the run never started (settings.json is what says it did; a
+        # failure to flush the folder after its replace leaves one, taken back here).
+        (out / SETTINGS).unlink(missing_ok=True)
         raise storage.DiskFull(err.path, err.error, then="run the same command again (not --resume)") from None
 
 
