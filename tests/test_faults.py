@@ -323,6 +323,16 @@ def test_a_checkpoint_of_another_seed_is_refused(tmp_path, interrupted, capsys):
     _refused(out, capsys, "seed is 1, expected 0")
 
 
+def test_a_seed_refused_in_a_worker_process_is_bad_input_too(tmp_path, interrupted, capsys):
+    """Exit 2 as with one worker in this process (a ValueError there), once the other seed has ended."""
+    out = _copy(interrupted, tmp_path)
+    shutil.copy(out / "seed_1" / "checkpoint.npz", out / "seed_0" / "checkpoint.npz")
+    assert cli.main(_argv(out, "--resume", "--seeds", "0,1", workers=2)) == 2
+    err = capsys.readouterr().err
+    assert "rrcc train: error: seed 0: " in err and "seed is 1, expected 0" in err and "(seed 1 finished)" in err
+    assert "Traceback" not in err
+
+
 def test_a_checkpoint_of_another_task_is_refused(tmp_path, interrupted, capsys):
     out = _copy(interrupted, tmp_path)
     other = tmp_path / "other"

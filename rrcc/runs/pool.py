@@ -126,6 +126,11 @@ def _serial(units: list[Unit], work: Work, resume: bool, report: Report, stop: S
     return results
 
 
+class Refused(ValueError):
+    """Units that refused their input (a file of their folder, a setting): bad input, as a
+    ValueError is in one process (exit 2), named after the others have ended."""
+
+
 class _Processes:
     """One ``Pool.run`` in worker processes: which units run, their results and failures."""
 
@@ -136,6 +141,7 @@ class _Processes:
         self.names = [f"seed {seed}" if one_run else str(options.folder) for options, seed in units]
         self.results: dict[int, dict] = {}
         self.failures: dict[int, str] = {}
+        self.refused: set[int] = set()  # units whose failure was their input's (a ValueError)
         self.running: dict[int, tuple] = {}  # unit -> (process, connection)
         self._forwarded = False
 
@@ -156,7 +162,8 @@ class _Processes:
                 process.terminate()
                 process.join()
         if self.failures:
-            raise RunError("; ".join(self.failures[u] for u in sorted(self.failures)) + self._others())
+            error = Refused if self.failures.keys() <= self.refused else RunError
+            raise error("; ".join(self.failures[u] for u in sorted(self.failures)) + self._others())
         return [self.results[u] for u in range(len(self.units))]
 
     def _start(self, unit: int) -> None:
@@ -195,8 +202,10 @@ class _Processes:
                 self.report(unit_report(self.units[unit][0], "progress", **payload, pid=self.running[unit][0].pid))
             elif kind == "result":
                 self.results[unit] = payload
-            elif kind == "failed":
+            elif kind in ("failed", "refused"):
                 self.failures[unit] = f"{self.names[unit]}: {payload}"
+                if kind == "refused":
+                    self.refused.add(unit)
             else:  # a bug: its traceback, in the error that names the unit
                 self.failures[unit] = f"{self.names[unit]} failed:\n{payload}"
 
@@ -264,7 +273,7 @@ def _worker(work: Work, options: RunOptions, seed: int, resume: bool, conn, pare
         try:
             report(("result", work(options, seed, resume=resume, progress=progress, stop=stop)))
         except (RunError, ValueError) as err:
-            report(("failed", str(err)))
+            report(("failed" if isinstance(err, RunError) else "refused", str(err)))
         except BaseException:  # a bug: its traceback, for the error that names the unit
             report(("bug", traceback.format_exc()))
         finally:
