@@ -323,6 +323,16 @@ def test_a_checkpoint_of_another_seed_is_refused(tmp_path, interrupted, capsys):
     _refused(out, capsys, "seed is 1, expected 0")
 
 
+def test_a_seed_refused_in_a_worker_process_is_bad_input_too(tmp_path, interrupted, capsys):
+    """Exit 2 as with one worker in this process (a ValueError there), once the other seed has ended."""
+    out = _copy(interrupted, tmp_path)
+    shutil.copy(out / "seed_1" / "checkpoint.npz", out / "seed_0" / "checkpoint.npz")
+    assert cli.main(_argv(out, "--resume", "--seeds", "0,1", workers=2)) == 2
+    err = capsys.readouterr().err
+    assert "rrcc train: error: seed 0: " in err and "seed is 1, expected 0" in err and "(seed 1 finished)" in err
+    assert "Traceback" not in err
+
+
 def test_a_checkpoint_of_another_task_is_refused(tmp_path, interrupted, capsys):
     out = _copy(interrupted, tmp_path)
     other = tmp_path / "other"
@@ -354,7 +364,7 @@ def test_an_episode_list_cut_short_is_refused(tmp_path, interrupted, capsys):
     _refused(out, capsys, str(episodes), "committed")
 
 
-def test_a_settings_file_without_options_or_not_json_is_named(tmp_path, interrupted, capsys):
+def test_a_settings_file_without_options_not_json_or_without_checksum_is_named(tmp_path, interrupted, capsys):
     out = _copy(interrupted, tmp_path)
     settings = out / SETTINGS
     settings.write_text(json.dumps({"task": "arm3"}))
@@ -363,6 +373,16 @@ def test_a_settings_file_without_options_or_not_json_is_named(tmp_path, interrup
     settings.write_text("{not json")
     assert cli.main(["eval", str(out)]) == 2
     assert f"{settings}: not valid JSON" in capsys.readouterr().err
+    # a run folder of an rrcc from before checksums: its settings as they were, no checksum
+    record = json.loads((interrupted / SETTINGS).read_text())
+    del record["checksum"]
+    settings.write_text(json.dumps(record))
+    for argv in (_argv(out, "--resume"), ["eval", str(out / "seed_0")]):
+        assert cli.main(argv) == 2
+        assert (
+            f"{settings}: it has no checksum: it was written by an rrcc from before checksums (or changed by hand), "
+            "and this version cannot resume or read such a run: start it again, in a new folder"
+        ) in capsys.readouterr().err
 
 
 # --- processes --------------------------------------------------------------------

@@ -45,7 +45,7 @@ def train_command(args: argparse.Namespace) -> int:
     own = options.rerun_spawn and options.rerun_viewer is None  # one viewer of rrcc's own for every seed
     with own_viewer() if own else contextlib.nullcontext(options.rerun_viewer) as address:
         options = dataclasses.replace(options, rerun_viewer=address)
-        summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress())
+        summary = train.run(options, workers=args.workers, resume=args.resume, progress=_Progress(), warn=_loud)
     out = options.folder
     if "interrupted" in summary:
         print(
@@ -71,6 +71,10 @@ def _say_seeds(options: RunOptions) -> None:
             "as they are, out of this summary (name them again to continue them)",
             file=sys.stderr,
         )
+
+
+def _loud(line: str) -> None:
+    print(f"rrcc: {line}", file=sys.stderr, flush=True)
 
 
 class _Progress:
