@@ -193,6 +193,10 @@ if python -c "import stable_baselines3" 2>/dev/null; then
     benchmarks/results/peers_sac_arm8_seed1.json
 fi
 
+# Real arms in both motion modes (docs/results.md, "Real arms"; an hour or more on 2 cores,
+# gymnasium-robotics and metaworld installed under ASSETS as examples/README.md says).
+if [ -n "${ASSETS:-}" ]; then bash docs/experiments/real_arms.sh "$runs/real_arms"; fi
+
 # Plots for docs/results.md.
 mkdir -p docs/img
 paper="$runs/paper"
