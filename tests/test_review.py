@@ -56,13 +56,15 @@ def _record_run(folder: Path, seeds=(0, 1), decisions: int = 6) -> Path:
 class _Review:
     """``rrcc review ARGS`` running in a process of its own until it has printed its addresses."""
 
-    def __init__(self, *args: str, env: dict[str, str] | None = None):
+    def __init__(self, *args: str, env: dict[str, str] | None = None, sigint_ignored: bool = False):
         self.process = subprocess.Popen(
             [sys.executable, "-m", "rrcc", "review", *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
             env=env or _headless(),
+            # As a shell starts a background job (`rrcc review --serve &`): SIGINT ignored, inherited.
+            preexec_fn=(lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored else None,
         )
         self.lines: list[str] = []
         for line in self.process.stdout:
@@ -179,6 +181,11 @@ def test_serve_gives_exactly_the_recordings_with_the_cors_header(tmp_path):
 
 
 @pytest.mark.slow
+def test_a_review_started_with_sigint_ignored_still_stops_on_sigint(tmp_path):
+    review = _Review(str(_record_run(tmp_path / "arm4")), "--serve", sigint_ignored=True)
+    assert review.stop(signal.SIGINT) == 0
+
+
 def test_a_viewer_that_cannot_start_exits_non_zero_with_reruns_reason(tmp_path):
     run = _record_run(tmp_path / "arm4", seeds=(0,))
     with socket.socket() as taken:

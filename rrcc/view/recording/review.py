@@ -94,10 +94,12 @@ def review(
 @contextlib.contextmanager
 def _stopped_by_signals() -> Iterator[None]:
     """SIGTERM and SIGHUP (a closed terminal, a dropped ssh) end the review as Ctrl-C does, so
-    that the viewer it started is stopped and reaped rather than left running without it."""
+    that the viewer it started is stopped and reaped rather than left running without it. SIGINT
+    too, even in a process that inherited it ignored (started in the background by a shell, as
+    ``nohup rrcc review --serve &``), as ``rrcc train``'s Stop does."""
     previous = {}
     with contextlib.suppress(ValueError):  # not the main thread: signals stay as they are
-        for signum in (signal.SIGTERM, signal.SIGHUP):
+        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             previous[signum] = signal.signal(signum, _interrupt)
     try:
         yield
