@@ -1,5 +1,6 @@
-"""A two-link arm that moves in the x-z plane (hinges about y) under a shelf, with a floor and,
-optionally, a table far off: the inline model of the picture tests (geometry, pathplot)."""
+"""A two-link arm that moves in the x-z plane (hinges about y) under a shelf, over a 20 m floor,
+with more of a scene as a test asks (a table far off, a crate): the inline model of the picture
+tests (geometry, pathplot, render)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ MODEL = """
   <option gravity="0 0 0"/>
   <worldbody>
     <geom name="floor" type="plane" size="10 10 0.1"/>
-    {far_table}
+    {scene}
     <geom name="shelf" type="box" pos="0.25 0 0.6" size="0.1 0.05 0.02"/>
     <body name="upper" pos="0 0 0.5">
       <joint name="shoulder" type="hinge" axis="0 1 0" range="-115 115"/>
@@ -30,10 +31,12 @@ MODEL = """
   </actuator>
 </mujoco>"""
 FAR_TABLE = '<geom name="far_table" type="box" pos="6 0 0.5" size="0.5 0.5 0.5"/>'
+CRATE = '<geom name="crate" type="box" pos="-0.3 0 0.2" size="0.05 0.05 0.05" group="3"/>'
 
 TASK = """
 [task]
 model = "arm.xml"
+{task}
 [state]
 joints = ["shoulder", "elbow"]
 grid = 4
@@ -46,15 +49,19 @@ low = [0.3, -0.05, 0.2]
 high = [0.4, 0.05, 0.3]
 [obstacles]
 geoms = {obstacles}
+{more_obstacles}
 [motion]
 mode = "kinematic"
 speed = 1.0
 """
 
 
-def load(folder: Path, *, far_table: bool = False) -> taskfile.TaskSpec:
-    """The arm and its task file written into ``folder``, loaded."""
-    obstacles = ["floor", "far_table", "shelf"] if far_table else ["floor", "shelf"]
-    (folder / "arm.xml").write_text(MODEL.format(far_table=FAR_TABLE if far_table else ""))
-    (folder / "task.toml").write_text(TASK.format(obstacles=str(obstacles).replace("'", '"')))
+def load(
+    folder: Path, *, scene: str = "", obstacles: tuple[str, ...] = ("floor", "shelf"), task: str = "", more: str = ""
+) -> taskfile.TaskSpec:
+    """The arm, with ``scene`` (MJCF) beside it, and its task file (``obstacles`` by name, ``task``
+    and ``more`` added to its [task] and [obstacles] tables) written into ``folder``, loaded."""
+    (folder / "arm.xml").write_text(MODEL.format(scene=scene))
+    names = "[" + ", ".join(f'"{name}"' for name in obstacles) + "]"
+    (folder / "task.toml").write_text(TASK.format(obstacles=names, task=task, more_obstacles=more))
     return taskfile.load(folder / "task.toml")

@@ -224,7 +224,8 @@ def test_planes_height_fields_have_no_outline():
 
 @pytest.fixture(scope="module")
 def arm_xz(tmp_path_factory) -> taskfile.TaskSpec:
-    return arm_xz_model.load(tmp_path_factory.mktemp("arm_xz"), far_table=True)
+    obstacles = ("floor", "far_table", "shelf")
+    return arm_xz_model.load(tmp_path_factory.mktemp("arm_xz"), scene=arm_xz_model.FAR_TABLE, obstacles=obstacles)
 
 
 def test_an_arm_that_moves_in_x_z_is_seen_from_the_front(arm_xz, spec):

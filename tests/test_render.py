@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 
+import arm_xz
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
@@ -34,62 +35,17 @@ def test_all_three_views_on_request(tmp_path):
     assert width > 2.5 * height
 
 
-# A two-link arm hinged about y (it moves in x-z) over a 20 m floor, a table far away,
-# a named shelf and an obstacle chosen by group only.
-ARM = """
-<mujoco>
-  <option gravity="0 0 0"/>
-  <worldbody>
-    <light pos="0 0 3"/>
-    <geom name="floor" type="plane" size="10 10 0.1"/>
-    <geom name="far_table" type="box" pos="6 0 0.5" size="0.5 0.5 0.5"/>
-    <geom name="shelf" type="box" pos="0.25 0 0.6" size="0.1 0.05 0.02"/>
-    <geom name="crate" type="box" pos="-0.3 0 0.2" size="0.05 0.05 0.05" group="3"/>
-    <body name="upper" pos="0 0 0.5">
-      <joint name="shoulder" type="hinge" axis="0 1 0" range="-115 115"/>
-      <geom name="upper" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
-      <body name="lower" pos="0.2 0 0">
-        <joint name="elbow" type="hinge" axis="0 1 0" range="-115 115"/>
-        <geom name="lower" type="capsule" fromto="0 0 0 0.2 0 0" size="0.02"/>
-        <site name="tip" pos="0.2 0 0"/>
-      </body>
-    </body>
-  </worldbody>
-  <actuator>
-    <position joint="shoulder" kp="10"/>
-    <position joint="elbow" kp="10"/>
-  </actuator>
-</mujoco>"""
-
-TASK = """
-[task]
-model = "arm.xml"
-description = "two links in x-z under a shelf"
-[state]
-joints = ["shoulder", "elbow"]
-grid = 4
-[action]
-joints = ["shoulder", "elbow"]
-cells = 4
-[goal]
-site = "tip"
-low = [0.3, -0.05, 0.2]
-high = [0.4, 0.05, 0.3]
-[obstacles]
-geoms = ["floor", "far_table", "shel*"]
-groups = [3]
-[motion]
-mode = "kinematic"
-speed = 1.0
-"""
-
-
 @pytest.fixture(scope="module")
 def arm(tmp_path_factory) -> taskfile.TaskSpec:
-    folder = tmp_path_factory.mktemp("arm")
-    (folder / "arm.xml").write_text(ARM)
-    (folder / "task.toml").write_text(TASK)
-    return taskfile.load(folder / "task.toml")
+    """The x-z arm (tests/arm_xz.py) with a light, a table far off and a crate that is an
+    obstacle by its group only."""
+    return arm_xz.load(
+        tmp_path_factory.mktemp("arm"),
+        scene='<light pos="0 0 3"/>' + arm_xz.FAR_TABLE + arm_xz.CRATE,
+        obstacles=("floor", "far_table", "shel*"),
+        task='description = "two links in x-z under a shelf"',
+        more="groups = [3]",
+    )
 
 
 def test_an_x_z_arm_is_drawn_from_the_front_framed_by_its_reach_not_the_floor(arm, tmp_path):
