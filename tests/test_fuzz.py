@@ -16,12 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import rrcc
 from rrcc import cli, config, resources
 from rrcc.env import taskfile
+from rrcc.env.environment import UnstablePhysics
 from rrcc.runs.options import RunOptions
 
 BASE = tomllib.loads((resources.bundled_dir("tasks") / "arm3.toml").read_text())
@@ -137,6 +138,7 @@ def _edited(edits, timestep, folder: Path) -> Path:
 
 @FUZZ
 @given(edits=EDITS, timestep=TIMESTEPS)
+@example(edits=[("motion", "mode", None)], timestep=0.5)  # found by CI: dynamic (the default) at 0.5 s diverges
 def test_a_fuzzed_task_file_is_a_task_or_a_named_error(edits, timestep):
     folder = Path(tempfile.mkdtemp())
     try:
@@ -159,7 +161,12 @@ def test_a_fuzzed_task_file_is_a_task_or_a_named_error(edits, timestep):
         except taskfile.TaskFileError as err:  # rrcc.env.task: no contact-free jittered start (see docs/reliability.md)
             assert f"{path}: [initial] jitter" in str(err)
             return
-        env.step(spec.action.centre_of(np.zeros(spec.action.ndim, dtype=int)))
+        try:
+            env.step(spec.action.centre_of(np.zeros(spec.action.ndim, dtype=int)))
+        except UnstablePhysics as err:  # a dynamic motion at a timestep MuJoCo cannot integrate (e.g. 0.5 s)
+            assert re.match(rf"{re.escape(str(path))}: the dynamic motion of decision 1 diverged", str(err)), err
+            assert "the model's timestep is" in str(err), err
+            return
         assert np.all(np.isfinite(timestep_.observation["position"]))
     finally:
         shutil.rmtree(folder)
