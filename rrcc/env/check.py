@@ -431,9 +431,9 @@ def _drift_findings(spec: TaskSpec) -> list[Finding]:
     seconds = steps * model.opt.timestep
     if physics.divergence(data.qpos[None]) is not None or not np.isfinite(data.qpos).all():
         return [Finding("warn", "dynamics", f"at rest at the start the simulation diverges within {seconds:g} s")]
-    action = {int(model.dof_jntid[d]) for d in spec.action_dof}
-    servoed = action | {int(model.actuator_trnid[a, 0]) for a in spec.other_servos}
-    moving = constraints.moved_by(model, sorted(action)).any(axis=1)
+    action = _action_joints(model, spec)
+    servoed = {*action, *(int(model.actuator_trnid[a, 0]) for a in spec.other_servos)}
+    moving = constraints.moved_by(model, action).any(axis=1)
     robots = set(model.body_rootid[moving].tolist())  # the trees the robot is part of
     sagging, moved = [], []
     for j in range(model.njnt):

@@ -98,7 +98,7 @@ def train_seed(
         if loop.state.done < options.decisions:
             result = interrupted(seed, loop.state.done)
         else:
-            result = _finish(options, spec, seed, (agent, loop.state), folder, (recorder, progress))
+            result = _finish(options, spec, seed, agent, loop.state, folder, recorder, progress)
     except BaseException:
         if recorder is not None:  # the error that stopped the seed is the one to report
             with contextlib.suppress(Exception):
@@ -229,15 +229,15 @@ def _finish(
     options: RunOptions,
     spec: TaskSpec,
     seed: int,
-    trained: tuple[Agent, LoopState],
+    agent: Agent,
+    state: LoopState,
     folder: Path,
-    said: tuple[Logger | None, Progress | None],
+    logger: Logger | None,
+    progress: Progress | None,
 ) -> dict:
-    """Evaluate the trained agent (``said``: the recording of its first greedy rollout, and
-    progress after each rollout), write the seed's curve and result (episodes.csv is complete:
-    the last checkpoint appended the rest); the result record."""
-    agent, state = trained
-    logger, progress = said
+    """Evaluate the trained agent (its first greedy rollout to ``logger``, ``progress`` after
+    each rollout), write the seed's curve and result (episodes.csv is complete: the last
+    checkpoint appended the rest); the result record."""
     evaluation = Evaluation(agent, spec, seed=seed)
     n_greedy = max(options.eval_episodes, 1)
     rollouts = n_greedy + options.eval_episodes
