@@ -45,6 +45,14 @@ SENSITIVE_COMPONENTS = 2.4
 p = 2.4 / n, the paper's p = 0.3 at N = 8; arm16 learns with 0.15 and not with 0.3 (docs/results.md)."""
 MAX_DEFAULT_SENSITIVITY = 0.6
 """The default p for a coding of few components (n <= 4): the paper's rod's."""
+BASE_COMPONENTS = 8
+"""The paper's 8-link arm: the default features and sweeps are its settings for a coding over up to this many
+components, and grow with the components above it (``AgentConfig.features_for``, ``AgentConfig.sweeps_for``)."""
+BASE_FEATURES = 200
+"""The default T_s and T_a for up to 8 components (the paper's); above, 200·(n / 8)^1.5: 566 at 16, 1,600 at 32."""
+BASE_SWEEPS = 40
+"""The default K for up to 8 action components (the paper's); above, 5 more per 2 components (rounded down):
+60 at 16, 100 at 32."""
 UNBUDGETED_ANNEAL_DECISIONS = 40_000
 """The anneal's span where none is set and no budget is known (``AgentConfig.anneal_span``): the span every run had
 before the anneal followed the budget, and ``rrcc train``'s default budget."""
@@ -58,10 +66,12 @@ class AgentConfig:
 
     coding: Coding = "random"
     """Feature coding of state and action: random rectangles or a regular grid."""
-    state_features: int = 200
-    """T_s: random rectangular features over the state (2·T_s with complements)."""
-    action_features: int = 200
-    """T_a: random rectangular features over the action (2·T_a with complements)."""
+    state_features: int | None = None
+    """T_s: random rectangular features over the state (2·T_s with complements; none: 200 for a state of up to 8
+    components, the paper's, and 200·(n / 8)^1.5 for n above: 566 at 16, 1,600 at 32)."""
+    action_features: int | None = None
+    """T_a: random rectangular features over the action (2·T_a with complements; none: as ``state_features``, by
+    the action's components)."""
     sensitivity: float | None = None
     """p: probability that a feature is sensitive to each input component (none: 2.4 / n for a coding over n
     components, at most 0.6, so a rectangle is sensitive to about 2.4 of them: 0.3 at N = 8, 0.15 at N = 16)."""
@@ -85,8 +95,9 @@ class AgentConfig:
     in Python: pass ``anneal_decisions`` to match a run)."""
     selection: Selection = "gibbs"
     """Gibbs sampling (eq. 8) or flat enumeration of all D^N action cells (eq. 7)."""
-    sweeps: int = 40
-    """K: Gibbs sweeps per decision."""
+    sweeps: int | None = None
+    """K: Gibbs sweeps per decision (none: 40 for an action of up to 8 components, the paper's, and 2.5 more per
+    component above: 60 at 16, 100 at 32, where the search must climb more coordinates)."""
     width_samples: int = 200
     """M: random actions whose Q mean and standard deviation set offset and width."""
     width_floor: float = 0.01
@@ -128,9 +139,9 @@ class AgentConfig:
             _check(getattr(self, name) in options, name, f"one of {list(options)}", getattr(self, name))
         for name in ("state_features", "action_features"):
             _check(
-                1 <= getattr(self, name) <= MAX_FEATURES,
+                getattr(self, name) is None or 1 <= getattr(self, name) <= MAX_FEATURES,
                 name,
-                f"an integer from 1 to {MAX_FEATURES:,}",
+                f"an integer from 1 to {MAX_FEATURES:,} or none",
                 getattr(self, name),
             )
         p_range = f"a probability in [{MIN_SENSITIVITY}, 1] or none"  # see MIN_SENSITIVITY
@@ -161,7 +172,8 @@ class AgentConfig:
                 f"agent setting 'temperature_end' ({self.temperature_end!r}) needs a positive "
                 f"'anneal_decisions' to anneal over, found anneal_decisions = {self.anneal_decisions!r}"
             )
-        _check(0 <= self.sweeps <= MAX_SWEEPS, "sweeps", f"an integer from 0 to {MAX_SWEEPS:,}", self.sweeps)
+        sweeps_ok = self.sweeps is None or 0 <= self.sweeps <= MAX_SWEEPS
+        _check(sweeps_ok, "sweeps", f"an integer from 0 to {MAX_SWEEPS:,} or none", self.sweeps)
         _check(0.0 <= self.width_floor < math.inf, "width_floor", "a finite number >= 0", self.width_floor)
         _check(
             2 <= self.width_samples <= MAX_WIDTH_SAMPLES,
@@ -199,6 +211,21 @@ class AgentConfig:
         if self.sensitivity is not None:
             return self.sensitivity
         return max(MIN_SENSITIVITY, min(MAX_DEFAULT_SENSITIVITY, SENSITIVE_COMPONENTS / ndim))
+
+    def features_for(self, side: Literal["state", "action"], ndim: int) -> int:
+        """T of a random coding of ``side`` over ``ndim`` components: the setting, or by default 200 up to 8
+        components and 200·(ndim / 8)^1.5 above (the paper's T at N = 8; arm32 learns with 1,600, docs/results.md)."""
+        setting = self.state_features if side == "state" else self.action_features
+        if setting is not None:
+            return setting
+        return round(BASE_FEATURES * max(1.0, ndim / BASE_COMPONENTS) ** 1.5)
+
+    def sweeps_for(self, ndim: int) -> int:
+        """K for an action of ``ndim`` components: the setting, or by default 40 up to 8 components and 2.5 more
+        per component above (a greedy search of 40 sweeps stops short of Q's maximum over 32 joints)."""
+        if self.sweeps is not None:
+            return self.sweeps
+        return BASE_SWEEPS + 5 * max(0, ndim - BASE_COMPONENTS) // 2
 
     def for_budget(self, decisions: int) -> AgentConfig:
         """These settings for a run of ``decisions`` decisions: an anneal span left unset (none) spans the budget;

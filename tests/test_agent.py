@@ -199,3 +199,27 @@ def test_codings_act_alike_until_the_first_reward():
         paths[kind] = np.array(path)
     np.testing.assert_array_equal(paths["random"], paths["grid"])
     assert np.unique(paths["random"].round(6), axis=0).shape[0] > 30  # it did wander
+
+
+@pytest.mark.parametrize("ndim", [3, 8])
+def test_default_features_and_sweeps_up_to_eight_components_are_the_papers(make_box, ndim):
+    """Up to 8 components the rule gives T = 200 and K = 40: the same choices and weights as those set explicitly."""
+    box = make_box([6] * ndim)
+    unset = Agent.from_spaces(box, box, AgentConfig(width_samples=20), seed=4)
+    given = Agent.from_spaces(
+        box, box, AgentConfig(width_samples=20, state_features=200, action_features=200, sweeps=40), seed=4
+    )
+    np.testing.assert_array_equal(run(unset, 40), run(given, 40))
+    np.testing.assert_array_equal(unset.weights, given.weights)
+
+
+def test_sixteen_components_draw_566_features_and_search_60_sweeps(make_box):
+    """Above 8 components the agent draws 200 (n / 8)^1.5 features a side and runs 40 + 2.5 (n - 8) sweeps:
+    the coding's size, the kernel's K and the uniforms one selection consumes (M n + K n)."""
+    box = make_box([4] * 16)
+    agent = Agent.from_spaces(box, box, AgentConfig(width_samples=20), seed=0)
+    assert agent.state_coding.n_features == agent.action_coding.n_features == 566
+    assert agent._kernel.selection.sweeps == 60
+    assert agent._uniforms.size == 20 * 16 + 60 * 16
+    set_ = Agent.from_spaces(box, box, AgentConfig(width_samples=20, state_features=100, sweeps=9), seed=0)
+    assert (set_.state_coding.n_features, set_.action_coding.n_features, set_._kernel.selection.sweeps) == (100, 566, 9)

@@ -113,5 +113,26 @@ def test_default_sensitivity_and_grid_follow_the_number_of_components(make_box, 
     assert mean == pytest.approx(expected_p * ndim / q, rel=0.2)
 
 
+@pytest.mark.parametrize(
+    "ndim, features, sweeps",
+    [(1, 200, 40), (3, 200, 40), (8, 200, 40), (9, 239, 42), (16, 566, 60), (24, 1039, 80), (32, 1600, 100)],
+)
+def test_default_features_and_sweeps_grow_with_the_components_above_eight(make_box, ndim, features, sweeps):
+    """The paper's T = 200 and K = 40 up to 8 components; above, T = 200 (n / 8)^1.5 and K = 40 + 2.5 (n - 8),
+    both rounded (hand-computed: 200 * 2^1.5 = 565.7, 200 * 3^1.5 = 1039.2, 200 * 4^1.5 = 1600)."""
+    box = make_box([10] * ndim)
+    config = AgentConfig()
+    assert config.features_for("state", ndim) == config.features_for("action", ndim) == features
+    assert config.sweeps_for(ndim) == sweeps
+    assert coding.from_config(box, config, "state", np.random.default_rng(0)).n_features == features
+    assert coding.feature_count(box, config, "action") == features
+    given = AgentConfig(state_features=50, action_features=70, sweeps=7)
+    assert (given.features_for("state", ndim), given.features_for("action", ndim), given.sweeps_for(ndim)) == (
+        50,
+        70,
+        7,
+    )
+
+
 def test_a_given_sensitivity_overrides_the_default(make_box):
     assert AgentConfig(sensitivity=0.25).sensitivity_for(16) == 0.25

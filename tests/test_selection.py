@@ -68,7 +68,7 @@ def settings(method, n_random, sweeps, width_floor, norm, start="best_random"):
     config = AgentConfig(
         selection=method, width_samples=n_random, sweeps=sweeps, width_floor=width_floor, chain_start=start
     )
-    return selection.settings_for(config, norm)
+    return selection.settings_for(config, norm, ndim=1)  # sweeps is set: the rule for ndim is not read
 
 
 NONE = np.zeros(0, dtype=np.int64)

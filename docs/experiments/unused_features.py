@@ -3,7 +3,8 @@
 
     python docs/experiments/unused_features.py rod_maze arm3 arm8 arm16 arm32
 
-Per task: the agent of seed 0 with the defaults, 3,000 uniformly random decisions of
+Per task: the agent of seed 0 with the defaults (T_s = 200 as the defaults had it on every task when
+docs/results.md's figures were made; above 8 joints they now grow with N), 3,000 uniformly random decisions of
 its decision environment (episodes restarting at the goal or the cap), and the count
 of the T_s state rectangles active in none of the states met.
 """
@@ -22,7 +23,7 @@ DECISIONS = 3000
 def unused(task: str, seed: int = 0) -> tuple[int, int, float]:
     """(features never active, T_s, mean active features per state)."""
     env = rrcc.load(task, seed=seed)
-    agent = rrcc.Agent(env, seed=seed)
+    agent = rrcc.Agent(env, seed=seed, state_features=200, action_features=200)
     counts = np.zeros(agent.state_coding.n_features, dtype=np.int64)
     rng = np.random.default_rng(seed)
     box = env.task_spec.action

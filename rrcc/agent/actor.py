@@ -105,7 +105,8 @@ class Agent:
         state = self._kernel.state
         self._masks, self._low, self._high, self._cells = state.masks, state.low, state.high, state.cells
         self._action_masks, self._rule = self._kernel.action.masks, tuple(self._kernel.rule)
-        self._uniforms = np.empty(selection.draws(config.selection, config.width_samples, config.sweeps, action.ndim))
+        sweeps = config.sweeps_for(action.ndim)
+        self._uniforms = np.empty(selection.draws(config.selection, config.width_samples, sweeps, action.ndim))
         self._pending = None  # (state features, Choice) awaiting its outcome
         self._next = None  # (observation, state features, Choice) chosen in s'
         self._previous = None  # cell of the last decision, for chain_start "previous"

@@ -230,15 +230,14 @@ def grid_coding(box: GridBox, coarse: np.ndarray) -> Coding:
 def from_config(box: GridBox, config: AgentConfig, side: Side, rng: np.random.Generator) -> Coding:
     """The ``side`` coding that ``config`` asks for (the random one draws from ``rng``)."""
     if config.coding == "random":
-        n = config.state_features if side == "state" else config.action_features
-        return random_coding(box, n, config.sensitivity_for(box.ndim), rng)
+        return random_coding(box, config.features_for(side, box.ndim), config.sensitivity_for(box.ndim), rng)
     return grid_coding(box, grid_cells(box, config, side))
 
 
 def feature_count(box: GridBox, config: AgentConfig, side: Side) -> int:
     """T of the ``side`` coding that ``config`` asks for, known before drawing it."""
     if config.coding == "random":
-        return config.state_features if side == "state" else config.action_features
+        return config.features_for(side, box.ndim)
     return int(np.prod(grid_cells(box, config, side).astype(object)))
 
 

@@ -57,7 +57,7 @@ def build(config: AgentConfig, state: GridBox, action: GridBox, state_coding: Co
     return Kernel(
         state=coding.state_table(state_coding, state),
         action=action_table,
-        selection=selection.settings_for(config, rule.norm),
+        selection=selection.settings_for(config, rule.norm, action.ndim),
         rule=rule,
         buffers=workspace.work_buffers(action_table, config.width_samples),
     )

@@ -86,13 +86,14 @@ class Settings(NamedTuple):
     """Where the Gibbs chain starts (agent setting ``chain_start``, its START_CODES code)."""
 
 
-def settings_for(config: AgentConfig, norm: float) -> Settings:
-    """The selection settings of ``config`` for codings of norm ‖F‖₁‖G‖₁ = ``norm``."""
+def settings_for(config: AgentConfig, norm: float, ndim: int) -> Settings:
+    """The selection settings of ``config`` for codings of norm ‖F‖₁‖G‖₁ = ``norm`` and an action of ``ndim``
+    components."""
     norm = float(norm)
     return Settings(
         flat=config.selection == "flat",
         n_random=int(config.width_samples),
-        sweeps=int(config.sweeps),
+        sweeps=int(config.sweeps_for(ndim)),
         floor=float(config.width_floor * norm),
         norm=norm,
         start=START_CODES[config.chain_start],
