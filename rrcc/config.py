@@ -53,6 +53,9 @@ BASE_FEATURES = 200
 BASE_SWEEPS = 40
 """The default K for up to 8 action components (the paper's); above, 5 more per 2 components (rounded down):
 60 at 16, 100 at 32."""
+MANY_COMPONENTS_TRACE_DECAY = 0.9
+"""The default λ of Watkins's Q(λ) for an action of more than 8 components (none below, where the best λ differs
+per task): arm16 reaches the goal greedily in 9/10 seeds within 40,000 decisions with it, 7/10 without."""
 UNBUDGETED_ANNEAL_DECISIONS = 40_000
 """The anneal's span where none is set and no budget is known (``AgentConfig.anneal_span``): the span every run had
 before the anneal followed the budget, and ``rrcc train``'s default budget."""
@@ -126,9 +129,10 @@ class AgentConfig:
     """Q(s, a) everywhere before learning (0, the paper's). Above 0 is optimism: each decision lowers the Q of what it
     tried, and of what generalises from it, towards gamma times what follows, so selection turns to what was tried
     least until the first goals are met."""
-    trace_decay: float = 0.0
+    trace_decay: float | None = None
     """λ of eligibility traces (0: none, the paper's): each TD error also updates the episode's earlier decisions,
-    decision k back by (gamma·λ)^k (Watkins's Q(λ) or SARSA(λ), rrcc.agent.traces)."""
+    decision k back by (gamma·λ)^k (Watkins's Q(λ) or SARSA(λ), rrcc.agent.traces). None: 0 for an action of up to
+    8 components, and 0.9 above with Q-learning and its cut (Watkins's Q(λ); SARSA(λ) and naive Q(λ) hurt the arms)."""
     trace_cut: bool = True
     """Q-learning with traces: clear them after an exploratory action (the chosen cell is not the best the search
     met), Watkins's Q(λ); false keeps them (naive Q(λ)). SARSA(λ) never clears them within an episode."""
@@ -198,9 +202,10 @@ class AgentConfig:
         _check(self.replay_backward >= 0, "replay_backward", "an integer >= 0", self.replay_backward)
         _check(self.replay_capacity >= 1, "replay_capacity", "a positive integer", self.replay_capacity)
         _check(math.isfinite(self.initial_q), "initial_q", "a finite number", self.initial_q)
-        _check(0.0 <= self.trace_decay <= 1.0, "trace_decay", "a number in [0, 1]", self.trace_decay)
+        lam = self.trace_decay
+        _check(lam is None or 0.0 <= lam <= 1.0, "trace_decay", "a number in [0, 1] or none", lam)
         _check(
-            self.gamma * self.trace_decay < 1.0,
+            lam is None or self.gamma * lam < 1.0,
             "trace_decay",
             f"a number with gamma x trace_decay below 1 (gamma = {self.gamma!r})",
             self.trace_decay,
@@ -226,6 +231,14 @@ class AgentConfig:
         if self.sweeps is not None:
             return self.sweeps
         return BASE_SWEEPS + 5 * max(0, ndim - BASE_COMPONENTS) // 2
+
+    def trace_decay_for(self, ndim: int) -> float:
+        """λ for an action of ``ndim`` components: the setting, or by default 0 up to 8 components and 0.9 above
+        with Watkins's Q(λ) (``rule = "q"``, ``trace_cut``; 0 otherwise)."""
+        if self.trace_decay is not None:
+            return self.trace_decay
+        watkins = self.rule == "q" and self.trace_cut
+        return MANY_COMPONENTS_TRACE_DECAY if ndim > BASE_COMPONENTS and watkins else 0.0
 
     def for_budget(self, decisions: int) -> AgentConfig:
         """These settings for a run of ``decisions`` decisions: an anneal span left unset (none) spans the budget;

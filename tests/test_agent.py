@@ -203,9 +203,11 @@ def test_codings_act_alike_until_the_first_reward():
 
 @pytest.mark.parametrize("ndim", [3, 8])
 def test_default_features_and_sweeps_up_to_eight_components_are_the_papers(make_box, ndim):
-    """Up to 8 components the rule gives T = 200 and K = 40: the same choices and weights as those set explicitly."""
+    """Up to 8 components the rule gives T = 200, K = 40 and no traces: the same choices and weights as those set
+    explicitly."""
     box = make_box([6] * ndim)
     unset = Agent.from_spaces(box, box, AgentConfig(width_samples=20), seed=4)
+    assert unset.trace is None
     given = Agent.from_spaces(
         box, box, AgentConfig(width_samples=20, state_features=200, action_features=200, sweeps=40), seed=4
     )
@@ -221,5 +223,7 @@ def test_sixteen_components_draw_566_features_and_search_60_sweeps(make_box):
     assert agent.state_coding.n_features == agent.action_coding.n_features == 566
     assert agent._kernel.selection.sweeps == 60
     assert agent._uniforms.size == 20 * 16 + 60 * 16
+    assert agent.trace is not None and agent.trace.decay == pytest.approx(0.9 * 0.9)  # gamma·λ, Watkins's Q(0.9)
+    assert Agent.from_spaces(box, box, AgentConfig(width_samples=20, rule="sarsa"), seed=0).trace is None
     set_ = Agent.from_spaces(box, box, AgentConfig(width_samples=20, state_features=100, sweeps=9), seed=0)
     assert (set_.state_coding.n_features, set_.action_coding.n_features, set_._kernel.selection.sweeps) == (100, 566, 9)

@@ -134,5 +134,22 @@ def test_default_features_and_sweeps_grow_with_the_components_above_eight(make_b
     )
 
 
+@pytest.mark.parametrize(
+    "settings, ndim, lam",
+    [
+        ({}, 8, 0.0),
+        ({}, 9, 0.9),
+        ({}, 32, 0.9),
+        ({"rule": "sarsa"}, 16, 0.0),  # SARSA(λ) and naive Q(λ) hurt the arms: no default traces
+        ({"trace_cut": False}, 16, 0.0),
+        ({"trace_decay": 0.5}, 16, 0.5),
+        ({"trace_decay": 0.0}, 32, 0.0),
+        ({"trace_decay": 0.8}, 3, 0.8),
+    ],
+)
+def test_default_trace_decay_is_watkins_09_above_eight_components(settings, ndim, lam):
+    assert AgentConfig(**settings).trace_decay_for(ndim) == lam
+
+
 def test_a_given_sensitivity_overrides_the_default(make_box):
     assert AgentConfig(sensitivity=0.25).sensitivity_for(16) == 0.25

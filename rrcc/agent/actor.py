@@ -121,8 +121,8 @@ class Agent:
         self._episode_start = 0  # buffer.added when the episode began
         self._pending_state = None  # s of the pending decision, for the replay buffer
         self.trace = (
-            traces.Trace(config.gamma * config.trace_decay, parts.state_coding.n_features, action.ndim)
-            if config.trace_decay > 0
+            traces.Trace(config.gamma * config.trace_decay_for(action.ndim), parts.state_coding.n_features, action.ndim)
+            if config.trace_decay_for(action.ndim) > 0
             else None
         )
 
