@@ -52,7 +52,7 @@ from rrcc.agent.actor import Agent
 from rrcc.config import AgentConfig
 from rrcc.spaces import GridBox
 
-ARM8 = dict(state_features=200, action_features=200, sensitivity=0.3, sweeps=40, width_samples=200)
+ARM8 = dict(state_features=200, action_features=200, sensitivity=0.3, sweeps=40, width_samples=200, trace_decay=0.0)
 LIMIT = 0.75 * math.pi
 
 

@@ -240,6 +240,18 @@ class AgentConfig:
         watkins = self.rule == "q" and self.trace_cut
         return MANY_COMPONENTS_TRACE_DECAY if ndim > BASE_COMPONENTS and watkins else 0.0
 
+    def for_components(self, state_ndim: int, action_ndim: int) -> AgentConfig:
+        """These settings for a state of ``state_ndim`` and an action of ``action_ndim`` components, with the
+        features, sweeps and λ left unset written out as their rules give them, so that a run's settings.json names
+        what it trains with and a resumed run keeps it whatever later defaults say (p, one setting for two codings
+        of possibly different sizes, stays a rule: ``sensitivity_for``)."""
+        return self.replace(
+            state_features=self.features_for("state", state_ndim),
+            action_features=self.features_for("action", action_ndim),
+            sweeps=self.sweeps_for(action_ndim),
+            trace_decay=self.trace_decay_for(action_ndim),
+        )
+
     def for_budget(self, decisions: int) -> AgentConfig:
         """These settings for a run of ``decisions`` decisions: an anneal span left unset (none) spans the budget;
         one that is set, by a task file, a preset or a flag, stays as it is."""

@@ -110,3 +110,29 @@ def test_a_sweep_cell_anneals_over_its_own_budget(tmp_path):
         "long": 600,
         "set": 1000,
     }
+
+
+def test_a_run_records_the_features_sweeps_and_traces_its_joints_give(tmp_path):
+    """settings.json writes out what the rules of N give: the rod (3 joints) the paper's T = 200 and no traces,
+    arm16 T = 566 and Watkins's Q(0.9); a flag still wins (SMALL sets K = 5 for both)."""
+    rod = _train(tmp_path / "rod", "--decisions", "60")["agent"]
+    assert (rod["state_features"], rod["action_features"], rod["sweeps"], rod["trace_decay"]) == (200, 200, 5, 0.0)
+    arm = _train(tmp_path / "arm16", "--decisions", "60", task="arm16")["agent"]
+    assert (arm["state_features"], arm["action_features"], arm["sweeps"], arm["trace_decay"]) == (566, 566, 5, 0.9)
+    _, agent, _ = open_checkpoint(tmp_path / "arm16" / "seed_0" / "checkpoint.npz")
+    assert agent.state_coding.n_features == 566 and agent.trace is not None
+
+
+def test_a_resumed_run_keeps_the_features_it_started_with_under_other_defaults(tmp_path, monkeypatch):
+    """A run started when T's rule gave 200 and resumed after it changed (here: to 50) goes on with 200,
+    learning exactly as an unbroken run, where a fresh run takes the new rule."""
+    part = tmp_path / "part"
+    _train(part, "--decisions", "150")
+    monkeypatch.setattr(config, "BASE_FEATURES", 50)
+    assert cli.main(["train", "rod_maze", "--out", str(part), "--resume", "--decisions", "300", "--workers", "1"]) == 0
+    assert json.loads((part / "settings.json").read_text())["agent"]["state_features"] == 200
+    assert _train(tmp_path / "fresh", "--decisions", "60")["agent"]["state_features"] == 50
+    monkeypatch.setattr(config, "BASE_FEATURES", 200)
+    _train(tmp_path / "whole", "--decisions", "300", "--anneal-decisions", "150")
+    for key in ("curve", "first_goal", "goals", "greedy_path"):
+        assert _result(part)[key] == _result(tmp_path / "whole")[key], key

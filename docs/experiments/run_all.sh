@@ -11,8 +11,9 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 runs=${RUNS:-runs}
 train() { name=$1; shift; [ -f "$runs/$name/summary.json" ] || rrcc train "$@" --out "$runs/$name"; }
-# The arm16 and arm32 rows made before 24 December had the paper's T_s = T_a = 200 and K = 40 as defaults; the
-# defaults now grow with N above 8 (docs/results.md, "Features and sweeps follow N"), so those rows state them.
+# The arm16 and arm32 rows made before 24 December had the paper's T_s = T_a = 200, K = 40 and no traces as
+# defaults; above 8 joints the defaults now grow with N (docs/results.md, "Features, sweeps and traces follow N"),
+# so those rows state them ($n8, and --trace-decay 0 where a row sets no λ of its own).
 n8="--state-features 200 --action-features 200 --sweeps 40"
 n8_set="state_features=200 action_features=200 sweeps=40"
 
@@ -36,10 +37,10 @@ train arm8-15k-backward-anneal15k  arm8 --seeds 4 --decisions 15000 --replay-bac
 train arm8-15k-fast-replay1        arm8 --seeds 4 --decisions 15000 --anneal-decisions 15000 --temperature-end 0.05 --replay 1
 # arm16, one seed each: the schedule over the whole 100k budget with arm8's p = 0.3, and p halved
 # for twice the joints. (The rod's runs state its settings then: p 0.6, K 15, no width floor.)
-train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.3 $n8
-train arm16-100k-fast-p015         arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15 $n8
-train arm16-100k-seed1             arm16 --seeds 1, --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15 $n8
-train arm32-200k-fast-p0075        arm32 --seeds 1 --decisions 200000 --anneal-decisions 200000 --temperature-end 0.05 --sensitivity 0.075 $n8
+train arm16-100k-fast              arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.3 $n8 --trace-decay 0
+train arm16-100k-fast-p015         arm16 --seeds 1 --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15 $n8 --trace-decay 0
+train arm16-100k-seed1             arm16 --seeds 1, --decisions 100000 --anneal-decisions 100000 --temperature-end 0.05 --sensitivity 0.15 $n8 --trace-decay 0
+train arm32-200k-fast-p0075        arm32 --seeds 1 --decisions 200000 --anneal-decisions 200000 --temperature-end 0.05 --sensitivity 0.075 $n8 --trace-decay 0
 train rod_maze-10k-anneal10k       rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --sweeps 15 --width-floor 0
 train rod_maze-10k-fast            rod_maze --seeds 4 --decisions 10000 --anneal-decisions 10000 --temperature-end 0.05 --sweeps 15 --width-floor 0
 
@@ -55,8 +56,8 @@ done
 for t in rod_maze arm3 arm4 jaco; do
   train "choose-defaults-$t" $t --seeds 4 --decisions 40000 $common --sensitivity 0.6 --temperature-end 0.1 --anneal-decisions 40000
 done
-train choose-defaults-arm16 arm16 --seeds 1 --decisions 100000 $common --sensitivity 0.15 --temperature-end 0.1 --anneal-decisions 40000 --state-features 200 --action-features 200
-rrcc train arm32 --seeds 1 --decisions 200000 --anneal-decisions 40000 $n8 --out "$runs/defaults-arm32"
+train choose-defaults-arm16 arm16 --seeds 1 --decisions 100000 $common --sensitivity 0.15 --temperature-end 0.1 --anneal-decisions 40000 --state-features 200 --action-features 200 --trace-decay 0
+rrcc train arm32 --seeds 1 --decisions 200000 --anneal-decisions 40000 $n8 --trace-decay 0 --out "$runs/defaults-arm32"
 
 # The anneal follows the budget (docs/results.md, "The anneal follows the budget"): the defaults with only
 # --decisions, held-out seeds 10-19, two at a time; table.py prints the rows.
@@ -65,7 +66,7 @@ train defaults-arm8-15k-held arm8 --decisions 15000 --seeds $held --workers 2
 train defaults-rod_maze-10k-held rod_maze --decisions 10000 --seeds $held --workers 2
 train defaults-arm3-15k-held arm3 --decisions 15000 --seeds $held --workers 2
 train defaults-arm4-15k-held arm4 --decisions 15000 --seeds $held --workers 2
-train defaults-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2 $n8
+train defaults-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2 $n8 --trace-decay 0
 python docs/experiments/table.py "$runs"/defaults-*-held
 
 # Short schedules (docs/results.md, "One short schedule for the small tasks?"): the defaults with
@@ -106,7 +107,7 @@ short arm8-15k-fastp015-w08-10 arm8 15000 --seeds 10 --temperature-end 0.05 --se
 short arm4-15k-w09-end005-10 arm4 15000 --seeds 10 --trace-decay 0.9 --temperature-end 0.05
 train arm16-20k-a15k-w08 arm16 --seeds 4 --decisions 20000 --anneal-decisions 15000 --trace-decay 0.8 $n8
 train arm16-100k-w08-6 arm16 --seeds 6 --decisions 100000 --trace-decay 0.8 --anneal-decisions 40000 $n8
-train arm16-30k-a20k arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000 $n8
+train arm16-30k-a20k arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000 $n8 --trace-decay 0
 train arm16-30k-a20k-w08 arm16 --seeds 4 --decisions 30000 --anneal-decisions 20000 --trace-decay 0.8 $n8
 train arm32-200k-w08 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8 --anneal-decisions 40000 $n8
 # Each task's best lambda above, and its baseline, again on seeds 10-19 and 20-39 (held out:
@@ -124,7 +125,7 @@ for seed_set in "held 10,11,12,13,14,15,16,17,18,19" "more $(seq -s, 20 39)"; do
 done
 short arm8-15k-fast-p015-more arm8 15000 --seeds $(seq -s, 10 39) --temperature-end 0.05 --sensitivity 0.15
 # arm32 with more features (one seed, 200k decisions each)
-train arm32-200k-f400 arm32 --seeds 1 --decisions 200000 --state-features 400 --action-features 400 --anneal-decisions 40000 --sweeps 40
+train arm32-200k-f400 arm32 --seeds 1 --decisions 200000 --state-features 400 --action-features 400 --anneal-decisions 40000 --sweeps 40 --trace-decay 0
 train arm32-200k-w08-f400 arm32 --seeds 1 --decisions 200000 --trace-decay 0.8 --state-features 400 --action-features 400 --anneal-decisions 40000 --sweeps 40
 train arm32-200k-w09-f800 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 800 --action-features 800 --anneal-decisions 40000 --sweeps 40
 train arm32-200k-w09-f1600 arm32 --seeds 1 --decisions 200000 --trace-decay 0.9 --state-features 1600 --action-features 1600 --anneal-decisions 40000 --sweeps 40
@@ -136,7 +137,7 @@ python docs/experiments/unused_features.py rod_maze arm3 arm8 arm16 arm32
 # Each invocation writes its own JSON; benchmarks/results/peers_<task>.json holds both of a task's.
 if python -c "import stable_baselines3" 2>/dev/null; then
   python benchmarks/peers.py --tasks rod_maze --algos rrcc --decisions 40000 --seeds 0 --threads 1 --rrcc-set anneal_decisions=40000 --json "$runs/peers_rrcc_rod_maze.json"
-  python benchmarks/peers.py --tasks arm16 --algos rrcc --decisions 100000 --seeds 0 --threads 1 --rrcc-set anneal_decisions=40000 $n8_set --json "$runs/peers_rrcc_arm16.json"
+  python benchmarks/peers.py --tasks arm16 --algos rrcc --decisions 100000 --seeds 0 --threads 1 --rrcc-set anneal_decisions=40000 $n8_set trace_decay=0 --json "$runs/peers_rrcc_arm16.json"
   for t in rod_maze arm16; do
     python benchmarks/peers.py --tasks $t --algos ppo sac --decisions 20000 --seeds 0 --threads 1 --json "$runs/peers_deep_$t.json"
   done

@@ -71,15 +71,23 @@ def _checked(spec: taskfile.TaskSpec, options: RunOptions) -> taskfile.TaskSpec:
     return spec if options.motion is None else spec.with_motion(mode=options.motion)
 
 
+RULED = ("state_features", "action_features", "sweeps", "trace_decay", "anneal_decisions")
+"""Agent settings that, left unset, a rule fills in for the run (the task's joints, the budget): settings.json
+records the values, and a resumed run keeps them."""
+
+
 def agent_config(spec: taskfile.TaskSpec, options: RunOptions) -> config.AgentConfig:
-    """The agent settings of a run: the task file's, with the run's overrides, for the run's budget
-    (``AgentConfig.for_budget``). The budget is the one the run started with: a run resumed with a larger
-    ``--decisions`` keeps the schedule its settings.json records, so its checkpoints go on as they were."""
+    """The agent settings of a run: the task file's, with the run's overrides, for the task's numbers of joints
+    (``AgentConfig.for_components``: T, K and λ) and the run's budget (``AgentConfig.for_budget``). A run
+    being resumed keeps what its settings.json records for those left unset: one resumed with a larger
+    ``--decisions`` keeps its schedule, and one started under other defaults keeps its features, sweeps and
+    traces, so its checkpoints go on as they were."""
     settings = spec.agent.replace(**options.agent)
-    if settings.anneal_decisions is None and (options.folder / SETTINGS).is_file():
-        started = read_settings(options.folder).get("agent", {}).get("anneal_decisions")
-        return settings.for_budget(options.decisions if started is None else started)
-    return settings.for_budget(options.decisions)
+    if (options.folder / SETTINGS).is_file():
+        started = read_settings(options.folder).get("agent", {})
+        kept = {k: started[k] for k in RULED if getattr(settings, k) is None and started.get(k) is not None}
+        settings = settings.replace(**kept)
+    return settings.for_components(spec.state.ndim, spec.action.ndim).for_budget(options.decisions)
 
 
 def read_settings(out: str | Path) -> dict[str, Any]:
