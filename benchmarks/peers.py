@@ -161,10 +161,10 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
     """rrcc's agent through its Python API; the run's record."""
     spec = task_spec(task, settings)
     env = DecisionEnvironment(spec, seed=seed)
-    # The task file's settings with --rrcc-set over them, for this budget: as `rrcc train --decisions` resolves them.
-    agent = Agent.from_spaces(
-        spec.state, spec.action, spec.agent.replace(**_overrides(settings)).for_budget(settings.decisions), seed
-    )
+    # The task file's settings with --rrcc-set over them, for the task's joints and this budget: as `rrcc train
+    # --decisions` resolves them.
+    config = spec.agent.replace(**_overrides(settings)).for_components(spec.state.ndim, spec.action.ndim)
+    agent = Agent.from_spaces(spec.state, spec.action, config.for_budget(settings.decisions), seed)
 
     def evaluate() -> float | None:
         state = agent.rng.bit_generator.state  # evaluation draws from a copy of the stream
@@ -194,6 +194,7 @@ def train_rrcc(task: str, seed: int, settings: Settings, label: str) -> dict[str
         episodes=episodes,
         rollouts=settings.rrcc_rollouts,
         agent=dict(agent.config.to_dict()),
+        components=[spec.state.ndim, spec.action.ndim],
     )
 
 

@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
+from rrcc import config
 from rrcc.config import AgentConfig
 
-DEFAULTS = AgentConfig().to_dict()
 REPS = 10_000
 """Bootstrap resamples of each interval (rliable's default is 50,000; 10,000 moves these bounds by under 1%)."""
 
@@ -52,8 +52,12 @@ def _label(run: dict) -> str:
     if run["algo"] != "rrcc":
         return run["algo"].upper()
     agent = run.get("agent", {})
-    changed = {k: v for k, v in agent.items() if DEFAULTS.get(k) != v}
-    if changed.get("anneal_decisions") == run["decisions"] and DEFAULTS["anneal_decisions"] is None:
+    # The defaults as the rules resolve them for the run's joints (T, K, λ) and budget (the anneal's span); a
+    # record from before 24 December names no joints, and was made when every N had the paper's T, K and no λ.
+    state_n, action_n = run.get("components", (config.BASE_COMPONENTS, config.BASE_COMPONENTS))
+    defaults = AgentConfig().for_components(state_n, action_n).to_dict()
+    changed = {k: v for k, v in agent.items() if defaults.get(k) != v}
+    if changed.get("anneal_decisions") == run["decisions"] and defaults["anneal_decisions"] is None:
         del changed["anneal_decisions"]  # the default span: the run's budget
     return "rrcc, " + (", ".join(f"{k} {v}" for k, v in changed.items()) or "defaults")
 
