@@ -132,8 +132,12 @@ def selection_time(n: int, method: str, seed: int, budget: float) -> float:
 
 def cost_run(n: int, method: str, seed: int, budget: float) -> float:
     """Median µs of select+update (``decision_run``) with N state and action joints,
-    over as many random states as fit in about ``budget`` seconds (at least 3)."""
-    agent = arm_agent(n, seed, selection=method)
+    over as many random states as fit in about ``budget`` seconds (at least 3). ``method`` "defaults":
+    Gibbs with rrcc's defaults for N (p = 2.4 / N; above 8 joints more features, sweeps and traces)."""
+    if method == "defaults":
+        agent = Agent.from_spaces(joint_box(n), joint_box(n), AgentConfig(), seed)
+    else:
+        agent = arm_agent(n, seed, selection=method)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
     agent.act(rng.uniform(-LIMIT, LIMIT, n))
@@ -147,7 +151,8 @@ def cost_by_n(ns: list[int], repeats: int, budget: float) -> dict:
     that a change in the machine's load falls on all of them alike."""
     flat_limit = AgentConfig().flat_limit
     cost_run(2, "gibbs", 0, 0.01)  # compile (or load the numba cache) outside the timing
-    runs = {(n, method): [] for n in ns for method in ("gibbs", "flat") if method == "gibbs" or 10**n <= flat_limit}
+    methods = ("gibbs", "flat", "defaults")
+    runs = {(n, method): [] for n in ns for method in methods if method != "flat" or 10**n <= flat_limit}
     for seed in range(repeats):
         for n, method in runs:
             runs[n, method].append(cost_run(n, method, seed, budget))
@@ -160,19 +165,22 @@ def cost_by_n(ns: list[int], repeats: int, budget: float) -> dict:
                 "cells": 10**n,
                 "gibbs_us": statistics.median(runs[n, "gibbs"]),
                 "flat_us": statistics.median(flat) if flat else None,
+                "defaults_us": statistics.median(runs[n, "defaults"]),
                 "gibbs_runs_us": runs[n, "gibbs"],
                 "flat_runs_us": flat,
+                "defaults_runs_us": runs[n, "defaults"],
             }
         )
     print(
         f"agent cost per decision (select+update, us; median of {repeats} runs) with N state and N action "
-        f"joints at D = 10, arm8's other settings {ARM8}; flat only within flat_limit = {flat_limit:,} cells"
+        f"joints at D = 10, arm8's other settings {ARM8}; flat only within flat_limit = {flat_limit:,} cells; "
+        "defaults: Gibbs with rrcc's defaults for N (T, K and traces growing above 8 joints)"
     )
     print(f"machine: {machine()}")
-    print(f"{'N':>3} {'D^N':>10} {'gibbs':>10} {'flat':>12}")
+    print(f"{'N':>3} {'D^N':>10} {'gibbs':>10} {'flat':>12} {'defaults':>10}")
     for row in rows:
         flat = f"{row['flat_us']:.1f}" if row["flat_us"] is not None else "infeasible"
-        print(f"{row['n']:>3} {row['cells']:>10.0e} {row['gibbs_us']:>10.1f} {flat:>12}")
+        print(f"{row['n']:>3} {row['cells']:>10.0e} {row['gibbs_us']:>10.1f} {flat:>12} {row['defaults_us']:>10.1f}")
     return {"machine": machine(), "settings": ARM8, "repeats": repeats, "budget_s": budget, "cost_by_n": rows}
 
 

@@ -69,6 +69,18 @@ train defaults-arm4-15k-held arm4 --decisions 15000 --seeds $held --workers 2
 train defaults-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2 $n8 --trace-decay 0
 python docs/experiments/table.py "$runs"/defaults-*-held
 
+# Features, sweeps and traces follow N (docs/results.md, "Features, sweeps and traces follow N", 24 December):
+# the rule's values for arm16 tried on seeds 0-9 at the 40k target, flags stated; then the defaults with only
+# --decisions on held-out seeds 10-19 (arm32: about 11 minutes a seed per core).
+all10=0,1,2,3,4,5,6,7,8,9
+train n16-base arm16 --decisions 40000 --seeds $all10 --workers 2 $n8 --trace-decay 0
+train n16-f566-k60 arm16 --decisions 40000 --seeds $all10 --workers 2 --state-features 566 --action-features 566 --sweeps 60 --trace-decay 0
+train n16-f566-k60-w09 arm16 --decisions 40000 --seeds $all10 --workers 2 --state-features 566 --action-features 566 --sweeps 60 --trace-decay 0.9
+train n16-f566-k60-w08 arm16 --decisions 40000 --seeds $all10 --workers 2 --state-features 566 --action-features 566 --sweeps 60 --trace-decay 0.8
+train rule-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2
+train rule-arm32-200k-held arm32 --decisions 200000 --seeds $held --workers 2
+python docs/experiments/table.py "$runs"/n16-* "$runs"/rule-*-held
+
 # Short schedules (docs/results.md, "One short schedule for the small tasks?"): the defaults with
 # the anneal matched to a 15k (rod: 10k) budget, then one setting changed.
 short() { name=$1; task=$2; d=$3; shift 3; train "$name" $task --decisions $d --anneal-decisions $d "$@"; }
