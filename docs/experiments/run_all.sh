@@ -207,15 +207,16 @@ if python -c "import stable_baselines3" 2>/dev/null; then
   for s in 12 13; do one sac_rod_maze_s$s --tasks rod_maze --algos sac --decisions 10000 --seeds $s; done
   # peers_seeds/sac_arm16_s0.json is SAC seed 0's 40,000-decision run of peers_arm16.json, in a file of its own.
   # 24 December: the defaults' arm16 (features, sweeps and traces following N) against SAC's arm16 seeds, PPO to 5
-  # seeds on arm3, arm4 and arm8, and the dynamic mode on the Jaco arm (rrcc 10 seeds, SAC 3).
+  # seeds on arm3, arm4 and arm8, and the dynamic mode on the Jaco arm (rrcc 10 seeds, SAC 5), SAC to 5 seeds on dynamic arm8.
   one rrcc_arm16 --tasks arm16 --algos rrcc --decisions 30000 --seeds $(seq 10 19)
   for s in 10 11 12 13; do one ppo_arm3_s$s --tasks arm3 --algos ppo --decisions 15000 --seeds $s; done
   for s in 10 11 12 13; do one ppo_arm4_s$s --tasks arm4 --algos ppo --decisions 15000 --seeds $s; done
   for s in 11 12 13; do one ppo_arm8_s$s --tasks arm8 --algos ppo --decisions 15000 --seeds $s; done
   one rrcc_jaco_dynamic --tasks jaco --motion dynamic --algos rrcc --decisions 3000 --eval-every 250 --seeds $(seq 10 19)
-  for s in 10 11 12; do
+  for s in 10 11 12 13 14; do
     one sac_jaco_dynamic_s$s --tasks jaco --motion dynamic --algos sac --decisions 3000 --eval-every 250 --seeds $s
   done
+  for s in 12 13 14; do one sac_arm8_dynamic_s$s --tasks arm8 --motion dynamic --algos sac --decisions 15000 --seeds $s; done
   python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png $seeded/*.json \
     benchmarks/results/peers_rod_maze.json benchmarks/results/peers_deep_{arm3,arm4,arm8}.json \
     benchmarks/results/peers_sac_arm8_seed1.json benchmarks/results/peers_sac_arm16_seed1.json
