@@ -126,8 +126,8 @@ def _names(server: FileServer, recording: list[Path]) -> list[str]:
 
 def _native(files: list[Path], *, bind: str, port: int | None, say: Say) -> None:
     process = open_native(files, bind=bind, port=port)
-    say(f"rrcc review: rerun's viewer is open on {len(files)} recording files; close its window (or Ctrl-C) to end")
     try:
+        say(f"rrcc review: rerun's viewer is open on {len(files)} recording files; close its window (or Ctrl-C) to end")
         code = process.wait()
     except KeyboardInterrupt:
         return
@@ -152,8 +152,8 @@ def _web(runs: Sequence[Run], server: FileServer, viewer, say: Say) -> None:
     if CURVES in server.files:
         say(f"  the learning curves alone: {viewer_link(viewer.url, [server.url(CURVES)])}")
     say(ssh_line([viewer.web_port, server.port], viewer.bind))
-    say("  Ctrl-C to stop")
-    try:
+    try:  # from the line that invites a Ctrl-C on: one that comes as it is printed still ends the review cleanly
+        say("  Ctrl-C to stop")
         code = viewer.process.wait()
     except KeyboardInterrupt:
         return
@@ -169,8 +169,8 @@ def _serve(server: FileServer, say: Say) -> None:
     say(f"  in a web viewer: {viewer_link(HOSTED_VIEWER.format(version=rr.__version__), server.urls)}")
     say(f"  in rerun's native viewer: rerun {' '.join(server.urls)}")
     say(ssh_line([server.port], server.bind))
-    say("  Ctrl-C to stop")
-    try:
+    try:  # as in _web: a Ctrl-C as the line is printed ends the review cleanly
+        say("  Ctrl-C to stop")
         threading.Event().wait()
     except KeyboardInterrupt:
         return
