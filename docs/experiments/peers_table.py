@@ -192,8 +192,12 @@ def profile_plot(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int
     from rliable import plot_utils
 
     taus = np.linspace(0.0, 1.0, 101)
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.6), squeeze=False)
-    for ax, (task, by) in zip(axes[0], tasks.items()):
+    cols = min(4, len(tasks))  # at most four panels a row, so that each stays legible
+    rows_ = -(-len(tasks) // cols)
+    fig, axes = plt.subplots(rows_, cols, figsize=(4.2 * cols, 3.6 * rows_), squeeze=False)
+    for ax in axes.flat[len(tasks) :]:
+        ax.set_visible(False)
+    for ax, (task, by) in zip(axes.flat, tasks.items()):
         h = horizon[task]
         scores = {label: np.array([[score(r, h)] for r in runs]) for label, runs in by.items()}
         profiles, cis = rly.create_performance_profile(scores, taus, custom_profile_func=_at_least, reps=reps)
@@ -209,7 +213,7 @@ def profile_plot(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int
             colors=colors,
             ax=ax,
             xlabel=r"score $\tau$ (1 - decisions / H)",
-            ylabel="fraction of runs $\\geq \\tau$" if ax is axes[0][0] else "",
+            ylabel="fraction of runs $\\geq \\tau$" if ax in axes[:, 0] else "",
         )
         ax.set_title(f"{task}, H = {h:,}", fontsize="medium")
         handles = [Line2D([0], [0], color=colors[label]) for label in by]
