@@ -80,6 +80,7 @@ train n16-f566-k60-w08 arm16 --decisions 40000 --seeds $all10 --workers 2 --stat
 train rule-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2
 train rule-arm32-200k-held arm32 --decisions 200000 --seeds $held --workers 2
 python docs/experiments/table.py "$runs"/n16-* "$runs"/rule-*-held
+python docs/experiments/greedy_search.py "$runs/rule-arm32-200k-held" --sweeps 100 400
 
 # Short schedules (docs/results.md, "One short schedule for the small tasks?"): the defaults with
 # the anneal matched to a 15k (rod: 10k) budget, then one setting changed.
