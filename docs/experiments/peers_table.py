@@ -145,6 +145,9 @@ def interval_table(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, i
         scores = {label: np.array([[censored(r, h)] for r in runs]) for label, runs in by.items()}
         with warnings.catch_warnings():  # arch 7 asks for a Generator; rliable 1.2 hands it a RandomState
             warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            # the RandomState handed over did not make the bounds repeat (they moved by ~100 decisions between
+            # runs); numpy's global state, seeded per task, does
+            np.random.seed(0)  # noqa: NPY002
             points, intervals = rly.get_interval_estimates(
                 scores, metrics.aggregate_iqm, reps=reps, random_state=np.random.RandomState(0)
             )
@@ -200,6 +203,9 @@ def profile_plot(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, int
     for ax, (task, by) in zip(axes.flat, tasks.items()):
         h = horizon[task]
         scores = {label: np.array([[score(r, h)] for r in runs]) for label, runs in by.items()}
+        # rliable's profile bootstrap takes no random state and draws from numpy's global one: seeded per
+        # panel, so that the same records give the same bands
+        np.random.seed(0)  # noqa: NPY002
         profiles, cis = rly.create_performance_profile(scores, taus, custom_profile_func=_at_least, reps=reps)
         colors, used = {}, set()
         for label, runs in by.items():
