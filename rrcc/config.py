@@ -281,6 +281,9 @@ class AgentConfig:
 
 
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(AgentConfig))
+RULED = ("state_features", "action_features", "sweeps", "trace_decay", "anneal_decisions")
+"""The settings that, left unset, ``for_components`` (the task's joints) and ``for_budget`` (the run's decisions)
+fill in for a run: settings.json records the values, and a resumed run keeps them."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -143,14 +142,10 @@ def interval_table(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, i
     for task, by in tasks.items():
         h = horizon[task]
         scores = {label: np.array([[censored(r, h)] for r in runs]) for label, runs in by.items()}
-        with warnings.catch_warnings():  # arch 7 asks for a Generator; rliable 1.2 hands it a RandomState
-            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-            # the RandomState handed over did not make the bounds repeat (they moved by ~100 decisions between
-            # runs); numpy's global state, seeded per task, does
-            np.random.seed(0)  # noqa: NPY002
-            points, intervals = rly.get_interval_estimates(
-                scores, metrics.aggregate_iqm, reps=reps, random_state=np.random.RandomState(0)
-            )
+        # rliable's bootstrap draws from numpy's global state (a RandomState handed to it did not make the bounds
+        # repeat: they moved by ~100 decisions between runs): seeded per task, as the profiles are
+        np.random.seed(0)  # noqa: NPY002
+        points, intervals = rly.get_interval_estimates(scores, metrics.aggregate_iqm, reps=reps)
         for label, runs in by.items():
             lo, hi = np.ravel(intervals[label])
             within = sum(

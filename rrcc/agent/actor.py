@@ -120,11 +120,8 @@ class Agent:
         )
         self._episode_start = 0  # buffer.added when the episode began
         self._pending_state = None  # s of the pending decision, for the replay buffer
-        self.trace = (
-            traces.Trace(config.gamma * config.trace_decay_for(action.ndim), parts.state_coding.n_features, action.ndim)
-            if config.trace_decay_for(action.ndim) > 0
-            else None
-        )
+        lam = config.trace_decay_for(action.ndim)
+        self.trace = traces.Trace(config.gamma * lam, parts.state_coding.n_features, action.ndim) if lam > 0 else None
 
     @classmethod
     def from_spaces(cls, state: GridBox, action: GridBox, config: AgentConfig, seed: int = 0) -> Agent:

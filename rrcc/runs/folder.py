@@ -71,11 +71,6 @@ def _checked(spec: taskfile.TaskSpec, options: RunOptions) -> taskfile.TaskSpec:
     return spec if options.motion is None else spec.with_motion(mode=options.motion)
 
 
-RULED = ("state_features", "action_features", "sweeps", "trace_decay", "anneal_decisions")
-"""Agent settings that, left unset, a rule fills in for the run (the task's joints, the budget): settings.json
-records the values, and a resumed run keeps them."""
-
-
 def agent_config(spec: taskfile.TaskSpec, options: RunOptions) -> config.AgentConfig:
     """The agent settings of a run: the task file's, with the run's overrides, for the task's numbers of joints
     (``AgentConfig.for_components``: T, K and λ) and the run's budget (``AgentConfig.for_budget``). A run
@@ -85,7 +80,7 @@ def agent_config(spec: taskfile.TaskSpec, options: RunOptions) -> config.AgentCo
     settings = spec.agent.replace(**options.agent)
     if (options.folder / SETTINGS).is_file():
         started = read_settings(options.folder).get("agent", {})
-        kept = {k: started[k] for k in RULED if getattr(settings, k) is None and started.get(k) is not None}
+        kept = {k: started[k] for k in config.RULED if getattr(settings, k) is None and started.get(k) is not None}
         settings = settings.replace(**kept)
     return settings.for_components(spec.state.ndim, spec.action.ndim).for_budget(options.decisions)
 
