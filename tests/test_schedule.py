@@ -81,12 +81,19 @@ def test_a_task_file_and_a_preset_win_over_the_budget_and_a_flag_over_them(tmp_p
     assert record["agent"]["anneal_decisions"] == 0 and record["agent"]["temperature_end"] is None
 
 
-def test_resume_with_a_larger_budget_keeps_the_schedule_it_started_with(tmp_path):
+def test_resume_with_a_larger_budget_keeps_the_schedule_it_started_with(tmp_path, capsys):
     """150 decisions, resumed to 300: the anneal still spans 150 (T at its end from there on),
-    exactly as a 300-decision run with `--anneal-decisions 150` from the start."""
+    exactly as a 300-decision run with `--anneal-decisions 150` from the start; the resume says so."""
     part = tmp_path / "part"
     assert _train(part, "--decisions", "150")["agent"]["anneal_decisions"] == 150
+    capsys.readouterr()
     assert cli.main(["train", "rod_maze", "--out", str(part), "--resume", "--decisions", "300", "--workers", "1"]) == 0
+    said = capsys.readouterr().err
+    assert (
+        "rrcc: note: --resume from 150 to 300 decisions: the anneal keeps its span of 150 decisions, so T stays "
+        "at its end value 0.1 over the 150 added decisions (a run started with --decisions 300 anneals over all "
+        "of them)" in said
+    )
     record = json.loads((part / "settings.json").read_text())
     assert record["options"]["decisions"] == 300 and record["agent"]["anneal_decisions"] == 150
     _train(tmp_path / "whole", "--decisions", "300", "--anneal-decisions", "150")
@@ -94,6 +101,29 @@ def test_resume_with_a_larger_budget_keeps_the_schedule_it_started_with(tmp_path
     assert resumed["decisions"] == 300
     for key in ("curve", "first_goal", "goals", "episodes", "greedy_path"):
         assert resumed[key] == whole[key], key
+
+
+@pytest.mark.parametrize(
+    ("span", "before", "after", "said"),
+    [
+        # T(d) = 0.4 - 0.3 min(d / span, 1): T(150) = 0.2875 and T(300) = 0.175 over 400, 0.25 at 150 over 300
+        (400, 150, 300, "span of 400 decisions, so T goes on from 0.2875 to 0.175\n"),
+        (200, 150, 300, "span of 200 decisions, so T goes on from 0.175 to 0.1 at decision 200 and stays there\n"),
+        (100, 150, 300, "span of 100 decisions, so T stays at its end value 0.1 over the 150 added decisions\n"),
+    ],
+)
+def test_resume_says_where_an_explicit_span_takes_t(tmp_path, capsys, span, before, after, said):
+    """A span set by a flag: the note says where T goes over the added decisions (closed form above), and
+    does not speak of the budget's rule; resumed to the same budget, it says nothing."""
+    out = tmp_path / "run"
+    _train(out, "--decisions", str(before), "--anneal-decisions", str(span))
+    resume = ["train", "rod_maze", "--out", str(out), "--resume", "--workers", "1"]
+    capsys.readouterr()
+    assert cli.main([*resume, "--decisions", str(after)]) == 0
+    note = [line for line in capsys.readouterr().err.splitlines() if line.startswith("rrcc: note: --resume")]
+    assert note == [f"rrcc: note: --resume from {before} to {after} decisions: the anneal keeps its " + said.strip()]
+    assert cli.main([*resume, "--decisions", str(after)]) == 0
+    assert "rrcc: note: --resume" not in capsys.readouterr().err
 
 
 def test_a_sweep_cell_anneals_over_its_own_budget(tmp_path):

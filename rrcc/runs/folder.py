@@ -85,6 +85,28 @@ def agent_config(spec: taskfile.TaskSpec, options: RunOptions) -> config.AgentCo
     return settings.for_components(spec.state.ndim, spec.action.ndim).for_budget(options.decisions)
 
 
+def resumed_schedule(spec: taskfile.TaskSpec, options: RunOptions) -> str | None:
+    """What resuming the run in ``options.folder`` to ``options.decisions`` does to the anneal of T, in a
+    sentence (None when the budget is not larger or T is constant): the span stays the one the run started
+    with, so T goes on along it, or stays at its end value, over the added decisions."""
+    before = saved_options(options.folder).decisions
+    settings = agent_config(spec, options)
+    if options.decisions <= before or settings.temperature_end is None:
+        return None
+    span, end, after = settings.anneal_span, settings.temperature_end, options.decisions
+    t_before, t_after = settings.temperature_at(before), settings.temperature_at(after)
+    head = f"--resume from {before:,} to {after:,} decisions: the anneal keeps its span of {span:,} decisions"
+    if span <= before:
+        what = f"so T stays at its end value {end:g} over the {after - before:,} added decisions"
+    elif span >= after:
+        what = f"so T goes on from {t_before:.4g} to {t_after:.4g}"
+    else:
+        what = f"so T goes on from {t_before:.4g} to {end:g} at decision {span:,} and stays there"
+    ruled = spec.agent.replace(**options.agent).anneal_decisions is None
+    tail = f" (a run started with --decisions {after} anneals over all of them)" if ruled else ""
+    return f"{head}, {what}{tail}"
+
+
 def read_settings(out: str | Path) -> dict[str, Any]:
     """The record in a run folder's settings.json (checked against its checksum); a
     FileNotFoundError or RunFolderError naming it."""

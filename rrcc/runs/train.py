@@ -38,6 +38,7 @@ from rrcc.runs.folder import (
     check_resume,
     load_spec,
     recording_id,
+    resumed_schedule,
     run_spec,
     write_json,
     write_settings,
@@ -300,12 +301,16 @@ def run(
     """Train every seed (in ``workers`` processes), then write the summary and plot; or,
     stopped, ``{"interrupted": seeds, "out": folder}``. The run folder is locked meanwhile;
     RunError if another live process writes it. A fresh run first hands ``warn`` a line
-    for each doubt of ``reach_doubts`` (it trains anyway)."""
+    for each doubt of ``reach_doubts`` (it trains anyway); a resumed one, a note of what a
+    larger budget does to the anneal (``resumed_schedule``)."""
     pool = Pool(workers)  # --workers refused before anything is written
     spec = _check(options, resume)
     if warn is not None and not resume:
         for line in reach_doubts(spec):
             warn(line)
+    schedule = resumed_schedule(spec, options) if resume else None
+    if warn is not None and schedule is not None:
+        warn(f"note: {schedule}")
 
     def report(message: dict) -> None:
         if progress is not None and message["event"] == "progress":
