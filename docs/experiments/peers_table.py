@@ -2,6 +2,7 @@
 
     python docs/experiments/peers_table.py benchmarks/results/peers_*.json
     python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png runs/peers/*.json
+    python docs/experiments/peers_table.py --speed benchmarks/results/peers_speed/*.json
 
 Without --stats: one row per file, task, algorithm and budget: the seeds, the decisions of
 training, the decisions after which the greedy path was first at most 4 (over seeds; "never"
@@ -18,6 +19,10 @@ interquartile mean (IQM) of that figure over the seeds with its 95% stratified b
 confidence interval (rliable.library.get_interval_estimates, percentile method), and the
 seeds within H. --plot draws one performance profile per task (rliable): the fraction of runs
 whose score 1 - decisions/H is at least tau (a run not within H: none), with its bootstrap band.
+
+With --speed: per task, each algorithm's training decisions/s over the files' runs (median and
+range) and the ratio of rrcc's median to each peer's, for runs made at the same time side by side
+(run_all.sh's "side by side" block), where a ratio is fair; across loads it is not.
 """
 
 from __future__ import annotations
@@ -164,6 +169,27 @@ def interval_table(tasks: dict[str, dict[str, list[dict]]], horizon: dict[str, i
     return head + out
 
 
+def speed_table(paths: list[str]) -> list[str]:
+    """Per task and algorithm: runs, training decisions/s (median, range), and rrcc's median over it."""
+    by: dict[str, dict[str, list[float]]] = {}
+    for path in paths:
+        for run in _runs(path):
+            by.setdefault(run["task"], {}).setdefault(run["algo"], []).append(run["decisions_per_second"])
+    out = [
+        "| task | algorithm | runs | training decisions/s: median (range) | rrcc's median / this median |",
+        "|---|---|---|---|---|",
+    ]
+    for task, algos in by.items():
+        ours = statistics.median(algos["rrcc"]) if "rrcc" in algos else None
+        for algo, speeds in algos.items():
+            median = statistics.median(speeds)
+            ratio = "" if ours is None or algo == "rrcc" else f"{ours / median:.1f}x"
+            cells = [task, algo.upper() if algo != "rrcc" else algo, str(len(speeds))]
+            cells += [f"{median:,.0f}" + (f" ({_span(speeds)})" if len(speeds) > 1 else ""), ratio]
+            out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
 COLORS = {"rrcc": "tab:blue", "SAC": "tab:orange", "PPO": "tab:green"}
 """Each algorithm's colour in every panel (a second rrcc setting of a task: grey)."""
 
@@ -238,7 +264,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--horizon", nargs="+", type=_horizon, default=[], metavar="TASK=DECISIONS")
     parser.add_argument("--plot", default=None, help="with --stats: write the performance profiles here")
     parser.add_argument("--reps", type=int, default=REPS, help="bootstrap resamples")
+    parser.add_argument("--speed", action="store_true", help="decisions/s per algorithm and rrcc's ratio to each")
     args = parser.parse_args(argv)
+    if args.speed:
+        print("\n".join(speed_table(args.files)))
+        return
     if not args.stats:
         print("\n".join(rows(args.files)))
         return

@@ -218,6 +218,30 @@ if python -c "import stable_baselines3" 2>/dev/null; then
     one sac_jaco_dynamic_s$s --tasks jaco --motion dynamic --algos sac --decisions 3000 --eval-every 250 --seeds $s
   done
   for s in 12 13 14; do one sac_arm8_dynamic_s$s --tasks arm8 --motion dynamic --algos sac --decisions 15000 --seeds $s; done
+  # 25 December: rrcc to 20 seeds on arm16 and in the dynamic mode (arm8, the Jaco), SAC to 5 seeds on arm16.
+  one rrcc_arm16_more --tasks arm16 --algos rrcc --decisions 30000 --seeds $(seq 20 29)
+  one rrcc_arm8_dynamic_more --tasks arm8 --motion dynamic --algos rrcc --decisions 15000 --seeds $(seq 20 29)
+  one rrcc_jaco_dynamic_more --tasks jaco --motion dynamic --algos rrcc --decisions 3000 --eval-every 250 --seeds $(seq 20 29)
+  for s in 10 11 12; do one sac_arm16_s$s --tasks arm16 --algos sac --decisions 30000 --seeds $s; done
+  # 25 December, the dynamic mode's speed side by side (docs/results.md, "Per decision, side by side"): one SAC run
+  # pinned to core 0 and, on core 1 for as long as it runs, rrcc seeds from 30 up, one after another; records in
+  # benchmarks/results/peers_speed.
+  speed=benchmarks/results/peers_speed
+  mkdir -p $speed
+  side() { task=$1; budget=$2; tag=$3; shift 3
+    taskset -c 0 python benchmarks/peers.py --tasks $task --motion dynamic --algos sac --decisions $budget "$@" \
+      --seeds 15 --threads 1 --json $speed/sac_$tag.json &
+    sac=$!
+    s=30
+    while kill -0 $sac 2>/dev/null; do
+      taskset -c 1 python benchmarks/peers.py --tasks $task --motion dynamic --algos rrcc --decisions $budget "$@" \
+        --seeds $s --threads 1 --json $speed/rrcc_${tag}_s$s.json
+      s=$((s + 1))
+    done
+  }
+  side arm8 15000 arm8_dynamic
+  side jaco 3000 jaco_dynamic --eval-every 250
+  python docs/experiments/peers_table.py --speed $speed/*.json
   python docs/experiments/peers_table.py --stats --plot docs/img/peers_profile.png $seeded/*.json \
     benchmarks/results/peers_rod_maze.json benchmarks/results/peers_deep_{arm3,arm4,arm8}.json \
     benchmarks/results/peers_sac_arm8_seed1.json benchmarks/results/peers_sac_arm16_seed1.json
