@@ -96,6 +96,17 @@ short short-arm3-15k-sarsa-10 arm3 15000 --seeds 10 --rule sarsa
 short short-arm4-15k-sarsa arm4 15000 --seeds 4 --rule sarsa
 short short-rod-10k-sarsa rod_maze 10000 --seeds 4 --rule sarsa
 short short-arm8-15k-sarsa arm8 15000 --seeds 4 --rule sarsa
+# The episode cap (a task file's max_decisions: 500 in the bundled ones; the paper resets only at the goal) at
+# 100 and 200, seeds 0-9 (25 December), in task files made from the bundled ones.
+mkdir -p "$runs/tasks"
+for t in arm3 arm4 rod_maze; do
+  d=15000; [ $t = rod_maze ] && d=10000
+  for cap in 100 200; do
+    sed "s/^max_decisions = 500\b/max_decisions = $cap/" tasks/$t.toml > "$runs/tasks/$t-cap$cap.toml"
+    short $t-cap$cap "$runs/tasks/$t-cap$cap.toml" $d --seeds 10
+  done
+done
+python docs/experiments/table.py "$runs"/*-cap100 "$runs"/*-cap200
 
 # Eligibility traces and an optimistic initial Q (docs/results.md, "Eligibility traces"): the same
 # short schedules, 10 seeds each; docs/experiments/table.py prints the rows.
