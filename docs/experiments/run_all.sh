@@ -233,7 +233,7 @@ if python -c "import stable_baselines3" 2>/dev/null; then
   one rrcc_arm16_more --tasks arm16 --algos rrcc --decisions 30000 --seeds $(seq 20 29)
   one rrcc_arm8_dynamic_more --tasks arm8 --motion dynamic --algos rrcc --decisions 15000 --seeds $(seq 20 29)
   one rrcc_jaco_dynamic_more --tasks jaco --motion dynamic --algos rrcc --decisions 3000 --eval-every 250 --seeds $(seq 20 29)
-  for s in 10 11 12; do one sac_arm16_s$s --tasks arm16 --algos sac --decisions 30000 --seeds $s; done
+  for s in 10 11 12 13 14 15 16 17; do one sac_arm16_s$s --tasks arm16 --algos sac --decisions 30000 --seeds $s; done
   # 25 December, the dynamic mode's speed side by side (docs/results.md, "Per decision, side by side"): one SAC run
   # pinned to core 0 and, on core 1 for as long as it runs, rrcc seeds from 30 up, one after another; records in
   # benchmarks/results/peers_speed.
