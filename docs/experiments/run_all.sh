@@ -79,6 +79,7 @@ train n16-f566-k60-w09 arm16 --decisions 40000 --seeds $all10 --workers 2 --stat
 train n16-f566-k60-w08 arm16 --decisions 40000 --seeds $all10 --workers 2 --state-features 566 --action-features 566 --sweeps 60 --trace-decay 0.8
 train rule-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2
 train rule-arm16-40k-more arm16 --decisions 40000 --seeds 20,21,22,23,24,25,26,27,28,29 --workers 2  # 25 December
+train rule-arm16-100k arm16 --decisions 100000 --seeds 10 --workers 2  # 25 December: the defaults-table budget
 train rule-arm32-200k-held arm32 --decisions 200000 --seeds $held --workers 2
 python docs/experiments/table.py "$runs"/n16-* "$runs"/rule-*-held
 python docs/experiments/greedy_search.py "$runs/rule-arm32-200k-held" --sweeps 100 400
