@@ -81,6 +81,9 @@ train rule-arm16-40k-held arm16 --decisions 40000 --seeds $held --workers 2
 train rule-arm16-40k-more arm16 --decisions 40000 --seeds 20,21,22,23,24,25,26,27,28,29 --workers 2  # 25 December
 train rule-arm16-100k arm16 --decisions 100000 --seeds 10 --workers 2  # 25 December: the defaults-table budget
 train rule-arm32-200k-held arm32 --decisions 200000 --seeds $held --workers 2
+# 25 December: six more held-out arm32 seeds, two runs of three side by side
+train rule-arm32-200k-more-a arm32 --decisions 200000 --seeds 20,21,22 --workers 1
+train rule-arm32-200k-more-b arm32 --decisions 200000 --seeds 23,24,25 --workers 1
 python docs/experiments/table.py "$runs"/n16-* "$runs"/rule-*-held
 python docs/experiments/greedy_search.py "$runs/rule-arm32-200k-held" --sweeps 100 400
 
