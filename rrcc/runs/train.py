@@ -305,12 +305,14 @@ def run(
     larger budget does to the anneal (``resumed_schedule``)."""
     pool = Pool(workers)  # --workers refused before anything is written
     spec = _check(options, resume)
-    if warn is not None and not resume:
-        for line in reach_doubts(spec):
+    if warn is not None:
+        if resume:
+            schedule = resumed_schedule(spec, options)
+            lines = [] if schedule is None else [f"note: {schedule}"]
+        else:
+            lines = reach_doubts(spec)
+        for line in lines:
             warn(line)
-    schedule = resumed_schedule(spec, options) if resume else None
-    if warn is not None and schedule is not None:
-        warn(f"note: {schedule}")
 
     def report(message: dict) -> None:
         if progress is not None and message["event"] == "progress":
